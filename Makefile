@@ -5,7 +5,7 @@ BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 TSTAMP  := $(VENV)/.installed-test
 
-.PHONY: run test bench validate clean
+.PHONY: run test bench validate clean browser
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV)
@@ -30,6 +30,19 @@ bench: $(TSTAMP)
 
 validate: $(STAMP)
 	$(BIN)/airship-gs validate --out out/validation
+
+# Browser GUI: npm packages copied into web/vendor/ (served by the app), and Debian's chromium for its tests.
+WEBSTAMP := web/vendor/.installed
+
+$(WEBSTAMP): package.json package-lock.json
+	npm ci --no-audit --no-fund --loglevel=error
+	touch $@
+
+browser:
+	@command -v chromium >/dev/null || { apt-get update -qq && apt-get install -y -qq chromium; }
+
+run: $(WEBSTAMP)
+test: $(WEBSTAMP) browser
 
 clean:
 	rm -rf $(VENV) out artifacts
