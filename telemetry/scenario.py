@@ -1,0 +1,252 @@
+"""Scenario documents (shared/spec/scenario-format.md): strict models and `load_scenario`.
+
+A scenario fully describes a headless flight: preset and parameter overrides, controller gain
+overrides, sensors, wind, initial state and a timeline of phases. Everything is validated
+before anything runs; `load_scenario` raises `ScenarioError` whose message is one line naming
+the key path and the problem, e.g. ``phases[1].thrust_n: expected 4 values, got 3``.
+Angles are in degrees here, as in the file; the runner converts them.
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+from typing import Annotated, Any, Literal, Union
+
+from pydantic import BeforeValidator, Field, ValidationError, model_validator
+from pydantic_core import PydanticCustomError
+
+from sim.params import PRESETS, ParamError, load_params
+from telemetry.validation import (GuidanceSettings, NonNegativeFloat, PositiveFloat,
+                                  StrictModel, Waypoints, describe_validation_error,
+                                  describe_value, fixed_length, loads_json, rule_error)
+
+MAX_DURATION_S = 86_400.0
+"""Longest scenario accepted (one day), a guard against runaway runs."""
+
+ServoAngle = Annotated[float, Field(ge=-90, le=90)]
+PerThruster = fixed_length(4)
+ThrustList = Annotated[list[NonNegativeFloat], PerThruster]
+ServoList = Annotated[list[ServoAngle], PerThruster]
+
+
+class ScenarioError(ValueError):
+    """A scenario that cannot be run; str() is one line naming the key path and the problem."""
+
+
+class _Phase(StrictModel):
+    at_s: NonNegativeFloat
+
+
+class IdlePhase(_Phase):
+    """Thrusters off."""
+
+    mode: Literal["idle"]
+
+
+class ManualPhase(_Phase):
+    """Open loop: fixed thrust and servo angle per thruster."""
+
+    mode: Literal["manual"]
+    thrust_n: ThrustList
+    servo_deg: ServoList
+
+
+class Setpoints(StrictModel):
+    """Low-level controller setpoints; a missing one keeps its last value."""
+
+    roll_deg: Annotated[float, Field(ge=-90, le=90)] | None = None
+    pitch_deg: Annotated[float, Field(ge=-90, le=90)] | None = None
+    yaw_deg: float | None = None
+    u_mps: float | None = None
+    height_m: NonNegativeFloat | None = None
+    yaw_rate_dps: float | None = None
+
+    @model_validator(mode="after")
+    def _one_yaw_loop(self) -> Setpoints:
+        if self.yaw_deg is not None and self.yaw_rate_dps is not None:
+            raise PydanticCustomError(
+                "yaw_loop", "give yaw_deg or yaw_rate_dps (the yaw-rate loop), not both")
+        return self
+
+
+class ClosedLoopPhase(_Phase):
+    """The low-level controller tracks `setpoints`."""
+
+    mode: Literal["closed_loop"]
+    setpoints: Setpoints = Setpoints()
+
+
+class FrozenPhase(_Phase):
+    """Hold each thruster at its average command over the last `average_s` (sec 4.2.7-4.2.8)."""
+
+    mode: Literal["frozen"]
+    average_s: PositiveFloat
+    servo_deg: ServoList | None = None
+
+
+class WaypointPhase(_Phase, GuidanceSettings):
+    """The high-level controller flies `waypoints`; `hlc` overrides its gains by name."""
+
+    mode: Literal["waypoint"]
+    waypoints: Waypoints
+    hlc: dict[str, float] = {}
+
+
+Phase = Annotated[Union[IdlePhase, ManualPhase, ClosedLoopPhase, FrozenPhase, WaypointPhase],
+                  Field(discriminator="mode")]
+MODES = frozenset({"idle", "manual", "closed_loop", "frozen", "waypoint"})
+
+
+class Gust(StrictModel):
+    """Seeded low-altitude Dryden turbulence of intensity `sigma_mps`."""
+
+    model: Literal["dryden"]
+    sigma_mps: NonNegativeFloat
+
+
+class Wind(StrictModel):
+    """Steady wind (meteorological from-direction) plus optional turbulence."""
+
+    speed_mps: NonNegativeFloat = 0.0
+    from_deg: float = 0.0
+    gust: Gust | None = None
+
+
+class Initial(StrictModel):
+    """Initial state fields of the log (the rest 0); `height_m` or `down_m`, not both."""
+
+    north_m: float | None = None
+    east_m: float | None = None
+    height_m: NonNegativeFloat | None = None
+    down_m: Annotated[float, Field(le=0)] | None = None
+    roll_deg: float | None = None
+    pitch_deg: float | None = None
+    yaw_deg: float | None = None
+    u_mps: float | None = None
+    v_mps: float | None = None
+    w_mps: float | None = None
+    p_dps: float | None = None
+    q_dps: float | None = None
+    r_dps: float | None = None
+    thrust1_n: NonNegativeFloat | None = None
+    thrust2_n: NonNegativeFloat | None = None
+    thrust3_n: NonNegativeFloat | None = None
+    thrust4_n: NonNegativeFloat | None = None
+    servo1_deg: ServoAngle | None = None
+    servo2_deg: ServoAngle | None = None
+    servo3_deg: ServoAngle | None = None
+    servo4_deg: ServoAngle | None = None
+
+    @model_validator(mode="after")
+    def _one_height(self) -> Initial:
+        if self.height_m is not None and self.down_m is not None:
+            raise PydanticCustomError("height_and_down", "give height_m or down_m, not both")
+        return self
+
+    def given(self) -> dict[str, float]:
+        """The fields the document sets, with `height_m` stated as `down_m`."""
+        values = self.model_dump(exclude_none=True)
+        if "height_m" in values:
+            values["down_m"] = -values.pop("height_m")
+        return values
+
+
+class LoopGains(StrictModel):
+    """Overrides of one PID loop's gains, in the thesis' units (Table 3-1)."""
+
+    P: NonNegativeFloat | None = None
+    I: NonNegativeFloat | None = None  # noqa: E741 - the thesis' name
+    D: NonNegativeFloat | None = None
+
+
+GainLoop = Literal["roll", "pitch", "yaw", "speed", "height", "yaw_rate"]
+
+
+def _first_bad_number(value: Any) -> tuple[bool, Any]:
+    """(True, the offending leaf) when `value` is not a finite number or nested list of them."""
+    if isinstance(value, list):
+        for item in value:
+            bad, leaf = _first_bad_number(item)
+            if bad:
+                return bad, leaf
+        return (not value), value
+    is_number = isinstance(value, (int, float)) and not isinstance(value, bool)
+    return (not is_number or not math.isfinite(value)), value
+
+
+def _check_param_value(value: Any) -> Any:
+    """A parameter override is a finite number or a (nested) list of them."""
+    bad, leaf = _first_bad_number(value)
+    if bad:
+        raise PydanticCustomError("param_value",
+                                  "must be a finite number or a list of them, got {got}",
+                                  {"got": describe_value(leaf)})
+    return value
+
+
+ParamValue = Annotated[Any, BeforeValidator(_check_param_value)]
+PresetName = Literal[tuple(PRESETS)]  # type: ignore[valid-type]
+
+
+class Scenario(StrictModel):
+    """One simulated flight; `phases` is a timeline, each phase lasting until the next."""
+
+    name: str | None = None
+    duration_s: Annotated[float, Field(gt=0, le=MAX_DURATION_S)]
+    dt_s: Annotated[float, Field(gt=0, le=0.1)] = 0.02
+    seed: Annotated[int, Field(ge=0)] = 0
+    preset: PresetName = "mk2"
+    params: dict[str, ParamValue] = {}
+    gains: dict[GainLoop, LoopGains] = {}
+    sensors: Literal["ideal", "sgps", "dgps"] = "ideal"
+    wind: Wind = Wind()
+    initial: Initial = Initial()
+    phases: Annotated[list[Phase], Field(min_length=1)]
+
+    @model_validator(mode="after")
+    def _check_timeline_and_params(self) -> Scenario:
+        if self.phases[0].at_s != 0:
+            raise rule_error("phases[0].at_s",
+                             f"the first phase must start at 0, got {self.phases[0].at_s:g}")
+        for i in range(1, len(self.phases)):
+            before, at = self.phases[i - 1].at_s, self.phases[i].at_s
+            if at <= before:
+                raise rule_error(f"phases[{i}].at_s", f"must be greater than phases[{i - 1}]"
+                                 f".at_s ({before:g}), got {at:g}")
+        last = len(self.phases) - 1
+        if self.phases[last].at_s >= self.duration_s:
+            raise rule_error(f"phases[{last}].at_s", f"must be less than duration_s "
+                             f"({self.duration_s:g}), got {self.phases[last].at_s:g}")
+        try:
+            load_params(self.preset, self.params)
+        except ParamError as exc:  # its message is "key: problem"
+            key, _, problem = str(exc).partition(": ")
+            raise rule_error(f"params.{key}", problem) from None
+        return self
+
+    def phase_index_at(self, t_s: float) -> int:
+        """Index of the phase active at time `t_s` (the last one starting at or before it)."""
+        starts = [phase.at_s for phase in self.phases]
+        return max(bisect.bisect_right(starts, t_s) - 1, 0)
+
+    def phase_at(self, t_s: float) -> Phase:
+        """The phase active at time `t_s`."""
+        return self.phases[self.phase_index_at(t_s)]
+
+
+def parse_scenario(data: Any) -> Scenario:
+    """Validate an already-parsed document; raise ScenarioError (one line) when it is bad."""
+    try:
+        return Scenario.model_validate(data)
+    except ValidationError as exc:
+        raise ScenarioError(describe_validation_error(exc, MODES)) from None
+
+
+def load_scenario(text: str | bytes) -> Scenario:
+    """Parse and validate a scenario JSON document; raise ScenarioError (one line)."""
+    try:
+        data = loads_json(text)
+    except ValueError as exc:
+        raise ScenarioError(str(exc)) from None
+    return parse_scenario(data)
