@@ -18,12 +18,6 @@ FT = 0.3048
 MIN_ADVECTION_MPS = 1.0
 
 
-def steady_wind_ned(speed_mps: float, from_deg: float) -> np.ndarray:
-    """NED velocity of a wind of `speed_mps` blowing from `from_deg`."""
-    to = math.radians(from_deg) + math.pi
-    return np.array([speed_mps * math.cos(to), speed_mps * math.sin(to), 0.0])
-
-
 def dryden_scales(height_m: float) -> tuple[float, float, float]:
     """Low-altitude Dryden scale lengths L_u = 2 L_v and L_w (m) and the ratio sigma_w/sigma_u."""
     h_ft = max(height_m / FT, 10.0)
@@ -34,73 +28,76 @@ def dryden_scales(height_m: float) -> tuple[float, float, float]:
 
 @njit(cache=True)
 def _filter_block(state, noise, a, gains, out):
-    """Run the three shaping filters over `noise` (n x 3), writing the gusts (n x 3) to `out`.
+    """Run each airship's three shaping filters over its noise (N x n x 3) into `out` (N x n x 3).
 
     Component 0 is first order (Dryden u); components 1, 2 are the second-order Dryden
     v and w forms H = K (1 + sqrt(3) tau s) / (1 + tau s)^2 as two first-order stages.
     """
     root3 = math.sqrt(3.0)
-    for k in range(noise.shape[0]):
-        state[0] = a[0] * state[0] + (1.0 - a[0]) * noise[k, 0]
-        out[k, 0] = gains[0] * state[0]
-        for c in range(1, 3):
-            s1, s2 = state[2 * c - 1], state[2 * c]
-            state[2 * c] = a[c] * s2 + (1.0 - a[c]) * s1
-            state[2 * c - 1] = a[c] * s1 + (1.0 - a[c]) * noise[k, c]
-            out[k, c] = gains[c] * (state[2 * c] + root3 * (s1 - s2))
+    for i in range(noise.shape[0]):
+        for k in range(noise.shape[1]):
+            state[i, 0] = a[i, 0] * state[i, 0] + (1.0 - a[i, 0]) * noise[i, k, 0]
+            out[i, k, 0] = gains[i, 0] * state[i, 0]
+            for c in range(1, 3):
+                s1 = state[i, 2 * c - 1]
+                state[i, 2 * c] = a[i, c] * state[i, 2 * c] + (1.0 - a[i, c]) * s1
+                state[i, 2 * c - 1] = a[i, c] * s1 + (1.0 - a[i, c]) * noise[i, k, c]
+                s1, s2 = state[i, 2 * c - 1], state[i, 2 * c]
+                out[i, k, c] = gains[i, c] * (s2 + root3 * (s1 - s2))
 
 
-def _stationary_std_second_order(a: float) -> float:
-    """Stationary std of y = x2 + sqrt(3)(x1 - x2) for the two-stage filter with unit white input."""
-    f = np.array([[a, 0.0], [1.0 - a, a]])
-    b = np.array([[1.0 - a], [0.0]])
-    cov = np.zeros((2, 2))
-    for _ in range(20000):
-        nxt = f @ cov @ f.T + b @ b.T
-        if np.allclose(nxt, cov, rtol=1e-12, atol=1e-15):
-            break
-        cov = nxt
-    c = np.array([math.sqrt(3.0), 1.0 - math.sqrt(3.0)])
-    return float(math.sqrt(c @ cov @ c))
+def _unit_gain_std(a: np.ndarray, second_order: bool) -> np.ndarray:
+    """Stationary std of the shaping filters above (gain 1) under unit white noise."""
+    b = 1.0 - a
+    p11 = b * b / (1.0 - a * a)
+    if not second_order:
+        return np.sqrt(p11)
+    p12 = a * b * p11 / (1.0 - a * a)
+    p22 = (2.0 * a * b * p12 + b * b * p11) / (1.0 - a * a)
+    c1, c2 = math.sqrt(3.0), 1.0 - math.sqrt(3.0)
+    return np.sqrt(c1 * c1 * p11 + 2.0 * c1 * c2 * p12 + c2 * c2 * p22)
 
 
 class Wind:
-    """Steady wind plus optional Dryden gusts, sampled at the physics step boundaries."""
+    """Steady wind plus optional Dryden gusts for N airships, sampled at physics step boundaries.
 
-    def __init__(self, speed_mps: float = 0.0, from_deg: float = 0.0, sigma_mps: float = 0.0,
-                 seed: int = 0, height_m: float = 5.0, step_s: float = 0.01) -> None:
-        self.step_s = step_s
+    `speed_mps`, `from_deg` and `sigma_mps` are numbers or length-N arrays.
+    """
+
+    def __init__(self, speed_mps=0.0, from_deg=0.0, sigma_mps=0.0, *, n: int = 1, seed: int = 0,
+                 height_m: float = 5.0, step_s: float = 0.01) -> None:
+        self.n, self.step_s, self.height_m = n, step_s, height_m
         self.rng = np.random.default_rng(seed)
-        self.state = np.zeros(5)
-        self.set(speed_mps, from_deg, sigma_mps, height_m)
+        self.state = np.zeros((n, 5))
+        self.set(speed_mps, from_deg, sigma_mps)
         self.current = self.mean.copy()
 
-    def set(self, speed_mps: float, from_deg: float, sigma_mps: float, height_m: float = 5.0) -> None:
+    def set(self, speed_mps, from_deg, sigma_mps) -> None:
         """Change the steady wind and the gust intensity (the gust state carries on)."""
-        self.mean = steady_wind_ned(speed_mps, from_deg)
-        self.sigma = sigma_mps
-        heading = math.radians(from_deg) + math.pi
-        self.axes = np.array([[math.cos(heading), math.sin(heading), 0.0],
-                              [-math.sin(heading), math.cos(heading), 0.0],
-                              [0.0, 0.0, 1.0]])  # rows: along, across, down (gust axes in NED)
-        l_u, l_w, ratio = dryden_scales(height_m)
-        advect = max(speed_mps, MIN_ADVECTION_MPS)
-        taus = np.array([l_u / advect, 0.5 * l_u / advect, l_w / advect])
+        speed = np.broadcast_to(np.asarray(speed_mps, dtype=float), (self.n,))
+        to = np.radians(np.broadcast_to(np.asarray(from_deg, dtype=float), (self.n,))) + math.pi
+        self.sigma = np.broadcast_to(np.asarray(sigma_mps, dtype=float), (self.n,)).copy()
+        cos, sin, zero = np.cos(to), np.sin(to), np.zeros(self.n)
+        self.mean = np.stack([speed * cos, speed * sin, zero], axis=1)
+        # Gust axes in NED per airship, rows: along the mean wind, across it, down.
+        self.axes = np.stack([np.stack([cos, sin, zero], 1), np.stack([-sin, cos, zero], 1),
+                              np.tile([0.0, 0.0, 1.0], (self.n, 1))], axis=1)
+        l_u, l_w, ratio = dryden_scales(self.height_m)
+        advect = np.maximum(speed, MIN_ADVECTION_MPS)
+        taus = np.stack([l_u / advect, 0.5 * l_u / advect, l_w / advect], axis=1)
         self.a = np.exp(-self.step_s / taus)
-        stds = np.array([math.sqrt((1 - self.a[0]) / (1 + self.a[0])),
-                         _stationary_std_second_order(self.a[1]),
-                         _stationary_std_second_order(self.a[2])])
-        self.gains = sigma_mps * np.array([1.0, 1.0, ratio]) / stds
+        stds = np.stack([_unit_gain_std(self.a[:, 0], False), _unit_gain_std(self.a[:, 1], True),
+                         _unit_gain_std(self.a[:, 2], True)], axis=1)
+        self.gains = self.sigma[:, None] * np.array([1.0, 1.0, ratio]) / stds
 
     def block(self, n_steps: int) -> np.ndarray:
-        """NED wind at the n_steps + 1 boundaries of the next n_steps physics steps."""
-        out = np.empty((n_steps + 1, 3))
-        out[0] = self.current
-        if self.sigma > 0.0:
-            gusts = np.empty((n_steps, 3))
-            _filter_block(self.state, self.rng.standard_normal((n_steps, 3)), self.a, self.gains, gusts)
-            out[1:] = self.mean + gusts @ self.axes
-        else:
-            out[1:] = self.mean
-        self.current = out[-1].copy()
+        """NED wind (N x n_steps+1 x 3) at the boundaries of the next n_steps physics steps."""
+        out = np.empty((self.n, n_steps + 1, 3))
+        out[:, 0] = self.current
+        out[:, 1:] = self.mean[:, None, :]
+        if np.any(self.sigma > 0.0):
+            gusts = np.empty((self.n, n_steps, 3))
+            _filter_block(self.state, self.rng.standard_normal((self.n, n_steps, 3)), self.a, self.gains, gusts)
+            out[:, 1:] += np.einsum("ikc,icj->ikj", gusts, self.axes)
+        self.current = out[:, -1].copy()
         return out
