@@ -1,0 +1,149 @@
+// Past flights: the list (status, duration, mission), one flight's events and plots, CSV download by column.
+import { api, guarded } from "./api.js";
+import { duration } from "./format.js";
+import { makePlot, PLOT_COLUMNS, PLOT_DEFS } from "./plots.js";
+
+const $ = (id) => document.getElementById(id);
+
+/** Parse CSV text with a header row into {header, columns: {name: [numbers or null]}} (no quoted commas). */
+export function parseCsv(text) {
+  const lines = text.split(/\r?\n/).filter((l) => l.length);
+  const header = (lines.shift() ?? "").split(",");
+  const columns = Object.fromEntries(header.map((h) => [h, new Array(lines.length)]));
+  lines.forEach((line, r) => {
+    const cells = line.split(",");
+    header.forEach((h, c) => {
+      const v = cells[c];
+      columns[h][r] = v === "" || v === undefined ? null : Number.isNaN(Number(v)) ? v : Number(v);
+    });
+  });
+  return { header, columns };
+}
+
+/** The header row of a flight's CSV, read from the first chunk of the stream only. */
+async function csvHeader(id) {
+  const res = await fetch(api.flightCsvUrl(id));
+  if (!res.ok) throw new Error(`log.csv: HTTP ${res.status}`);
+  const reader = res.body.getReader();
+  const decoder = new TextDecoder();
+  let text = "";
+  while (!text.includes("\n")) {
+    const { value, done } = await reader.read();
+    if (done) break;
+    text += decoder.decode(value, { stream: true });
+  }
+  reader.cancel();
+  return text.split(/\r?\n/)[0].split(",").filter(Boolean);
+}
+
+function flightDuration(f) {
+  if (Number.isFinite(f.duration_s)) return f.duration_s;
+  const start = Date.parse(f.started_at ?? f.start ?? ""), end = Date.parse(f.ended_at ?? f.end ?? "");
+  return Number.isFinite(start) && Number.isFinite(end) ? (end - start) / 1000 : null;
+}
+
+function td(text) {
+  const el = document.createElement("td");
+  el.textContent = text ?? "";
+  return el;
+}
+
+export class FlightsPanel {
+  constructor() {
+    this.selected = null;
+    this.plots = [];
+    $("btn-flights-refresh").addEventListener("click", (e) => guarded(e.target, () => this.refresh()));
+    $("flights-status").addEventListener("change", () => guarded(null, () => this.refresh()));
+    $("btn-cols-all").addEventListener("click", () => this.checkAll(true));
+    $("btn-cols-none").addEventListener("click", () => this.checkAll(false));
+    for (const id of ["csv-from", "csv-to"]) $(id).addEventListener("input", () => this.updateLink());
+    $("csv-columns").addEventListener("change", () => this.updateLink());
+  }
+
+  async refresh() {
+    const list = await api.flights($("flights-status").value);
+    const items = Array.isArray(list) ? list : list.flights ?? list.items ?? [];
+    $("flights-table").querySelector("tbody").replaceChildren(...items.map((f) => {
+      const tr = document.createElement("tr");
+      tr.dataset.id = f.id;
+      if (f.id === this.selected) tr.classList.add("selected");
+      tr.append(td(f.id), td((f.started_at ?? f.start ?? "").replace("T", " ").slice(0, 19)), td(f.status),
+        td(duration(flightDuration(f))), td(f.source), td(f.mission_name ?? f.mission?.name ?? f.mission_id ?? ""));
+      tr.addEventListener("click", () => guarded(null, () => this.open(f.id)));
+      return tr;
+    }));
+  }
+
+  async open(id) {
+    this.selected = id;
+    for (const tr of document.querySelectorAll("#flights-table tbody tr")) tr.classList.toggle("selected", tr.dataset.id === String(id));
+    const doc = await api.flight(id);
+    const f = doc.flight ?? doc;
+    $("flight-title").textContent = `Flight ${id}: ${f.status ?? ""}`;
+    const meta = { source: f.source, preset: f.preset ?? f.parameter_preset, mission: f.mission_name ?? f.mission_id,
+      start: f.started_at ?? f.start, end: f.ended_at ?? f.end, duration: duration(flightDuration(f)) };
+    $("flight-meta").replaceChildren(...Object.entries(meta).filter(([, v]) => v !== undefined && v !== null)
+      .map(([k, v]) => { const s = document.createElement("span"); s.textContent = `${k}: ${v}`; return s; }));
+    const events = doc.events ?? f.events ?? [];
+    $("flight-events").querySelector("tbody").replaceChildren(...events.map((ev) => {
+      const tr = document.createElement("tr");
+      const { t_s, time, type, kind, operator, id: _id, flight_id: _fid, ...rest } = ev;
+      const t = Number.isFinite(t_s) ? t_s.toFixed(2) : (time ?? ev.at ?? "");
+      tr.append(td(t), td(type ?? kind), td(JSON.stringify(rest.details ?? rest.data ?? rest)), td(operator ?? ""));
+      return tr;
+    }));
+    const header = await csvHeader(id);
+    this.renderColumns(header);
+    await this.renderPlots(id, header);
+  }
+
+  renderColumns(header) {
+    const previous = new Set([...document.querySelectorAll("#csv-columns input:checked")].map((i) => i.value));
+    $("csv-columns").replaceChildren(...header.map((c) => {
+      const label = document.createElement("label");
+      const box = document.createElement("input");
+      box.type = "checkbox";
+      box.value = c;
+      box.checked = previous.size ? previous.has(c) : true;
+      label.append(box, ` ${c}`);
+      return label;
+    }));
+    this.updateLink();
+  }
+
+  checkAll(on) {
+    for (const box of document.querySelectorAll("#csv-columns input")) box.checked = on;
+    this.updateLink();
+  }
+
+  updateLink() {
+    if (this.selected === null) return;
+    const boxes = [...document.querySelectorAll("#csv-columns input")];
+    const chosen = boxes.filter((b) => b.checked).map((b) => b.value);
+    const params = {
+      columns: chosen.length && chosen.length < boxes.length ? chosen.join(",") : null,
+      t_from: $("csv-from").value, t_to: $("csv-to").value,
+    };
+    const link = $("csv-link");
+    link.href = api.flightCsvUrl(this.selected, params);
+    link.download = `flight-${this.selected}.csv`;
+  }
+
+  async renderPlots(id, header) {
+    for (const p of this.plots) p.destroy();
+    this.plots = [];
+    const cols = PLOT_COLUMNS.filter((c) => header.includes(c));
+    const res = await fetch(api.flightCsvUrl(id, { columns: cols.join(",") }));
+    const { columns } = parseCsv(await res.text());
+    const container = $("flight-plots");
+    container.replaceChildren();
+    const width = Math.max(300, container.clientWidth - 4);
+    for (const def of PLOT_DEFS) {
+      const el = document.createElement("div");
+      container.append(el);
+      const plot = makePlot(def, el, width, 150, {}, `flight-${id}`);
+      plot.setData([columns.t_s ?? [], ...def.series.map(([c]) => columns[c] ?? [])]);
+      this.plots.push(plot);
+    }
+  }
+}

@@ -1,0 +1,252 @@
+// Setpoint and gain panel per loop: pending values against applied ones, explicit apply, presets, set i-terms.
+import { api, guarded } from "./api.js";
+import { on, state } from "./bus.js";
+import { fmt, parseNum, toast } from "./format.js";
+
+const $ = (id) => document.getElementById(id);
+
+/** Per loop: the setpoint key of PUT /api/session/setpoints, the sample field it shows up in, units. */
+const LOOPS = {
+  roll: { setpoint: "roll_deg", sample: "roll_d_deg", unit: "deg", gains: ["N/deg", "N/(deg s)", "N/(deg/s)"] },
+  pitch: { setpoint: "pitch_deg", sample: "pitch_d_deg", unit: "deg", gains: ["N/deg", "N/(deg s)", "N/(deg/s)"] },
+  yaw: { setpoint: "yaw_deg", sample: "yaw_d_deg", unit: "deg", gains: ["N/deg", "N/(deg s)", "N/(deg/s)"] },
+  speed: { setpoint: "u_mps", sample: "u_d_mps", unit: "m/s", gains: ["N/(m/s)", "N/m", "N/(m/s\u00b2)"] },
+  height: { setpoint: "height_m", sample: "height_d_m", unit: "m", gains: ["N/m", "N/(m s)", "N/(m/s)"] },
+  yaw_rate: { setpoint: "yaw_rate_dps", sample: "yaw_rate_d_dps", unit: "deg/s", gains: ["N/(deg/s)", "N/deg", "N/(deg/s\u00b2)"] },
+};
+const TERMS = ["P", "I", "D"];
+
+/** Flatten a nested gains document to {"height.P": 0.7, "filters.height_hz": 1, ...} (numbers only). */
+export function flatten(doc, prefix = "", out = {}) {
+  for (const [k, v] of Object.entries(doc ?? {})) {
+    const path = prefix ? `${prefix}.${k}` : k;
+    if (v && typeof v === "object" && !Array.isArray(v)) flatten(v, path, out);
+    else if (typeof v === "number") out[path] = v;
+  }
+  return out;
+}
+
+/** Nest {"height.P": 0.5} back into {"height": {"P": 0.5}}. */
+export function unflatten(flat) {
+  const out = {};
+  for (const [path, v] of Object.entries(flat)) {
+    const keys = path.split(".");
+    let node = out;
+    keys.slice(0, -1).forEach((k) => { node = node[k] ??= {}; });
+    node[keys[keys.length - 1]] = v;
+  }
+  return out;
+}
+
+/** The path prefix under which the LLC loops sit in the gains document ("" or e.g. "llc."). */
+function loopPrefix(flat) {
+  const key = Object.keys(flat).find((p) => /(^|\.)height\.P$/.test(p));
+  return key ? key.slice(0, -"height.P".length) : "";
+}
+
+function gainInput(path) {
+  const input = document.createElement("input");
+  input.type = "number";
+  input.step = "any";
+  input.dataset.path = path;
+  input.className = "mutating";
+  return input;
+}
+
+function cell(...children) {
+  const td = document.createElement("td");
+  td.append(...children);
+  return td;
+}
+
+function appliedSpan(path) {
+  const span = document.createElement("span");
+  span.className = "applied";
+  span.dataset.appliedFor = path;
+  return span;
+}
+
+export class GainsPanel {
+  constructor() {
+    this.applied = {};      // flat path -> applied value (from GET /api/session/gains)
+    this.inputs = new Map();
+    this.built = false;
+    $("btn-gains-apply").addEventListener("click", (e) => guarded(e.target, () => this.applyGains(), (err) => this.rejected(err)));
+    $("btn-gains-revert").addEventListener("click", () => this.revert());
+    $("btn-setpoints-apply").addEventListener("click", (e) => guarded(e.target, () => this.applySetpoints(), (err) => this.rejected(err)));
+    $("btn-iterms").addEventListener("click", (e) => guarded(e.target, () => this.setIterms(), (err) => this.rejected(err)));
+    $("btn-preset-load").addEventListener("click", (e) => guarded(e.target, () => this.loadPreset()));
+    on("session", () => { if (!this.built) this.refresh(); });
+    setInterval(() => this.renderSetpoints(), 250);
+  }
+
+  /** GET the applied gains; pending edits are kept. */
+  async refresh() {
+    let doc;
+    try { doc = await api.gains(); } catch { return; }
+    this.document = doc;
+    this.applied = flatten(doc.gains ?? doc);
+    if (!this.built) this.build();
+    for (const [path, input] of this.inputs) {
+      const v = this.applied[path];
+      const span = document.querySelector(`[data-applied-for="${CSS.escape(path)}"]`);
+      if (span) span.textContent = `applied ${fmt(v, 4)}`;
+      if (!input.classList.contains("pending")) input.value = v ?? "";
+    }
+    this.presets(doc);
+  }
+
+  presets(doc) {
+    const names = doc.presets ? (Array.isArray(doc.presets) ? doc.presets : Object.keys(doc.presets)) : ["retuned", "as_in_8"];
+    const select = $("gain-preset");
+    if (select.options.length === names.length) return;
+    select.replaceChildren(...names.map((n) => new Option(n === "as_in_8" ? "as in [8] (Peddiraju)" : n === "retuned" ? "re-tuned (Table 3-1)" : n, n)));
+  }
+
+  /** Build the table once the first gains document tells which loops and settings exist. */
+  build() {
+    this.built = true;
+    const prefix = loopPrefix(this.applied);
+    this.prefix = prefix;
+    const tbody = document.querySelector("#gains-table tbody");
+    tbody.replaceChildren();
+    for (const [loop, info] of Object.entries(LOOPS)) {
+      if (!(`${prefix}${loop}.P` in this.applied)) continue;
+      const tr = document.createElement("tr");
+      tr.dataset.loop = loop;
+      const name = document.createElement("td");
+      name.className = "loop";
+      name.textContent = loop.replace("_", " ");
+      tr.append(name);
+      const sp = gainInput(`setpoint.${info.setpoint}`);
+      sp.classList.add("setpoint");
+      sp.placeholder = info.unit;
+      const spApplied = appliedSpan(`setpoint.${info.setpoint}`);
+      tr.append(cell(sp, spApplied));
+      TERMS.forEach((term, i) => {
+        const path = `${prefix}${loop}.${term}`;
+        const input = gainInput(path);
+        this.inputs.set(path, input);
+        const unit = document.createElement("span");
+        unit.className = "unit";
+        unit.textContent = info.gains[i];
+        tr.append(cell(input, unit, appliedSpan(path)));
+      });
+      const iterm = gainInput(`iterm.${loop}`);
+      iterm.placeholder = "N";
+      iterm.title = "integrator state to set, N per thruster (blank: leave)";
+      tr.append(cell(iterm));
+      tbody.append(tr);
+    }
+    const other = $("gains-other");
+    other.replaceChildren();
+    const loopPaths = new Set(this.inputs.keys());
+    for (const path of Object.keys(this.applied)) {
+      if (loopPaths.has(path)) continue;
+      const label = document.createElement("label");
+      label.textContent = `${path.replace(prefix, "")} `;
+      const input = gainInput(path);
+      this.inputs.set(path, input);
+      label.append(input, appliedSpan(path));
+      other.append(label);
+    }
+    for (const input of document.querySelectorAll("#tab-tune input[data-path]")) {
+      input.addEventListener("input", () => this.markPending(input));
+    }
+    for (const el of document.querySelectorAll("#tab-tune .mutating")) el.disabled = !state.canWrite;
+  }
+
+  markPending(input) {
+    input.classList.remove("rejected");
+    input.parentElement.querySelector(".field-error")?.remove();
+    const path = input.dataset.path;
+    const v = parseNum(input.value);
+    const pending = path.startsWith("setpoint.") || path.startsWith("iterm.")
+      ? v !== null : v !== null && v !== this.applied[path];
+    input.classList.toggle("pending", pending);
+  }
+
+  pendingGains() {
+    const out = {};
+    for (const [path, input] of this.inputs) if (input.classList.contains("pending")) out[path] = parseNum(input.value);
+    return out;
+  }
+
+  async applyGains() {
+    const pending = this.pendingGains();
+    if (!Object.keys(pending).length) { toast("No pending gain changes"); return; }
+    await api.putGains(unflatten(pending));
+    for (const input of this.inputs.values()) input.classList.remove("pending");
+    await this.refresh();
+    $("gains-status").textContent = `applied ${Object.keys(pending).length} value(s) at ${new Date().toLocaleTimeString()}`;
+    toast("Gains applied");
+  }
+
+  revert() {
+    for (const [path, input] of this.inputs) { input.value = this.applied[path] ?? ""; this.markPending(input); }
+    for (const input of document.querySelectorAll("#tab-tune input.setpoint, #tab-tune input[data-path^='iterm.']")) {
+      input.value = ""; this.markPending(input);
+    }
+  }
+
+  async applySetpoints() {
+    const body = {};
+    for (const input of document.querySelectorAll("#tab-tune input.setpoint.pending")) {
+      body[input.dataset.path.slice("setpoint.".length)] = parseNum(input.value);
+    }
+    if (!Object.keys(body).length) { toast("No pending setpoints"); return; }
+    await api.setSetpoints(body);
+    for (const input of document.querySelectorAll("#tab-tune input.setpoint")) { input.value = ""; this.markPending(input); }
+    toast("Setpoints applied");
+  }
+
+  async setIterms() {
+    const body = {};
+    for (const input of document.querySelectorAll("#tab-tune input[data-path^='iterm.']")) {
+      const v = parseNum(input.value);
+      if (v !== null) body[input.dataset.path.slice("iterm.".length)] = v;
+    }
+    await api.setIterms(body);
+    for (const input of document.querySelectorAll("#tab-tune input[data-path^='iterm.']")) { input.value = ""; this.markPending(input); }
+    toast(Object.keys(body).length ? "i-terms set" : "i-terms reset");
+  }
+
+  async loadPreset() {
+    const name = $("gain-preset").value;
+    const presets = this.document?.presets;
+    const values = presets && !Array.isArray(presets) ? presets[name] : null;
+    if (!values) { toast(`The server did not send the values of preset ${name}`, true); return; }
+    const flat = flatten(values, this.prefix.replace(/\.$/, ""));
+    for (const [path, v] of Object.entries(flat)) {
+      const input = this.inputs.get(path);
+      if (input) { input.value = v; this.markPending(input); }
+    }
+    toast(`Preset ${name} loaded as pending values: review, then apply`);
+  }
+
+  /** Show a rejected value next to its field, with the server's reason. */
+  rejected(err) {
+    toast(`Rejected: ${err.message}`, true);
+    $("gains-status").textContent = `rejected: ${err.message}`;
+    for (const f of err.fields ?? []) {
+      const input = [...document.querySelectorAll("#tab-tune input[data-path]")]
+        .find((i) => f.path && (f.path.endsWith(i.dataset.path) || i.dataset.path.endsWith(f.path)
+          || f.path.endsWith(i.dataset.path.replace(/^(setpoint|iterm)\./, ""))));
+      if (!input) continue;
+      input.classList.add("rejected");
+      const msg = document.createElement("span");
+      msg.className = "field-error";
+      msg.textContent = f.msg;
+      input.parentElement.querySelector(".field-error")?.remove();
+      input.parentElement.append(msg);
+    }
+  }
+
+  renderSetpoints() {
+    const s = state.latest;
+    for (const info of Object.values(LOOPS)) {
+      const span = document.querySelector(`[data-applied-for="setpoint.${info.setpoint}"]`);
+      if (span) span.textContent = `now ${fmt(s?.[info.sample], 2)} ${info.unit}`;
+    }
+  }
+}

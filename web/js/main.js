@@ -1,0 +1,90 @@
+// Wires the panels together and runs the one animation-frame loop that draws everything.
+import { initAuth } from "./auth.js";
+import { on, state } from "./bus.js";
+import { FlightsPanel } from "./flights.js";
+import { GainsPanel } from "./gains.js";
+import { Joystick } from "./joystick.js";
+import { MissionEditor } from "./mission.js";
+import { PlanView } from "./planview.js";
+import { LivePlots, PLOT_COLUMNS } from "./plots.js";
+import { drawThrusters, renderReadouts } from "./readouts.js";
+import { SampleWindow } from "./samples.js";
+import { initSession, sessionActive } from "./session.js";
+import { connectTelemetry } from "./telemetry.js";
+import { initWarnings } from "./warnings.js";
+
+const $ = (id) => document.getElementById(id);
+const WINDOW_CAPACITY = 120 * 50 + 500;   // the longest plot window at 50 Hz
+const READOUT_PERIOD_MS = 100;            // readouts: 10 Hz is as fast as anyone reads
+
+initAuth();
+const { renderMode } = initSession();
+initWarnings(sessionActive);
+
+const samples = new SampleWindow([...new Set([...PLOT_COLUMNS, "north_m", "east_m"])], WINDOW_CAPACITY);
+on("sample", (s) => samples.push(s));
+on("flight-restart", () => samples.clear());
+
+const tileSettings = () => ({ url: $("tile-url").value.trim(), lat: parseFloat($("tile-lat").value), lon: parseFloat($("tile-lon").value) });
+const trail = () => ({ north: samples.tail(["north_m"], 120)[0], east: samples.tail(["east_m"], 120)[0] });
+const planSource = () => ({ mission: state.mission, sample: state.latest, trail: trail(), activeIndex: state.latest?.wp_index ?? -1, tiles: tileSettings() });
+
+const livePlan = new PlanView($("plan-live"), { source: planSource });
+livePlan.follow = $("plan-follow").checked;
+$("plan-follow").addEventListener("change", () => { livePlan.follow = $("plan-follow").checked; livePlan.dirty = true; });
+$("btn-plan-fit").addEventListener("click", () => { $("plan-follow").checked = false; livePlan.follow = false; livePlan.fit(); });
+$("btn-trail-clear").addEventListener("click", () => { samples.clear(); livePlan.dirty = true; });
+
+let editor;
+const editPlan = new PlanView($("plan-edit"), {
+  source: planSource,
+  editable: true,
+  onEdit: () => editor.onPlanEdit(),
+  onSelect: (i) => editor?.highlightSelected(i),
+});
+editor = new MissionEditor(editPlan);
+on("mission", () => { livePlan.dirty = true; editPlan.dirty = true; });
+for (const id of ["tile-url", "tile-lat", "tile-lon"]) $(id).addEventListener("change", () => { editPlan.dirty = true; livePlan.dirty = true; });
+
+const plots = new LivePlots($("plots"), samples, { pauseButton: $("btn-plot-pause"), windowSelect: $("plot-window") });
+const gains = new GainsPanel();
+const flights = new FlightsPanel();
+new Joystick();
+
+// tabs
+for (const tab of document.querySelectorAll("#tabs button")) {
+  tab.addEventListener("click", () => {
+    for (const t of document.querySelectorAll("#tabs button")) t.setAttribute("aria-selected", String(t === tab));
+    for (const panel of document.querySelectorAll("main > .tab")) panel.hidden = panel.id !== `tab-${tab.dataset.tab}`;
+    if (tab.dataset.tab === "tune") gains.refresh();
+    if (tab.dataset.tab === "flights") flights.refresh().catch(() => {});
+    if (tab.dataset.tab === "mission") { editor.refreshList(); editPlan.dirty = true; }
+    livePlan.dirty = true;
+    plots.resize();
+  });
+}
+
+// One animation-frame loop: each view draws at most once per frame, and only when something changed.
+let drawnSample = null;
+let readoutsAt = 0;
+export const frameStats = { frames: 0 };
+function frame(now) {
+  const fresh = state.latest !== drawnSample;
+  drawnSample = state.latest;
+  plots.render();
+  livePlan.render(fresh);
+  editPlan.render(fresh);
+  if (fresh && now - readoutsAt >= READOUT_PERIOD_MS) {
+    readoutsAt = now;
+    renderReadouts($("readouts"), state.latest);
+    drawThrusters($("thrusters"), state.latest);
+    renderMode(state.latest);
+  }
+  frameStats.frames++;
+  requestAnimationFrame(frame);
+}
+drawThrusters($("thrusters"), null);
+renderReadouts($("readouts"), null);
+requestAnimationFrame(frame);
+connectTelemetry();
+window.airshipGs = { state, samples, plots, frameStats };   // for tests and the console

@@ -1,0 +1,237 @@
+// Mission editor: waypoint table (N, E, D), stored missions, import/export (JSON, .plan, WPL), fly.
+import { api, guarded } from "./api.js";
+import { emit, on, state } from "./bus.js";
+import { parseNum, toast } from "./format.js";
+
+const $ = (id) => document.getElementById(id);
+
+/** A mission as the GUI edits it, from the server's mission document (own JSON format). */
+export function fromServer(doc) {
+  const m = doc.mission ?? doc;
+  const g = typeof m.guidance === "object" && m.guidance !== null ? m.guidance : m;
+  return {
+    id: doc.id ?? m.id ?? null,
+    name: m.name ?? "mission",
+    waypoints: (m.waypoints ?? []).map((w) => (Array.isArray(w) ? [...w] : [w.north_m ?? w.n, w.east_m ?? w.e, w.down_m ?? w.d])),
+    guidance: (typeof m.guidance === "string" ? m.guidance : g.guidance ?? g.law) ?? "dynamic",
+    u_d_mps: g.u_d_mps ?? 1,
+    switch_radius_m: g.switch_radius_m ?? 4,
+    origin: m.origin ?? null,
+  };
+}
+
+/** The mission document the server stores (own JSON format). */
+export function toServer(m) {
+  const body = {
+    name: m.name,
+    waypoints: m.waypoints.map((w) => w.map(Number)),
+    guidance: m.guidance,
+    u_d_mps: m.u_d_mps,
+    switch_radius_m: m.switch_radius_m,
+  };
+  if (m.origin) body.origin = m.origin;
+  return body;
+}
+
+export function emptyMission() {
+  return { id: null, name: "new mission", waypoints: [], guidance: "dynamic", u_d_mps: 1, switch_radius_m: 4, origin: null };
+}
+
+function numberInput(value, onChange) {
+  const input = document.createElement("input");
+  input.type = "number";
+  input.step = "0.1";
+  input.value = value;
+  input.addEventListener("change", () => {
+    const v = parseNum(input.value);
+    if (v === null) { input.classList.add("rejected"); return; }
+    input.classList.remove("rejected");
+    onChange(v);
+  });
+  return input;
+}
+
+export class MissionEditor {
+  constructor(planView) {
+    this.plan = planView;
+    this.dirty = false;
+    state.mission = emptyMission();
+    $("btn-wp-add").addEventListener("click", () => this.addWaypoint());
+    $("btn-mission-new").addEventListener("click", () => this.load(emptyMission()));
+    $("btn-mission-save").addEventListener("click", (e) => guarded(e.target, () => this.save()));
+    $("btn-mission-fly").addEventListener("click", (e) => guarded(e.target, () => this.fly()));
+    $("btn-mission-export").addEventListener("click", (e) => guarded(e.target, () => this.export()));
+    $("mission-import").addEventListener("change", (e) => guarded(null, () => this.import(e.target)));
+    $("btn-mission-fit").addEventListener("click", () => this.plan.fit());
+    for (const [id, key, conv] of [["mission-name", "name", String], ["mission-guidance", "guidance", String],
+      ["mission-ud", "u_d_mps", Number], ["mission-radius", "switch_radius_m", Number]]) {
+      $(id).addEventListener("change", () => { state.mission[key] = conv($(id).value); this.changed(); });
+    }
+    on("sample", (s) => {
+      if (s.wp_index !== this.activeIndex) { this.activeIndex = s.wp_index; this.highlightActive(); }
+    });
+    this.renderTable();
+    this.refreshList();
+  }
+
+  /** Show `mission` in the editor and both plan views. */
+  load(mission) {
+    state.mission = mission;
+    this.dirty = false;
+    $("mission-name").value = mission.name;
+    $("mission-guidance").value = mission.guidance;
+    $("mission-ud").value = mission.u_d_mps;
+    $("mission-radius").value = mission.switch_radius_m;
+    this.plan.select(-1);
+    this.renderTable();
+    this.plan.fit();
+    emit("mission", mission);
+  }
+
+  changed() {
+    this.dirty = true;
+    this.renderStatus();
+    this.plan.dirty = true;
+    emit("mission", state.mission);
+  }
+
+  renderStatus() {
+    const m = state.mission;
+    $("mission-id").textContent = m.id !== null ? `id ${m.id}${this.dirty ? " (unsaved changes)" : ""}` : "not saved";
+  }
+
+  /** Called by the plan view after a click, a drag or a delete there. */
+  onPlanEdit() {
+    this.renderTable();
+    this.changed();
+  }
+
+  addWaypoint() {
+    const wps = state.mission.waypoints;
+    const last = wps[wps.length - 1] ?? [0, 0, -4];
+    wps.push([last[0] + 10, last[1], last[2]]);
+    this.renderTable();
+    this.changed();
+  }
+
+  renderTable() {
+    const tbody = document.querySelector("#wp-table tbody");
+    tbody.replaceChildren(...state.mission.waypoints.map((wp, i) => {
+      const tr = document.createElement("tr");
+      tr.dataset.index = i;
+      if (i === this.plan.selected) tr.classList.add("selected");
+      if (i === this.activeIndex) tr.classList.add("active-wp");
+      const idx = document.createElement("td");
+      idx.textContent = i;
+      tr.append(idx);
+      for (let k = 0; k < 3; k++) {
+        const td = document.createElement("td");
+        td.append(numberInput(wp[k], (v) => { wp[k] = v; this.changed(); }));
+        tr.append(td);
+      }
+      const del = document.createElement("button");
+      del.textContent = "\u2715";
+      del.title = "delete waypoint";
+      del.addEventListener("click", () => { state.mission.waypoints.splice(i, 1); this.plan.select(-1); this.renderTable(); this.changed(); });
+      const td = document.createElement("td");
+      td.append(del);
+      tr.append(td);
+      tr.addEventListener("focusin", () => this.plan.select(i));
+      return tr;
+    }));
+    this.renderStatus();
+  }
+
+  highlightSelected(index) {
+    for (const tr of document.querySelectorAll("#wp-table tbody tr")) tr.classList.toggle("selected", Number(tr.dataset.index) === index);
+  }
+
+  highlightActive() {
+    for (const tr of document.querySelectorAll("#wp-table tbody tr")) tr.classList.toggle("active-wp", Number(tr.dataset.index) === this.activeIndex);
+  }
+
+  async save() {
+    const m = state.mission;
+    const body = toServer(m);
+    const res = m.id !== null ? await api.updateMission(m.id, body) : await api.createMission(body);
+    if (m.id === null) m.id = res?.id ?? res?.mission_id ?? null;
+    this.dirty = false;
+    this.renderStatus();
+    $("mission-status").textContent = `saved mission ${m.id} (${m.waypoints.length} waypoints)`;
+    toast(`Mission ${m.id} saved`);
+    await this.refreshList();
+  }
+
+  async open(id) {
+    const doc = await api.mission(id);
+    const m = fromServer(doc);
+    m.id ??= id;
+    this.load(m);
+    $("mission-status").textContent = `loaded mission ${id}`;
+  }
+
+  async fly() {
+    if (this.dirty || state.mission.id === null) await this.save();
+    await api.flyMission(state.mission.id);
+    toast(`Flying mission ${state.mission.id}`);
+  }
+
+  async import(input) {
+    const file = input.files[0];
+    input.value = "";
+    if (!file) return;
+    try {
+      const res = await api.importMission(file);
+      const id = res?.id ?? res?.mission_id;
+      $("mission-status").textContent = `imported ${file.name} as mission ${id}`;
+      await this.refreshList();
+      await this.open(id);
+    } catch (err) {
+      $("mission-status").textContent = `import of ${file.name} rejected: ${err.message}`;
+      throw err;
+    }
+  }
+
+  async export() {
+    const m = state.mission;
+    if (m.id === null || this.dirty) await this.save();
+    const format = $("mission-export-format").value;
+    const res = await api.exportMission(m.id, format);
+    const blob = await res.blob();
+    const ext = { json: "json", plan: "plan", wpl: "waypoints" }[format];
+    const a = document.createElement("a");
+    a.href = URL.createObjectURL(blob);
+    a.download = `${m.name.replace(/[^\w.-]+/g, "_") || "mission"}.${ext}`;
+    a.click();
+    setTimeout(() => URL.revokeObjectURL(a.href), 1000);
+  }
+
+  async refreshList() {
+    let list;
+    try { list = await api.missions(); } catch { return; }
+    const items = Array.isArray(list) ? list : list.missions ?? list.items ?? [];
+    const tbody = document.querySelector("#missions-table tbody");
+    tbody.replaceChildren(...items.map((it) => {
+      const tr = document.createElement("tr");
+      const count = it.waypoint_count ?? it.n_waypoints ?? it.waypoints?.length ?? "";
+      for (const text of [it.id, it.name, count, (it.updated_at ?? it.updated ?? "").replace("T", " ").slice(0, 19)]) {
+        const td = document.createElement("td");
+        td.textContent = text ?? "";
+        tr.append(td);
+      }
+      const del = document.createElement("button");
+      del.textContent = "Delete";
+      del.className = "mutating danger";
+      del.disabled = !state.canWrite;
+      del.addEventListener("click", (e) => {
+        e.stopPropagation();
+        guarded(del, async () => { await api.deleteMission(it.id); await this.refreshList(); });
+      });
+      const td = document.createElement("td");
+      td.append(del);
+      tr.append(td);
+      tr.addEventListener("click", () => guarded(null, () => this.open(it.id)));
+      return tr;
+    }));
+  }
+}

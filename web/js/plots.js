@@ -1,0 +1,98 @@
+// Live uPlot plots of the running flight, redrawn on animation frames (never per message).
+import uPlot from "../vendor/uPlot.esm.js";
+
+const DASH = [6, 4];
+const C = { red: "#c62828", blue: "#1f6feb", green: "#1a7f37", amber: "#b58100", violet: "#7b1fa2", grey: "#5d6d7e" };
+
+/** What is plotted: one entry per plot, several signals each (flight-log field names). */
+export const PLOT_DEFS = [
+  { title: "Roll and pitch, deg", series: [
+    ["roll_deg", "roll", C.red], ["roll_d_deg", "roll_d", C.red, DASH],
+    ["pitch_deg", "pitch", C.blue], ["pitch_d_deg", "pitch_d", C.blue, DASH]] },
+  { title: "Yaw, deg", series: [["yaw_deg", "yaw", C.violet], ["yaw_d_deg", "yaw_d", C.violet, DASH]] },
+  { title: "Height, m", series: [["height_m", "h", C.green], ["height_d_m", "h_d", C.green, DASH]] },
+  { title: "Speed, m/s", series: [
+    ["u_mps", "u", C.blue], ["u_d_mps", "u_d", C.blue, DASH], ["airspeed_mps", "airspeed", C.grey]] },
+  { title: "Thrust, N", series: [
+    ["thrust1_n", "T1", C.red], ["thrust2_n", "T2", C.amber], ["thrust3_n", "T3", C.green], ["thrust4_n", "T4", C.blue]] },
+  { title: "Cross-track error, m", series: [["xtrack_m", "y_t", C.red], ["vtrack_m", "z_t", C.blue]] },
+];
+
+/** Every column the plots need, t_s first. */
+export const PLOT_COLUMNS = ["t_s", ...new Set(PLOT_DEFS.flatMap((d) => d.series.map((s) => s[0])))];
+
+/** One uPlot for `def` in `el`; `hooks` are passed through (zoom handling of the live plots). */
+export function makePlot(def, el, width, height = 130, hooks = {}, syncKey = "airship") {
+  const opts = {
+    title: def.title,
+    width,
+    height,
+    scales: { x: { time: false } },
+    axes: [{ size: 30 }, { size: 46 }],
+    legend: { live: true },
+    cursor: { sync: { key: syncKey }, drag: { x: true, y: false } },
+    series: [{ label: "t, s", value: (u, v) => (v == null ? "-" : v.toFixed(2)) },
+      ...def.series.map(([, label, stroke, dash]) => ({
+        label, stroke, width: 1.5, dash, points: { show: false },
+        value: (u, v) => (v == null ? "-" : v.toFixed(2)),
+      }))],
+    hooks,
+  };
+  return new uPlot(opts, [[], ...def.series.map(() => [])], el);
+}
+
+/** The live plots: a window of recent samples drawn at most once per animation frame, with pause and zoom. */
+export class LivePlots {
+  constructor(container, sampleWindow, { pauseButton, windowSelect }) {
+    this.container = container;
+    this.window = sampleWindow;
+    this.seconds = Number(windowSelect.value);
+    this.paused = false;
+    this.drawnVersion = -1;
+    this.frames = 0;
+    this.pauseButton = pauseButton;
+    const width = Math.max(300, container.clientWidth - 4);
+    const zoomHooks = { setSelect: [(u) => { if (u.select.width > 2) this.zoomAll(u); }] };
+    this.plots = PLOT_DEFS.map((def) => {
+      const el = document.createElement("div");
+      container.append(el);
+      return { def, plot: makePlot(def, el, width, 130, zoomHooks) };
+    });
+    pauseButton.addEventListener("click", () => this.setPaused(!this.paused));
+    windowSelect.addEventListener("change", () => { this.seconds = Number(windowSelect.value); this.drawnVersion = -1; });
+    new ResizeObserver(() => this.resize()).observe(container);
+  }
+
+  /** Zoom every plot to the time range selected on `source`, and pause so the view holds still. */
+  zoomAll(source) {
+    const min = source.posToVal(source.select.left, "x");
+    const max = source.posToVal(source.select.left + source.select.width, "x");
+    this.setPaused(true);
+    for (const { plot } of this.plots) {
+      plot.setScale("x", { min, max });
+      plot.setSelect({ left: 0, top: 0, width: 0, height: 0 }, false);
+    }
+  }
+
+  setPaused(paused) {
+    this.paused = paused;
+    this.pauseButton.textContent = paused ? "Resume" : "Pause";
+    this.pauseButton.classList.toggle("paused-note", paused);
+    if (!paused) this.drawnVersion = -1;
+  }
+
+  resize() {
+    const width = Math.max(300, this.container.clientWidth - 4);
+    for (const { plot } of this.plots) if (Math.abs(plot.width - width) > 1) plot.setSize({ width, height: plot.height });
+  }
+
+  /** Called on each animation frame: redraw only when new samples came and the plots are visible. */
+  render() {
+    if (this.paused || this.window.version === this.drawnVersion || !this.container.offsetParent) return;
+    this.drawnVersion = this.window.version;
+    const [t, ...cols] = this.window.tail(PLOT_COLUMNS, this.seconds);
+    const byName = Object.fromEntries(PLOT_COLUMNS.slice(1).map((c, i) => [c, cols[i]]));
+    for (const { def, plot } of this.plots) plot.setData([t, ...def.series.map((s) => byName[s[0]])]);
+    this.frames++;
+  }
+}

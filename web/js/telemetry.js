@@ -1,0 +1,61 @@
+// The /ws/telemetry client: every sample and event of the running flight, reconnecting when the link drops.
+import { emit, state } from "./bus.js";
+
+let socket = null;
+let retryTimer = 0;
+export const counters = { samples: 0, events: 0, reconnects: 0, connected: false };
+
+function wsUrl(path) {
+  const scheme = location.protocol === "https:" ? "wss:" : "ws:";
+  return `${scheme}//${location.host}${path}`;
+}
+
+/** Split one WebSocket message into samples and typed events (the server may batch them in an array). */
+export function classify(message, onSample, onEvent) {
+  if (Array.isArray(message)) {
+    for (const m of message) classify(m, onSample, onEvent);
+    return;
+  }
+  if (!message || typeof message !== "object") return;
+  const type = message.type ?? message.kind;
+  if (type === "sample" || type === "samples") {
+    const body = message.data ?? message.sample ?? message.samples ?? message.rows;
+    if (body) classify(Array.isArray(body) ? body : { ...body, type: undefined }, onSample, onEvent);
+    return;
+  }
+  if (type === undefined && "t_s" in message) { onSample(message); return; }
+  if (type !== undefined) onEvent(message);
+}
+
+function handleSample(sample) {
+  if (state.latest && typeof sample.t_s === "number" && sample.t_s < state.latest.t_s - 1e-9) emit("flight-restart", sample);
+  state.latest = sample;
+  state.latestAt = performance.now();
+  counters.samples++;
+  emit("sample", sample);
+}
+
+function handleEvent(event) {
+  counters.events++;
+  emit("event", event);
+}
+
+/** Open the telemetry stream; it reconnects by itself every second while the server is away. */
+export function connectTelemetry() {
+  clearTimeout(retryTimer);
+  socket = new WebSocket(wsUrl("/ws/telemetry"));
+  socket.addEventListener("open", () => { counters.connected = true; emit("telemetry-link", true); });
+  socket.addEventListener("message", (ev) => {
+    let msg;
+    try { msg = JSON.parse(ev.data); } catch { return; }
+    classify(msg, handleSample, handleEvent);
+  });
+  socket.addEventListener("close", () => {
+    counters.connected = false;
+    emit("telemetry-link", false);
+    counters.reconnects++;
+    retryTimer = setTimeout(connectTelemetry, 1000);
+  });
+}
+
+export { wsUrl };
