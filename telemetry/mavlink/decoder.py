@@ -1,0 +1,297 @@
+"""MAVLink messages from one vehicle -> flight-log samples (field names of telemetry.columns).
+
+The decoder keeps the vehicle's latest known state as one sample dict and hands out a copy each
+time the frame message (ATTITUDE, the vehicle's fastest stream) arrives. It never raises on what
+comes off the wire: bad frames, other systems' traffic and messages it does not decode are counted
+in `LinkCounters` and otherwise ignored.
+
+Message -> sample fields (units as in the flight-log spec):
+- HEARTBEAT: mode (custom_mode, see dialect.MODES); a change is an event.
+- SYS_STATUS: battery_motor_v (voltage_battery) unless BATTERY_STATUS reports the motor battery.
+- BATTERY_STATUS: battery_motor_v (battery_function PROPULSION), battery_cpu_v (AVIONICS).
+- ATTITUDE: roll/pitch/yaw_deg, p/q/r_dps.
+- LOCAL_POSITION_NED: north/east/down_m, height_m, vn/ve/vd_mps, u/v/w_mps (eq 2.1 with ATTITUDE).
+- GLOBAL_POSITION_INT: position and velocity from lat/lon/relative_alt about `origin`, used only
+  while no LOCAL_POSITION_NED has arrived.
+- GPS_RAW_INT: gps_sats.
+- SERVO_OUTPUT_RAW: servo1..4_cmd_deg from servo1..4_raw by eq 4.1 (alpha = 100 (PW - 0.6) - 90).
+- ACTUATOR_OUTPUT_STATUS: ACTUATOR_COLUMNS, actuator[0:4] thrust1..4_cmd_n, [4:8] thrust1..4_n,
+  [8:12] servo1..4_deg (bit n of `active` set when actuator[n] is known).
+- DISTANCE_SENSOR (downward sonar): sonar_m, an extra field after the spec's columns.
+- WIND_COV: wind_n/e/d_mps.
+- NAMED_VALUE_FLOAT: the columns of NAMED_VALUE_COLUMNS, each named by the column without its
+  unit suffix (roll_d, pitch_d, yaw_d, u_d, height_d, yaw_rate_d, fx_thrust, fz_thrust,
+  mx_thrust, my_thrust, mz_thrust, airspeed, xtrack, vtrack, wp_index); NaN means blank.
+- STATUSTEXT: an event.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from typing import Any, Callable
+
+import pymap3d
+
+from telemetry.columns import COLUMNS, INTEGER_COLUMNS, THRUSTERS
+from telemetry.mavlink.dialect import mavlink, mode_name
+
+EXTRA_COLUMNS: tuple[str, ...] = ("sonar_m",)
+SAMPLE_FIELDS: tuple[str, ...] = COLUMNS + EXTRA_COLUMNS
+UNIT_SUFFIXES = ("_deg", "_dps", "_mps", "_nm", "_n", "_m", "_v", "_s")
+NAMED_VALUE_MAX = 10  # NAMED_VALUE_FLOAT.name is char[10]
+DEG = 180.0 / math.pi
+UINT16_MAX = 65535
+UINT8_MAX = 255
+
+
+def named_value_name(column: str) -> str:
+    """A column's NAMED_VALUE_FLOAT name: the column name without its unit suffix."""
+    for suffix in UNIT_SUFFIXES:
+        if column.endswith(suffix):
+            return column[: -len(suffix)]
+    return column
+
+
+# The columns no standard message carries, sent as NAMED_VALUE_FLOAT.
+NAMED_VALUE_COLUMNS: dict[str, str] = {named_value_name(c): c for c in (
+    "roll_d_deg", "pitch_d_deg", "yaw_d_deg", "u_d_mps", "height_d_m", "yaw_rate_d_dps",
+    "fx_thrust_n", "fz_thrust_n", "mx_thrust_nm", "my_thrust_nm", "mz_thrust_nm",
+    "airspeed_mps", "xtrack_m", "vtrack_m", "wp_index",
+)}
+
+
+SERVO_RAW_FIELDS = tuple((f"servo{i}_raw", f"servo{i}_cmd_deg") for i in THRUSTERS)
+ACTUATOR_COLUMNS: tuple[str, ...] = (
+    *(f"thrust{i}_cmd_n" for i in THRUSTERS), *(f"thrust{i}_n" for i in THRUSTERS),
+    *(f"servo{i}_deg" for i in THRUSTERS))  # ACTUATOR_OUTPUT_STATUS.actuator[0:12]
+
+
+def body_velocity(roll: float, pitch: float, yaw: float,
+                  vn: float, ve: float, vd: float) -> tuple[float, float, float]:
+    """(u, v, w) = R_i->b (vn, ve, vd), eq 2.1 (Z-Y-X Euler angles in rad).
+
+    The same matrix as sim.frames.rotation_ned_to_body, written out in plain floats: the
+    decoder needs it for every LOCAL_POSITION_NED (50 Hz) and numpy costs 20 us a call."""
+    sf, cf = math.sin(roll), math.cos(roll)
+    st, ct = math.sin(pitch), math.cos(pitch)
+    sp, cp = math.sin(yaw), math.cos(yaw)
+    horizontal = cp * vn + sp * ve  # along the heading
+    lateral = -sp * vn + cp * ve    # to the right of the heading
+    u = ct * horizontal - st * vd
+    v = cf * lateral + sf * (st * horizontal + ct * vd)
+    w = -sf * lateral + cf * (st * horizontal + ct * vd)
+    return u, v, w
+
+
+def servo_deg_from_pwm(pulse_us: int) -> float:
+    """Servo angle in deg from its pulse width, eq 4.1: alpha = 100 (PW - 0.6) - 90, PW in ms."""
+    return 100.0 * (pulse_us * 1e-3 - 0.6) - 90.0
+
+
+def servo_pwm_from_deg(angle_deg: float) -> int:
+    """Pulse width in us for a servo angle, the inverse of eq 4.1 (see servo_deg_from_pwm)."""
+    return int(round(((angle_deg + 90.0) / 100.0 + 0.6) * 1e3))
+
+
+@dataclass
+class LinkCounters:
+    """What arrived on the link, frame by frame; every frame lands in exactly one of the first
+    eight counters (messages = decoded + ignored + other_system)."""
+
+    decoded: int = 0        # the vehicle's messages that updated the sample (HEARTBEAT included)
+    ignored: int = 0        # the vehicle's messages of the dialect this decoder does not use
+    other_system: int = 0   # well-formed frames from any other system (GCSs, other vehicles)
+    unknown: int = 0        # well-formed frames whose message id is not in the dialect
+    bad_crc: int = 0        # frames whose checksum does not match
+    bad_signature: int = 0  # frames rejected by MAVLink 2 signing (unsigned or wrongly signed)
+    bad_data: int = 0       # other framing errors: runs of non-MAVLink bytes, bad lengths or flags
+    drops: int = 0          # frames missing from the vehicle's sequence numbers
+    messages: int = 0       # well-formed frames of the dialect, from anyone
+    heartbeats: int = 0     # the vehicle's HEARTBEATs
+    samples: int = 0        # samples handed out
+
+    def as_dict(self) -> dict[str, int]:
+        return asdict(self)
+
+
+def classify_bad_data(reason: str) -> str:
+    """The LinkCounters field for a pymavlink BAD_DATA reason."""
+    lowered = reason.lower()
+    if "crc" in lowered:
+        return "bad_crc"
+    if "signature" in lowered:
+        return "bad_signature"
+    return "bad_data"
+
+
+class SampleDecoder:
+    """Decode one vehicle's MAVLink messages into flight-log samples.
+
+    `vehicle_system`: the vehicle's system id; None locks onto the first HEARTBEAT from a
+    non-GCS system. `origin`: (lat_deg, lon_deg, alt_m) of the local NED frame, needed only for
+    vehicles that send GLOBAL_POSITION_INT without LOCAL_POSITION_NED.
+    """
+
+    def __init__(self, *, vehicle_system: int | None = None,
+                 origin: tuple[float, float, float] | None = None,
+                 frame_message: int = mavlink.MAVLINK_MSG_ID_ATTITUDE) -> None:
+        self.vehicle_system = vehicle_system
+        self.origin = origin
+        self.frame_message = frame_message
+        self.counters = LinkCounters()
+        self.sample: dict[str, Any] = dict.fromkeys(SAMPLE_FIELDS)
+        self.events: list[dict[str, Any]] = []
+        self._last_seq: dict[int, int] = {}
+        self._have_local_position = False
+        self._motor_from_battery_status = False
+        self._handlers: dict[int, Callable[[Any], None]] = {
+            mavlink.MAVLINK_MSG_ID_HEARTBEAT: self._heartbeat,
+            mavlink.MAVLINK_MSG_ID_SYS_STATUS: self._sys_status,
+            mavlink.MAVLINK_MSG_ID_BATTERY_STATUS: self._battery_status,
+            mavlink.MAVLINK_MSG_ID_ATTITUDE: self._attitude,
+            mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED: self._local_position,
+            mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: self._global_position,
+            mavlink.MAVLINK_MSG_ID_GPS_RAW_INT: self._gps_raw,
+            mavlink.MAVLINK_MSG_ID_SERVO_OUTPUT_RAW: self._servo_output,
+            mavlink.MAVLINK_MSG_ID_ACTUATOR_OUTPUT_STATUS: self._actuator_output,
+            mavlink.MAVLINK_MSG_ID_DISTANCE_SENSOR: self._distance_sensor,
+            mavlink.MAVLINK_MSG_ID_WIND_COV: self._wind_cov,
+            mavlink.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT: self._named_value,
+            mavlink.MAVLINK_MSG_ID_STATUSTEXT: self._statustext,
+        }
+
+    # -- accounting --------------------------------------------------------------------
+    def feed(self, msg: Any) -> dict[str, Any] | None:
+        """Account for one parsed message; return a sample when it is the vehicle's frame message."""
+        header = msg._header
+        msg_id = header.msgId
+        counters = self.counters
+        if msg_id < 0:
+            if msg_id == mavlink.MAVLINK_MSG_ID_BAD_DATA:
+                field = classify_bad_data(msg.reason)
+                setattr(counters, field, getattr(counters, field) + 1)
+            else:
+                counters.unknown += 1
+            return None
+        counters.messages += 1
+        system = header.srcSystem
+        if system != self.vehicle_system:
+            if not (self.vehicle_system is None and msg_id == mavlink.MAVLINK_MSG_ID_HEARTBEAT
+                    and msg.type != mavlink.MAV_TYPE_GCS):
+                counters.other_system += 1
+                return None
+            self.vehicle_system = system
+        self._count_gap(header.srcComponent, header.seq)
+        handler = self._handlers.get(msg_id)
+        if handler is None:
+            counters.ignored += 1
+            return None
+        counters.decoded += 1
+        handler(msg)
+        if msg_id != self.frame_message:
+            return None
+        counters.samples += 1
+        return self.sample.copy()
+
+    def _count_gap(self, component: int, seq: int) -> None:
+        last = self._last_seq.get(component)
+        if last is not None:
+            self.counters.drops += (seq - last - 1) & 0xFF
+        self._last_seq[component] = seq
+
+    def drain_events(self) -> list[dict[str, Any]]:
+        """Events since the last call (mode changes, STATUSTEXT), oldest first."""
+        events, self.events = self.events, []
+        return events
+
+    # -- handlers ------------------------------------------------------------------------
+    def _heartbeat(self, msg: Any) -> None:
+        self.counters.heartbeats += 1
+        mode = mode_name(msg.custom_mode)
+        old = self.sample["mode"]
+        if mode != old:
+            self.sample["mode"] = mode
+            self.events.append({"type": "mode", "old": old, "new": mode})
+
+    def _sys_status(self, msg: Any) -> None:
+        if not self._motor_from_battery_status and msg.voltage_battery != UINT16_MAX:
+            self.sample["battery_motor_v"] = msg.voltage_battery * 1e-3
+
+    def _battery_status(self, msg: Any) -> None:
+        millivolts = [v for v in msg.voltages if v != UINT16_MAX]
+        volts = sum(millivolts) * 1e-3 if millivolts else None
+        if msg.battery_function == mavlink.MAV_BATTERY_FUNCTION_PROPULSION:
+            self._motor_from_battery_status = True
+            self.sample["battery_motor_v"] = volts
+        elif msg.battery_function == mavlink.MAV_BATTERY_FUNCTION_AVIONICS:
+            self.sample["battery_cpu_v"] = volts
+
+    def _attitude(self, msg: Any) -> None:
+        s = self.sample
+        s["roll_deg"] = msg.roll * DEG
+        s["pitch_deg"] = msg.pitch * DEG
+        s["yaw_deg"] = msg.yaw * DEG
+        s["p_dps"] = msg.rollspeed * DEG
+        s["q_dps"] = msg.pitchspeed * DEG
+        s["r_dps"] = msg.yawspeed * DEG
+
+    def _local_position(self, msg: Any) -> None:
+        self._have_local_position = True
+        self._set_position(msg.x, msg.y, msg.z, msg.vx, msg.vy, msg.vz)
+
+    def _global_position(self, msg: Any) -> None:
+        if self._have_local_position or self.origin is None:
+            return
+        lat0, lon0, alt0 = self.origin
+        north, east, _ = pymap3d.geodetic2ned(msg.lat * 1e-7, msg.lon * 1e-7, alt0, lat0, lon0, alt0)
+        self._set_position(north, east, -msg.relative_alt * 1e-3,
+                           msg.vx * 1e-2, msg.vy * 1e-2, msg.vz * 1e-2)
+
+    def _set_position(self, north: float, east: float, down: float,
+                      vn: float, ve: float, vd: float) -> None:
+        s = self.sample
+        s["north_m"], s["east_m"], s["down_m"], s["height_m"] = north, east, down, -down
+        s["vn_mps"], s["ve_mps"], s["vd_mps"] = vn, ve, vd
+        if s["roll_deg"] is not None:
+            s["u_mps"], s["v_mps"], s["w_mps"] = body_velocity(
+                s["roll_deg"] / DEG, s["pitch_deg"] / DEG, s["yaw_deg"] / DEG, vn, ve, vd)
+
+    def _gps_raw(self, msg: Any) -> None:
+        sats = msg.satellites_visible
+        self.sample["gps_sats"] = None if sats == UINT8_MAX else sats
+
+    def _servo_output(self, msg: Any) -> None:
+        s = self.sample
+        for field, column in SERVO_RAW_FIELDS:
+            pulse = getattr(msg, field)
+            s[column] = servo_deg_from_pwm(pulse) if pulse else None
+
+    def _actuator_output(self, msg: Any) -> None:
+        s, values, active = self.sample, msg.actuator, msg.active
+        for index, column in enumerate(ACTUATOR_COLUMNS):
+            s[column] = values[index] if active >> index & 1 else None
+
+    def _distance_sensor(self, msg: Any) -> None:
+        if msg.orientation != mavlink.MAV_SENSOR_ROTATION_PITCH_270:
+            return
+        valid = msg.min_distance <= msg.current_distance <= msg.max_distance
+        self.sample["sonar_m"] = msg.current_distance * 1e-2 if valid else None
+
+    def _wind_cov(self, msg: Any) -> None:
+        s = self.sample
+        s["wind_n_mps"], s["wind_e_mps"], s["wind_d_mps"] = (
+            None if math.isnan(x) else x for x in (msg.wind_x, msg.wind_y, msg.wind_z))
+
+    def _named_value(self, msg: Any) -> None:
+        column = NAMED_VALUE_COLUMNS.get(msg.name)
+        if column is None:
+            return
+        value = msg.value
+        if math.isnan(value):
+            self.sample[column] = None
+        else:
+            self.sample[column] = int(value) if column in INTEGER_COLUMNS else value
+
+    def _statustext(self, msg: Any) -> None:
+        self.events.append({"type": "statustext", "severity": msg.severity, "text": msg.text})

@@ -1,0 +1,104 @@
+"""A MAVLink vehicle on 127.0.0.1 for the link tests: the real VehicleEndpoint in a thread,
+flying a kinematic stand-in (a steady circle) with the controller's real gain set as parameters."""
+
+from __future__ import annotations
+
+import math
+import socket
+import threading
+import time
+from typing import Any
+
+import pytest
+
+from control.gains import GainSet
+from telemetry.columns import COLUMNS
+from telemetry.mavlink.mission import MissionItem
+from telemetry.mavlink.params import gains_update, params_from_gains
+from telemetry.mavlink.vehicle import VehicleEndpoint, VehicleHandlers
+
+ORIGIN = (45.5, -73.6, 30.0)
+
+
+def free_udp_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def circle_sample(t: float, mode: str) -> dict[str, Any]:
+    sample = dict.fromkeys(COLUMNS, 0.0)
+    sample.update(t_s=t, mode=mode, north_m=10 * math.cos(t / 5), east_m=10 * math.sin(t / 5),
+                  down_m=-4.0, height_m=4.0, yaw_deg=math.degrees(t / 5) % 360 - 180, wp_index=None,
+                  gps_sats=None, battery_cpu_v=5.0, battery_motor_v=11.1)
+    return sample
+
+
+class TestVehicle:
+    """The endpoint plus a recorded controller: mode, gains, setpoints, mission."""
+
+    def __init__(self, url: str, *, secret_key: bytes | None = None, silent_missions: bool = False):
+        self.mode = "idle"
+        self.gains = GainSet.preset()
+        self.setpoints: list[tuple[float, dict[str, float]]] = []
+        self.missions: list[list[MissionItem]] = []
+        self.silent_missions = silent_missions
+        handlers = VehicleHandlers(params=self._params, set_param=self._set_param,
+                                   set_mode=self._set_mode, setpoints=self._setpoints,
+                                   mission=self.missions.append)
+        self.endpoint = VehicleEndpoint(url, handlers, origin=ORIGIN, secret_key=secret_key)
+        if silent_missions:
+            self.endpoint.missions.handle = lambda msg, now: msg.get_type().startswith("MISSION")
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+
+    def _params(self) -> dict[str, float]:
+        return params_from_gains(self.gains.as_dict())
+
+    def _set_param(self, name: str, value: float) -> float:
+        self.gains = self.gains.updated(gains_update(name, value))
+        return value
+
+    def _set_mode(self, mode: str) -> bool:
+        if mode.startswith("mode_"):
+            return False
+        self.mode = mode
+        return True
+
+    def _setpoints(self, setpoints: dict[str, float], now: float) -> None:
+        self.setpoints.append((now, setpoints))
+
+    def _run(self) -> None:
+        tick = 0
+        start = time.monotonic()
+        while not self._stop.is_set():
+            now = time.monotonic()
+            self.endpoint.poll(now)
+            self.endpoint.send_telemetry(circle_sample(tick * 0.02, self.mode), tick)
+            tick += 1
+            self._stop.wait(max(0.0, start + tick * 0.02 - time.monotonic()))
+
+    def start(self) -> TestVehicle:
+        self._thread.start()
+        return self
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=2)
+        self.endpoint.close()
+
+
+@pytest.fixture
+def udp_pair():
+    """(vehicle URL, ground-station URL) on a free 127.0.0.1 port: the GCS listens."""
+    port = free_udp_port()
+    return f"udpout:127.0.0.1:{port}", f"udpin:127.0.0.1:{port}"
+
+
+def wait_until(predicate, timeout_s: float = 5.0, period_s: float = 0.02) -> bool:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if predicate():
+            return True
+        time.sleep(period_s)
+    return predicate()
