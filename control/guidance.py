@@ -1,0 +1,212 @@
+"""The high-level controller (sec 3.3): the dynamics-based guidance (sec 3.3.2, the default) and
+the ghost-vehicle guidance (sec 3.3.1) as one numba kernel, plus its configuration.
+
+Kernel signature (array layouts and units in control.layout):
+    guidance_step(cfg f8[GCFG_SIZE], gstate f8[GSTATE_SIZE], waypoints f8[n, 3] (N, E, D in m),
+                  meas f8[MEAS_SIZE], dt float [s], setp_out f8[SETP_SIZE]) -> None
+
+The first wayline runs from waypoint 0 to waypoint 1; the target moves to the next waypoint
+when the airship is within the switch radius of it (3-D distance), or once its along-track
+position passes the target (so a miss wider than the radius does not send it along the
+line's extension forever). After the last waypoint it hovers there: u_d = 0, roll and pitch
+setpoints level (pitch rate-limited to 0), heading held, h_d driven to the last waypoint's
+height by the height law; its horizontal position is not actively held (the LLC has no sway
+control), so it drifts with the wind. On the first tick the setpoints start from the measured
+yaw, pitch (limited) and height. psi_d is integrated, so it is continuous and may leave
++-180 deg; the LLC wraps the yaw error.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Literal
+
+import numpy as np
+from numba import njit
+from pydantic import BaseModel, ConfigDict, Field
+
+from control.guidance_laws import (
+    course_angles, ghost_setpoints, height_setpoint_rate, pitch_setpoint_rate, rate_limited,
+    to_track_frame, wayline_angles, yaw_setpoint_rate,
+)
+from control.kinematics import wrap_angle
+from control.layout import (
+    G_A, G_B, G_CHI_MAX, G_ETA_MAX, G_KP_CHI, G_KP_ETA, G_KP_H, G_LAW, G_LOOKAHEAD,
+    G_MIN_GROUND_SPEED, G_PHI_D, G_PSI_RATE_MAX, G_SWITCH_RADIUS, G_THETA_MAX,
+    G_THETA_RATE_MAX, G_U_D, GCFG_SIZE, GS_DONE, GS_FRESH, GS_H_D, GS_PSI_D, GS_TARGET,
+    GS_THETA_D, GS_XT, GS_YT, GS_ZT, GSTATE_SIZE, LAW_DYNAMIC, LAW_GHOST, M_DOWN, M_EAST,
+    M_NORTH, M_PITCH, M_VD, M_VE, M_VN, M_YAW, S_HEIGHT, S_PITCH, S_ROLL, S_U, S_YAW,
+    S_YAW_RATE,
+)
+
+
+class GuidanceConfig(BaseModel):
+    """Guidance settings in the thesis' units; defaults are Table 4-9 and sec 3.3.1."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    law: Literal["dynamic", "ghost"] = "dynamic"
+    kp_chi: float = Field(0.1, ge=0.0, le=5.0, description="K_P_chi [1/s]")
+    kp_eta: float = Field(0.1, ge=0.0, le=5.0, description="K_P_eta [1/s]")
+    kp_h: float = Field(0.2, ge=0.0, le=5.0, description="K_P_h [1/s]")
+    chi_max_deg: float = Field(45.0, gt=0.0, le=90.0, description="chi~_max [deg]")
+    a_per_m: float = Field(1.2, gt=0.0, le=20.0, description="a [1/m]")
+    eta_max_deg: float = Field(20.0, gt=0.0, le=45.0, description="eta^_max [deg]")
+    b_per_m: float = Field(0.8, gt=0.0, le=20.0, description="b [1/m]")
+    psi_rate_max_dps: float = Field(15.0, gt=0.0, le=180.0, description="psi_d rate limit")
+    theta_rate_max_dps: float = Field(5.0, gt=0.0, le=180.0, description="theta_d rate limit")
+    theta_max_deg: float = Field(20.0, gt=0.0, le=45.0, description="|theta_d| limit [deg]")
+    u_d_mps: float = Field(1.0, ge=0.0, le=5.0, description="desired forward speed [m/s]")
+    phi_d_deg: float = Field(0.0, ge=-30.0, le=30.0, description="desired roll [deg]")
+    switch_radius_m: float = Field(4.0, gt=0.0, le=100.0, description="wayline switch radius")
+    lookahead_m: float = Field(4.0, gt=0.0, le=100.0, description="ghost look-ahead Delta [m]")
+    min_ground_speed_mps: float = Field(0.1, gt=0.0, le=2.0,
+                                        description="below it the course angles fall back to yaw/pitch")
+
+    def updated(self, update: dict) -> GuidanceConfig:
+        """A validated copy with `update` applied (pydantic.ValidationError, a ValueError,
+        names the field)."""
+        return GuidanceConfig.model_validate({**self.model_dump(), **update})
+
+    def to_array(self) -> np.ndarray:
+        """The SI config array of `guidance_step` (layout G_*)."""
+        cfg = np.zeros(GCFG_SIZE)
+        rad = math.radians
+        cfg[G_LAW] = LAW_GHOST if self.law == "ghost" else LAW_DYNAMIC
+        cfg[G_KP_CHI], cfg[G_KP_ETA], cfg[G_KP_H] = self.kp_chi, self.kp_eta, self.kp_h
+        cfg[G_CHI_MAX], cfg[G_A] = rad(self.chi_max_deg), self.a_per_m
+        cfg[G_ETA_MAX], cfg[G_B] = rad(self.eta_max_deg), self.b_per_m
+        cfg[G_PSI_RATE_MAX] = rad(self.psi_rate_max_dps)
+        cfg[G_THETA_RATE_MAX] = rad(self.theta_rate_max_dps)
+        cfg[G_THETA_MAX] = rad(self.theta_max_deg)
+        cfg[G_U_D], cfg[G_PHI_D] = self.u_d_mps, rad(self.phi_d_deg)
+        cfg[G_SWITCH_RADIUS], cfg[G_LOOKAHEAD] = self.switch_radius_m, self.lookahead_m
+        cfg[G_MIN_GROUND_SPEED] = self.min_ground_speed_mps
+        return cfg
+
+
+def checked_waypoints(waypoints) -> np.ndarray:
+    """Waypoints as a C-contiguous float64 (n, 3) array of [N, E, D] m; ValueError when not."""
+    arr = np.ascontiguousarray(waypoints, dtype=np.float64)
+    if arr.ndim != 2 or arr.shape[1] != 3 or arr.shape[0] < 2:
+        raise ValueError(f"waypoints: need a list of at least 2 [N, E, D] points, got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError("waypoints: every coordinate must be a finite number")
+    return arr
+
+
+@njit(cache=True)
+def guidance_reset(gstate: np.ndarray) -> None:
+    """Reset `gstate` in place: the next tick starts at wayline 0 -> 1 from the measured state."""
+    gstate[:] = math.nan
+    gstate[GS_FRESH] = 1.0
+    gstate[GS_TARGET] = 1.0
+    gstate[GS_DONE] = 0.0
+
+
+def guidance_initial_state() -> np.ndarray:
+    """A fresh guidance state (see guidance_reset)."""
+    gstate = np.empty(GSTATE_SIZE)
+    guidance_reset(gstate)
+    return gstate
+
+
+@njit(cache=True)
+def _advance(cfg: np.ndarray, gstate: np.ndarray, waypoints: np.ndarray, meas: np.ndarray) -> None:
+    """Move the target past reached (or passed, or zero-length) waylines; set GS_DONE at the end."""
+    n = waypoints.shape[0]
+    target = int(gstate[GS_TARGET])
+    while target < n:
+        w0, w1 = waypoints[target - 1], waypoints[target]
+        chi_t, eta_t, length = wayline_angles(w1[0] - w0[0], w1[1] - w0[1], w1[2] - w0[2])
+        x_t, _, _ = to_track_frame(chi_t, eta_t, meas[M_NORTH] - w0[0], meas[M_EAST] - w0[1],
+                                   meas[M_DOWN] - w0[2])
+        distance = math.sqrt((meas[M_NORTH] - w1[0]) ** 2 + (meas[M_EAST] - w1[1]) ** 2
+                             + (meas[M_DOWN] - w1[2]) ** 2)
+        if length > 1e-9 and distance > cfg[G_SWITCH_RADIUS] and x_t < length:
+            break
+        target += 1
+    if target >= n:
+        gstate[GS_DONE] = 1.0
+        target = n - 1
+    gstate[GS_TARGET] = target
+
+
+@njit(cache=True)
+def _hover(cfg: np.ndarray, gstate: np.ndarray, waypoints: np.ndarray, dt: float) -> None:
+    """After the last waypoint: heading held, pitch to level, h_d to the last waypoint's height."""
+    h_wp = -waypoints[waypoints.shape[0] - 1, 2]
+    theta_d = gstate[GS_THETA_D]
+    gstate[GS_THETA_D] = rate_limited(theta_d, -theta_d / dt, cfg[G_THETA_RATE_MAX], dt)
+    gstate[GS_H_D] += height_setpoint_rate(h_wp, 0.0, gstate[GS_H_D], cfg[G_KP_H]) * dt
+    gstate[GS_XT] = gstate[GS_YT] = gstate[GS_ZT] = math.nan
+
+
+@njit(cache=True)
+def _ghost(cfg: np.ndarray, gstate: np.ndarray, w0: np.ndarray, w1: np.ndarray,
+           meas: np.ndarray, dt: float, length: float) -> None:
+    """Sec 3.3.1: chase a target point `lookahead` ahead of the closest point on the wayline
+    (held at the target waypoint), with the same rate limits as the dynamic law."""
+    along = min(min(max(gstate[GS_XT], 0.0), length) + cfg[G_LOOKAHEAD], length) / length
+    psi_t, theta_t, h_t = ghost_setpoints(
+        w0[0] + along * (w1[0] - w0[0]), w0[1] + along * (w1[1] - w0[1]),
+        w0[2] + along * (w1[2] - w0[2]), meas[M_NORTH], meas[M_EAST], meas[M_DOWN],
+        gstate[GS_PSI_D])
+    psi_d = gstate[GS_PSI_D]
+    gstate[GS_PSI_D] = rate_limited(psi_d, wrap_angle(psi_t - psi_d) / dt, cfg[G_PSI_RATE_MAX], dt)
+    theta_d = rate_limited(gstate[GS_THETA_D], (theta_t - gstate[GS_THETA_D]) / dt,
+                           cfg[G_THETA_RATE_MAX], dt)
+    gstate[GS_THETA_D] = min(max(theta_d, -cfg[G_THETA_MAX]), cfg[G_THETA_MAX])
+    gstate[GS_H_D] = h_t
+
+
+@njit(cache=True)
+def _dynamic(cfg: np.ndarray, gstate: np.ndarray, w0: np.ndarray, meas: np.ndarray, dt: float,
+             chi_t: float, eta_t: float, length: float) -> None:
+    """Sec 3.3.2: integrate the psi_d, theta_d and h_d rates of eq 3.20, 3.23 and 3.26."""
+    vn, ve, vd = meas[M_VN], meas[M_VE], meas[M_VD]
+    chi, eta = course_angles(vn, ve, vd, meas[M_YAW], meas[M_PITCH], cfg[G_MIN_GROUND_SPEED])
+    chi_tilde, eta_hat = wrap_angle(chi - chi_t), wrap_angle(eta - eta_t)
+    dx_dt, dy_dt, dz_dt = to_track_frame(chi_t, eta_t, vn, ve, vd)
+    x_t, y_t, z_t = gstate[GS_XT], gstate[GS_YT], gstate[GS_ZT]
+    psi_rate = yaw_setpoint_rate(y_t, dy_dt, chi_tilde, cfg[G_KP_CHI], cfg[G_CHI_MAX], cfg[G_A])
+    gstate[GS_PSI_D] = rate_limited(gstate[GS_PSI_D], psi_rate, cfg[G_PSI_RATE_MAX], dt)
+    theta_rate = pitch_setpoint_rate(z_t, dz_dt, eta_hat, cfg[G_KP_ETA], cfg[G_ETA_MAX], cfg[G_B])
+    theta_d = rate_limited(gstate[GS_THETA_D], theta_rate, cfg[G_THETA_RATE_MAX], dt)
+    gstate[GS_THETA_D] = min(max(theta_d, -cfg[G_THETA_MAX]), cfg[G_THETA_MAX])
+    on_segment = 0.0 < x_t < length
+    h_line = -w0[2] + min(max(x_t, 0.0), length) * math.sin(eta_t)
+    h_line_rate = math.sin(eta_t) * dx_dt if on_segment else 0.0
+    gstate[GS_H_D] += height_setpoint_rate(h_line, h_line_rate, gstate[GS_H_D], cfg[G_KP_H]) * dt
+
+
+@njit(cache=True)
+def guidance_step(cfg: np.ndarray, gstate: np.ndarray, waypoints: np.ndarray, meas: np.ndarray,
+                  dt: float, setp_out: np.ndarray) -> None:
+    """One guidance tick: the LLC setpoints for this measurement into setp_out."""
+    if gstate[GS_FRESH] != 0.0:
+        gstate[GS_PSI_D] = meas[M_YAW]
+        gstate[GS_THETA_D] = min(max(meas[M_PITCH], -cfg[G_THETA_MAX]), cfg[G_THETA_MAX])
+        gstate[GS_H_D] = -meas[M_DOWN]
+        gstate[GS_FRESH] = 0.0
+    if gstate[GS_DONE] == 0.0:
+        _advance(cfg, gstate, waypoints, meas)
+    if gstate[GS_DONE] != 0.0:
+        _hover(cfg, gstate, waypoints, dt)
+    else:
+        target = int(gstate[GS_TARGET])
+        w0, w1 = waypoints[target - 1], waypoints[target]
+        chi_t, eta_t, length = wayline_angles(w1[0] - w0[0], w1[1] - w0[1], w1[2] - w0[2])
+        x_t, y_t, z_t = to_track_frame(chi_t, eta_t, meas[M_NORTH] - w0[0],
+                                       meas[M_EAST] - w0[1], meas[M_DOWN] - w0[2])
+        gstate[GS_XT], gstate[GS_YT], gstate[GS_ZT] = x_t, y_t, z_t
+        if cfg[G_LAW] == LAW_GHOST:
+            _ghost(cfg, gstate, w0, w1, meas, dt, length)
+        else:
+            _dynamic(cfg, gstate, w0, meas, dt, chi_t, eta_t, length)
+    setp_out[S_ROLL] = cfg[G_PHI_D]
+    setp_out[S_PITCH] = gstate[GS_THETA_D]
+    setp_out[S_YAW] = gstate[GS_PSI_D]
+    setp_out[S_U] = 0.0 if gstate[GS_DONE] != 0.0 else cfg[G_U_D]
+    setp_out[S_HEIGHT] = gstate[GS_H_D]
+    setp_out[S_YAW_RATE] = math.nan

@@ -1,0 +1,107 @@
+"""Index constants of the flat float64 arrays the controller kernels read and write.
+
+Every kernel in `control` works on plain float64 numpy arrays so that the same code runs
+for one live vehicle (called from Python at 50 Hz) and for N simulated airships (called from
+inside a numba-jitted loop). The arrays, their sizes and units, all SI:
+
+measurement  float64[MEAS_SIZE]   what a live vehicle reports
+    M_NORTH, M_EAST, M_DOWN      position of the CB in the local NED frame [m]
+    M_VN, M_VE, M_VD             ground velocity in NED [m/s]
+    M_ROLL, M_PITCH, M_YAW       Z-Y-X Euler angles phi, theta, psi [rad] (eq 2.1)
+    M_P, M_Q, M_R                body rates [rad/s]
+
+command      float64[CMD_SIZE]    what the thrusters and servos are told
+    C_THRUST + i                 thrust of thruster i+1 [N], 0 <= T <= thrust_max
+    C_SERVO + i                  servo angle of thruster i+1 [rad], |alpha| <= pi/2
+    Thrusters: 1 front-right, 2 rear-right, 3 rear-left, 4 front-left. A thruster's force in
+    the body frame is T*[sin(alpha), 0, -cos(alpha)] (alpha = 0 pushes up, +pi/2 forward).
+
+setpoints    float64[SETP_SIZE]   what the low-level controller tracks
+    S_ROLL, S_PITCH, S_YAW       phi_d, theta_d, psi_d [rad] (psi_d may leave +-pi)
+    S_U                          forward speed u_d [m/s]
+    S_HEIGHT                     height h_d [m] (h = -down)
+    S_YAW_RATE                   r_d [rad/s], or NaN when the yaw loop is used
+
+LLC parameters  float64[PARAMS_SIZE]  (built by `control.gains.GainSet.to_params`)
+    P_GAIN + 3*loop + term       gain of `loop` (L_*) and `term` (T_P, T_I, T_D), SI per thruster:
+                                 angle loops N/rad, N/(rad s), N/(rad/s); speed N/(m/s), N/m,
+                                 N/(m/s^2); height N/m, N/(m s), N/(m/s); yaw rate N/(rad/s),
+                                 N/rad, N/(rad/s^2)
+    P_CUTOFF + filter            low-pass cut-off [Hz] of the derivative signals (F_*)
+    P_THRUST_MAX                 thrust limit per thruster [N]
+    P_HOVER_TRIM                 default height i-term [N per thruster]
+
+LLC state  float64[LLC_STATE_SIZE]  (built by `control.llc.llc_initial_state`)
+    X_ITERM + loop               integrator (i-term) of each loop, as its output [N]
+    X_FILT + loop                low-pass filtered derivative of each loop's measurement (SI)
+    X_ERR + loop                 the loop's error at the last tick (SI)
+    X_OUT + loop                 the loop's output at the last tick [N per thruster]
+    X_U_PREV, X_R_PREV           u and r at the last tick (for differencing)
+    X_FRESH                      1 until the first tick: filters start from the measurement
+    X_YAW_RATE_ON                1 when the yaw-rate loop drove the x channel last tick
+    X_EXCESS + 2*i (+0 x, +1 z)  demanded minus delivered force of thruster i+1 [N] (anti-windup)
+
+Guidance config  float64[GCFG_SIZE]  (built by `control.guidance.GuidanceConfig.to_array`)
+    G_* entries, SI (rad, rad/s, 1/m, 1/s, m, m/s); G_LAW is LAW_DYNAMIC or LAW_GHOST.
+
+Guidance state  float64[GSTATE_SIZE]  (built by `control.guidance.guidance_initial_state`)
+    GS_FRESH       1 until the first tick: setpoints start from the measured state
+    GS_TARGET      index of the target waypoint (the active wayline runs from TARGET-1)
+    GS_DONE        1 after the last waypoint: hover there
+    GS_PSI_D, GS_THETA_D, GS_H_D   the integrated setpoints [rad, rad, m]
+    GS_XT, GS_YT, GS_ZT            airship position in the track frame [m] (NaN when done)
+"""
+
+# measurement
+M_NORTH, M_EAST, M_DOWN, M_VN, M_VE, M_VD, M_ROLL, M_PITCH, M_YAW, M_P, M_Q, M_R = range(12)
+MEAS_SIZE = 12
+
+# command
+N_THRUSTERS = 4
+C_THRUST = 0
+C_SERVO = 4
+CMD_SIZE = 8
+
+# setpoints
+S_ROLL, S_PITCH, S_YAW, S_U, S_HEIGHT, S_YAW_RATE = range(6)
+SETP_SIZE = 6
+
+# loops and PID terms
+L_ROLL, L_PITCH, L_YAW, L_SPEED, L_HEIGHT, L_YAW_RATE = range(6)
+N_LOOPS = 6
+T_P, T_I, T_D = range(3)
+
+# derivative filters (the field GUI's heading, height and velocity cut-offs, plus attitude)
+F_ATTITUDE, F_HEADING, F_HEIGHT, F_VELOCITY = range(4)
+N_FILTERS = 4
+
+# LLC parameters
+P_GAIN = 0
+P_CUTOFF = P_GAIN + 3 * N_LOOPS
+P_THRUST_MAX = P_CUTOFF + N_FILTERS
+P_HOVER_TRIM = P_THRUST_MAX + 1
+PARAMS_SIZE = P_HOVER_TRIM + 1
+
+# LLC state
+X_ITERM = 0
+X_FILT = X_ITERM + N_LOOPS
+X_ERR = X_FILT + N_LOOPS
+X_OUT = X_ERR + N_LOOPS
+X_U_PREV = X_OUT + N_LOOPS
+X_R_PREV = X_U_PREV + 1
+X_FRESH = X_R_PREV + 1
+X_YAW_RATE_ON = X_FRESH + 1
+X_EXCESS = X_YAW_RATE_ON + 1
+LLC_STATE_SIZE = X_EXCESS + 2 * N_THRUSTERS
+
+# guidance config
+(G_LAW, G_KP_CHI, G_KP_ETA, G_KP_H, G_CHI_MAX, G_A, G_ETA_MAX, G_B, G_PSI_RATE_MAX,
+ G_THETA_RATE_MAX, G_THETA_MAX, G_U_D, G_PHI_D, G_SWITCH_RADIUS, G_LOOKAHEAD,
+ G_MIN_GROUND_SPEED) = range(16)
+GCFG_SIZE = 16
+LAW_DYNAMIC = 0.0
+LAW_GHOST = 1.0
+
+# guidance state
+GS_FRESH, GS_TARGET, GS_DONE, GS_PSI_D, GS_THETA_D, GS_H_D, GS_XT, GS_YT, GS_ZT = range(9)
+GSTATE_SIZE = 9
