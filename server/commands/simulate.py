@@ -1,0 +1,160 @@
+"""`airship-gs simulate SCENARIO.json --csv OUT.csv [--plot OUT.png] [--quiet]`: a headless flight."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from server.flight import SimFlight
+from telemetry.columns import NUMERIC_COLUMNS
+from telemetry.csvlog import write_csv
+from telemetry.scenario import Scenario, ScenarioError, load_scenario
+
+PROGRESS_AFTER_S = 2.0
+
+
+class UsageError(Exception):
+    """Bad input: the CLI prints the message as one line and exits with status 2."""
+
+
+def read_scenario(source: str) -> Scenario:
+    """The scenario at `source` (a path, or - for stdin), validated."""
+    try:
+        text = sys.stdin.read() if source == "-" else Path(source).read_text()
+    except OSError as exc:
+        raise UsageError(f"{source}: {exc.strerror}") from None
+    try:
+        return load_scenario(text)
+    except ScenarioError as exc:
+        raise UsageError(str(exc)) from None
+
+
+def flight_for(scenario: Scenario) -> SimFlight:
+    """The SimFlight a scenario describes (before its first phase is applied)."""
+    gust = scenario.wind.gust
+    return SimFlight(
+        preset=scenario.preset, params=scenario.params,
+        gains={loop: g.model_dump(exclude_none=True) for loop, g in scenario.gains.items()},
+        wind_speed_mps=scenario.wind.speed_mps, wind_from_deg=scenario.wind.from_deg,
+        gust_sigma_mps=gust.sigma_mps if gust else 0.0, sensors=scenario.sensors,
+        seed=scenario.seed, initial=scenario.initial.given(), dt=scenario.dt_s)
+
+
+SETPOINT_KEYS = {"roll_deg": "roll_rad", "pitch_deg": "pitch_rad", "yaw_deg": "yaw_rad",
+                 "u_mps": "u_mps", "height_m": "height_m", "yaw_rate_dps": "yaw_rate_rps"}
+DEGREE_KEYS = {"roll_deg", "pitch_deg", "yaw_deg", "yaw_rate_dps"}
+
+
+def setpoints_si(setpoints: dict) -> dict[str, float]:
+    """Scenario setpoints (degrees) as the controller's SI setpoints."""
+    return {SETPOINT_KEYS[k]: math.radians(v) if k in DEGREE_KEYS else v for k, v in setpoints.items()}
+
+
+def apply_phase(flight: SimFlight, phase) -> None:
+    """Hand one scenario phase to the flight controller."""
+    fc, t = flight.controller, flight.t
+    if phase.mode == "idle":
+        fc.idle(t)
+    elif phase.mode == "manual":
+        fc.manual(phase.thrust_n, [math.radians(a) for a in phase.servo_deg], t)
+    elif phase.mode == "closed_loop":
+        fc.closed_loop(setpoints_si(phase.setpoints.model_dump(exclude_none=True)), t=t)
+    elif phase.mode == "frozen":
+        servo = None if phase.servo_deg is None else [math.radians(a) for a in phase.servo_deg]
+        fc.frozen(phase.average_s, servo, t)
+    else:
+        config = {"law": phase.guidance, **phase.hlc}
+        if phase.u_d_mps is not None:
+            config["u_d_mps"] = phase.u_d_mps
+        if phase.switch_radius_m is not None:
+            config["switch_radius_m"] = phase.switch_radius_m
+        fc.waypoint(phase.waypoints, config, t)
+
+
+class Progress:
+    """A progress bar on stderr, shown only once a run has taken more than a couple of seconds."""
+
+    def __init__(self, total: int, quiet: bool) -> None:
+        self.total, self.quiet, self.start, self.bar = total, quiet, time.perf_counter(), None
+
+    def update(self, done: int) -> None:
+        if self.quiet or done % 500:
+            return
+        if self.bar is None and time.perf_counter() - self.start > PROGRESS_AFTER_S:
+            from tqdm import tqdm
+            self.bar = tqdm(total=self.total, unit="tick", file=sys.stderr, leave=False)
+            self.bar.update(done)
+        elif self.bar is not None:
+            self.bar.update(500)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def run(scenario: Scenario, quiet: bool = True) -> tuple[np.ndarray, list[str], SimFlight]:
+    """Fly `scenario`: the numeric log (ticks x NUMERIC_COLUMNS, NaN = blank), modes, the flight."""
+    flight = flight_for(scenario)
+    ticks = int(math.floor(scenario.duration_s / scenario.dt_s + 1e-9)) + 1
+    values = np.full((ticks, len(NUMERIC_COLUMNS)), np.nan)
+    modes: list[str] = []
+    starts = [phase.at_s for phase in scenario.phases]
+    next_phase = 0
+    progress = Progress(ticks, quiet)
+    for k in range(ticks):
+        while next_phase < len(starts) and starts[next_phase] <= flight.t + 1e-9:
+            apply_phase(flight, scenario.phases[next_phase])
+            next_phase += 1
+        row = flight.step()
+        modes.append(row["mode"])
+        values[k] = [np.nan if row[c] is None else row[c] for c in NUMERIC_COLUMNS]
+        progress.update(k + 1)
+    progress.close()
+    return values, modes, flight
+
+
+def write_atomically(path: Path, write) -> None:
+    """Write a file through a temporary beside it, so a failed run leaves nothing behind."""
+    fd, tmp = tempfile.mkstemp(dir=path.parent or ".", prefix=f".{path.name}.", suffix=".tmp")
+    os.close(fd)
+    try:
+        write(Path(tmp))
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def command(args: argparse.Namespace) -> int:
+    try:
+        scenario = read_scenario(args.scenario)
+        for target in (args.csv, args.plot):
+            if target is not None and not target.resolve().parent.is_dir():
+                raise UsageError(f"{target}: the folder does not exist")
+    except UsageError as exc:
+        sys.stderr.write(f"airship-gs simulate: {exc}\n")
+        return 2
+    values, modes, _ = run(scenario, quiet=args.quiet)
+    columns = {name: values[:, j] for j, name in enumerate(NUMERIC_COLUMNS)}
+    if args.csv is not None:
+        write_atomically(args.csv, lambda tmp: write_csv(tmp, columns, modes))
+    if args.plot is not None:
+        from telemetry.plots import flight_overview
+        write_atomically(args.plot, lambda tmp: flight_overview(columns, scenario.name or "flight", tmp))
+    return 0
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    parser = sub.add_parser("simulate", help="fly a scenario headless and write its log as CSV")
+    parser.add_argument("scenario", help="scenario JSON file (shared/spec/scenario-format.md), or - for stdin")
+    parser.add_argument("--csv", type=Path, help="write the flight log here (flight-log columns)")
+    parser.add_argument("--plot", type=Path, help="write an overview plot (PNG) here")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.set_defaults(func=command)

@@ -1,0 +1,53 @@
+"""One simulated flight: the airship, its sensors and the flight controller, one tick at a time.
+
+`SimFlight.step()` is the single 50 Hz tick shared by the headless scenario runner (as fast as
+the machine allows) and the server's real-time runtime: measure, control, log, advance.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Mapping
+
+from control.controller import FlightController
+from control.gains import GainSet
+from sim.params import load_params
+from sim.plant import PHYSICS_STEP_S, Airship
+from sim.sensors import Sensors
+from sim.wind import Wind
+
+
+class SimFlight:
+    """A simulated airship + the controller suite, advanced one controller tick per `step()`."""
+
+    def __init__(self, *, preset: str = "mk2", params: Mapping[str, Any] | None = None,
+                 gains: Mapping[str, Any] | None = None, wind_speed_mps: float = 0.0,
+                 wind_from_deg: float = 0.0, gust_sigma_mps: float = 0.0, sensors: str = "ideal",
+                 seed: int = 0, initial: Mapping[str, float] | None = None, dt: float = 0.02) -> None:
+        self.params = load_params(preset, params)
+        self.dt = dt
+        self.t = 0.0
+        wind = Wind(wind_speed_mps, wind_from_deg, gust_sigma_mps, seed=seed, step_s=PHYSICS_STEP_S)
+        self.airship = Airship(self.params, wind, initial)
+        self.sensors = Sensors(sensors, seed)
+        gain_set = GainSet.preset().updated(gains or {})
+        self.controller = FlightController(gain_set, thrust_max_n=self.params.thrust_max, dt_s=dt)
+
+    def set_wind(self, speed_mps: float, from_deg: float, gust_sigma_mps: float) -> None:
+        """Change the steady wind and the gust intensity from the next tick on."""
+        self.airship.wind.set(speed_mps, from_deg, gust_sigma_mps)
+
+    def measure(self):
+        """What the controller sees now (the sensor model applied to the true state)."""
+        return self.sensors.measure(self.t, self.airship.truth())
+
+    def step(self) -> dict[str, Any]:
+        """One tick: the sample at the current time, then the airship advanced by dt under it."""
+        meas = self.measure()
+        cmd = self.controller.tick(meas, self.t)
+        row: dict[str, Any] = {"t_s": self.t, **self.airship.fields(), **self.controller.sample()}
+        row["battery_cpu_v"] = row["battery_motor_v"] = None
+        row["gps_sats"] = self.sensors.satellites
+        self.airship.advance(cmd, self.dt)
+        self.t += self.dt
+        return row
+
