@@ -34,7 +34,7 @@ def circle_sample(t: float, mode: str) -> dict[str, Any]:
     return sample
 
 
-class TestVehicle:
+class StandInVehicle:
     """The endpoint plus a recorded controller: mode, gains, setpoints, mission."""
 
     def __init__(self, url: str, *, secret_key: bytes | None = None, silent_missions: bool = False):
@@ -78,7 +78,7 @@ class TestVehicle:
             tick += 1
             self._stop.wait(max(0.0, start + tick * 0.02 - time.monotonic()))
 
-    def start(self) -> TestVehicle:
+    def start(self) -> StandInVehicle:
         self._thread.start()
         return self
 

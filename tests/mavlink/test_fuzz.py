@@ -1,0 +1,84 @@
+"""Seeded garbage into the ground station's real UDP port: the relay goes on, the counters add up."""
+
+from __future__ import annotations
+
+import random
+import socket
+import time
+
+import pytest
+
+from telemetry.mavlink.dialect import mavlink
+from telemetry.mavlink.link import MavlinkLink
+
+from .conftest import free_udp_port, wait_until
+
+FUZZ_S = 2.0
+MAX_DATAGRAMS = 4000
+
+
+class _Frames:
+    """Packs frames of one system with its own running sequence number."""
+
+    def __init__(self, system: int) -> None:
+        self.mav = mavlink.MAVLink(None, srcSystem=system, srcComponent=1)
+        self.sent = 0
+
+    def next(self, rng: random.Random) -> bytes:
+        if self.sent % 50 == 0:
+            msg = mavlink.MAVLink_heartbeat_message(mavlink.MAV_TYPE_AIRSHIP, 0, 1, 2, 4, 3)
+        else:
+            msg = mavlink.MAVLink_attitude_message(self.sent, rng.uniform(-1, 1), 0.1, 0.2, 0, 0, 0)
+        frame = msg.pack(self.mav)
+        self.mav.seq = (self.mav.seq + 1) % 256
+        self.sent += 1
+        return frame
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_garbage_never_stops_the_relay(seed):
+    rng = random.Random(seed)
+    port = free_udp_port()
+    samples = []
+    vehicle, other = _Frames(1), _Frames(42)  # damaged frames are the vehicle's, lost on the way
+    with MavlinkLink(f"udpin:127.0.0.1:{port}", vehicle_system=1, on_sample=samples.append) as link, \
+            socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+        kinds = {"valid": 0, "random": 0, "truncated": 0, "mutated": 0, "other": 0}
+        start = time.monotonic()
+        for n in range(MAX_DATAGRAMS):
+            if time.monotonic() - start > FUZZ_S:
+                break
+            kind = rng.choices(list(kinds), weights=(4, 1, 1, 1, 2))[0]
+            kinds[kind] += 1
+            if kind == "valid":
+                data = vehicle.next(rng)
+            elif kind == "other":
+                data = other.next(rng)
+            elif kind == "random":
+                data = rng.randbytes(rng.randint(1, 300))
+            elif kind == "truncated":
+                frame = vehicle.next(rng)
+                data = frame[:rng.randint(1, len(frame) - 1)]
+            else:
+                frame = bytearray(vehicle.next(rng))
+                for _ in range(rng.randint(1, 3)):
+                    frame[rng.randrange(len(frame))] ^= 1 << rng.randrange(8)
+                data = bytes(frame)
+            sock.sendto(data, ("127.0.0.1", port))
+            if n % 20 == 0:
+                time.sleep(0.002)  # a bounded, radio-like rate
+        # then clean traffic again: samples must keep coming
+        before = len(samples)
+        for _ in range(60):
+            sock.sendto(vehicle.next(rng), ("127.0.0.1", port))
+            time.sleep(0.002)
+        assert wait_until(lambda: len(samples) >= before + 40, 3.0)
+        time.sleep(0.2)
+        c = link.status()["counters"]
+    assert all(count > 0 for count in kinds.values()), kinds
+    vehicle_frames = c["decoded"] + c["ignored"]
+    assert vehicle_frames + c["drops"] == vehicle.sent  # every vehicle frame arrived or is counted lost
+    assert c["messages"] == vehicle_frames + c["other_system"]
+    assert 0 < c["other_system"] <= other.sent
+    assert c["bad_crc"] > 0 and c["bad_data"] > 0
+    assert c["read_errors"] == 0
