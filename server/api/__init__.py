@@ -1,0 +1,1 @@
+"""The REST and WebSocket API (OpenAPI at /docs)."""

@@ -1,0 +1,77 @@
+"""Stored flights: list, metadata with events, the log as CSV, delete."""
+
+from __future__ import annotations
+
+from datetime import datetime
+from typing import Annotated, Literal
+
+import sqlalchemy as sa
+from fastapi import APIRouter, Depends, HTTPException, Query, Request, Response
+from fastapi.responses import StreamingResponse
+from sqlalchemy.orm import Session as DBSession, selectinload
+
+from server.api import deps
+from server.api.schemas import FlightDetail, FlightOut
+from server.auth import require_operator
+from server.csv_export import iter_flight_csv, parse_columns
+from server.db.models import Flight
+
+router = APIRouter(prefix="/api/flights", tags=["flights"])
+DB = Annotated[DBSession, Depends(deps.db)]
+
+
+def _flight(db: DBSession, flight_id: int) -> Flight:
+    flight = db.get(Flight, flight_id, options=[selectinload(Flight.events)])
+    if flight is None:
+        raise HTTPException(404, f"flight_id: no flight {flight_id}")
+    return flight
+
+
+@router.get("", summary="Flights, newest first")
+def list_flights(db: DB, status: Literal["active", "completed", "interrupted"] | None = None,
+                 since: Annotated[datetime | None, Query(description="started at or after (ISO 8601)")] = None,
+                 until: Annotated[datetime | None, Query(description="started before (ISO 8601)")] = None,
+                 limit: Annotated[int, Query(ge=1, le=1000)] = 100,
+                 offset: Annotated[int, Query(ge=0, le=10**9)] = 0) -> list[FlightOut]:
+    query = sa.select(Flight)
+    if status is not None:
+        query = query.where(Flight.status == status)
+    if since is not None:
+        query = query.where(Flight.started_at >= since)
+    if until is not None:
+        query = query.where(Flight.started_at < until)
+    query = query.order_by(Flight.started_at.desc(), Flight.id.desc()).limit(limit).offset(offset)
+    return [FlightOut.model_validate(f) for f in db.scalars(query)]
+
+
+@router.get("/{flight_id}", summary="A flight's metadata and events")
+def get_flight(flight_id: int, db: DB) -> FlightDetail:
+    return FlightDetail.model_validate(_flight(db, flight_id), from_attributes=True)
+
+
+@router.get("/{flight_id}/log.csv", summary="The flight log as CSV (flight-log columns), streamed",
+            response_class=StreamingResponse, responses={200: {"content": {"text/csv": {}}}})
+def flight_csv(flight_id: int, request: Request, db: DB,
+               columns: Annotated[str | None, Query(description="comma-separated selection, in order")] = None,
+               t_from: Annotated[float | None, Query(allow_inf_nan=False, description="from t_s >= this")] = None,
+               t_to: Annotated[float | None, Query(allow_inf_nan=False, description="to t_s <= this")] = None,
+               ) -> StreamingResponse:
+    try:
+        names = parse_columns(columns)
+    except ValueError as exc:
+        raise HTTPException(422, str(exc)) from None
+    _flight(db, flight_id)
+    return StreamingResponse(iter_flight_csv(request.app.state.engine, flight_id, names, t_from, t_to),
+                             media_type="text/csv",
+                             headers={"Content-Disposition": f'attachment; filename="flight-{flight_id}.csv"'})
+
+
+@router.delete("/{flight_id}", status_code=204, summary="Delete a flight, its samples and events")
+def delete_flight(flight_id: int, db: DB, request: Request,
+                  operator: Annotated[str, Depends(require_operator)]) -> Response:
+    flight = _flight(db, flight_id)
+    if flight_id in request.app.state.runtime.flight_ids():
+        raise HTTPException(409, f"flight_id: flight {flight_id} is flying: stop the session first")
+    db.delete(flight)
+    db.commit()
+    return Response(status_code=204)

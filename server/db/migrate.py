@@ -1,0 +1,44 @@
+"""Apply the Alembic migrations (at start and by `airship-gs db upgrade`) and recover from a crash."""
+
+from __future__ import annotations
+
+from datetime import timedelta
+
+import sqlalchemy as sa
+from alembic import command
+from alembic.config import Config
+
+from server.db.models import Flight, samples
+from server.settings import REPO_ROOT
+
+MIGRATIONS_DIR = REPO_ROOT / "migrations"
+
+
+def alembic_config() -> Config:
+    cfg = Config()
+    cfg.set_main_option("script_location", str(MIGRATIONS_DIR))
+    return cfg
+
+
+def upgrade(engine: sa.Engine) -> None:
+    """Bring the database to the newest revision."""
+    cfg = alembic_config()
+    with engine.begin() as conn:
+        cfg.attributes["connection"] = conn
+        command.upgrade(cfg, "head")
+
+
+def mark_interrupted(engine: sa.Engine) -> list[int]:
+    """Flights left `active` by a crash become `interrupted`, ended at their last stored sample."""
+    with engine.begin() as conn:
+        ids = list(conn.scalars(sa.select(Flight.id).where(Flight.status == "active")))
+        for flight_id in ids:
+            count, last_t = conn.execute(
+                sa.select(sa.func.count(), sa.func.max(samples.c.t_s)).where(samples.c.flight_id == flight_id)
+            ).one()
+            started = conn.scalar(sa.select(Flight.started_at).where(Flight.id == flight_id))
+            duration = float(last_t or 0.0)
+            conn.execute(sa.update(Flight).where(Flight.id == flight_id).values(
+                status="interrupted", sample_count=count, duration_s=duration,
+                ended_at=started + timedelta(seconds=duration)))
+    return ids

@@ -1,0 +1,109 @@
+"""The runtime: the vehicle sessions of one server (one at a time now; keyed by flight so more can follow)."""
+
+from __future__ import annotations
+
+import asyncio
+from typing import Any
+
+from sqlalchemy.orm import Session as DBSession, sessionmaker
+
+from server.db.models import Flight, Mission
+from server.db.writer import SampleWriter
+from server.runtime.hub import Hub
+from server.runtime.session import Session
+from server.sources.base import SourceSpec
+
+
+class SessionConflict(Exception):
+    """Starting or stopping is not possible now (409)."""
+
+
+class Runtime:
+    def __init__(self, sessions_db: sessionmaker[DBSession], writer: SampleWriter, hub: Hub,
+                 sources: dict[str, SourceSpec], *, commit_interval_s: float = 0.5, max_sessions: int = 1) -> None:
+        self.db = sessions_db
+        self.writer = writer
+        self.hub = hub
+        self.sources = sources
+        self.commit_interval_s = commit_interval_s
+        self.max_sessions = max_sessions
+        self.sessions: dict[int, Session] = {}
+        self._lock = asyncio.Lock()
+        self._warm: dict[str, asyncio.Future] = {}
+
+    def warm_up(self) -> None:
+        """Start each source's warm-up (e.g. numba compilation) in a thread, before anyone asks for it."""
+        loop = asyncio.get_running_loop()
+        for name, spec in self.sources.items():
+            if spec.warm_up is not None:
+                self._warm[name] = loop.run_in_executor(None, spec.warm_up)
+
+    def current(self) -> Session | None:
+        """The running session (the newest, when several are allowed)."""
+        self.sessions = {k: s for k, s in self.sessions.items() if s.running}
+        return next(reversed(self.sessions.values()), None)
+
+    async def start(self, request: Any, operator: str | None) -> Session:
+        """Build the source, create the flight row and start the loop. ValueError: bad request (422)."""
+        spec = self.sources[request.source]
+        async with self._lock:
+            self.current()
+            if len(self.sessions) >= self.max_sessions:
+                raise SessionConflict("a session is already active: stop it with DELETE /api/session first")
+            if spec.name in self._warm:
+                await self._warm[spec.name]
+            mission = await asyncio.to_thread(self._mission, getattr(request, "mission_id", None))
+            source = await asyncio.to_thread(spec.create, request)
+            try:
+                if mission is not None:
+                    source.load_mission(mission.waypoints, mission.guidance)
+                flight_id = await asyncio.to_thread(self._create_flight, spec, request, source, mission)
+            except BaseException:
+                source.close()
+                raise
+            session = Session(flight_id, source, self.hub, self.writer, self.commit_interval_s)
+            self.sessions[flight_id] = session
+            session.event("session_start", {"source": source.name, "detail": source.detail,
+                                            "mission_id": None if mission is None else mission.id}, operator)
+            session.start()
+            return session
+
+    async def stop(self, operator: str | None, status: str = "completed", reason: str = "stopped") -> int:
+        session = self.current()
+        if session is None:
+            raise SessionConflict("no active session")
+        await session.stop(status, operator, reason)
+        self.sessions.pop(session.flight_id, None)
+        return session.flight_id
+
+    async def shutdown(self) -> None:
+        """Server stopping: end every running flight as `interrupted`, with all its samples committed."""
+        for session in list(self.sessions.values()):
+            if session.running:
+                await session.stop("interrupted", None, "server shut down")
+        self.sessions.clear()
+
+    # ----- database helpers (run in a thread) ---------------------------------------------------
+    def _mission(self, mission_id: int | None) -> Mission | None:
+        if mission_id is None:
+            return None
+        with self.db() as db:
+            mission = db.get(Mission, mission_id)
+        if mission is None:
+            raise LookupError(f"mission_id: no mission {mission_id}")
+        return mission
+
+    def _create_flight(self, spec: SourceSpec, request: Any, source: Any, mission: Mission | None) -> int:
+        with self.db() as db, db.begin():
+            flight = Flight(status="active", source=source.name, source_detail=source.detail,
+                            mission_id=None if mission is None else mission.id,
+                            mission_name=None if mission is None else mission.name,
+                            preset=getattr(request, "preset", None), config=spec.config(request),
+                            gains=source.gains())
+            db.add(flight)
+            db.flush()
+            return flight.id
+
+    def flight_ids(self) -> set[int]:
+        return {k for k, s in self.sessions.items() if s.running}
+

@@ -1,0 +1,234 @@
+"""One vehicle session (= one flight): the drift-free 50 Hz loop.
+
+Each tick: wait for the tick's absolute deadline (never `sleep(dt)`, so no drift), apply the queued
+operator commands (so a change lands atomically at a tick boundary), let the source produce its rows
+(a paced source: the number of controller ticks due at the current time warp; 0 when paused),
+broadcast each row to the WebSocket hub, buffer it for the database and hand the buffer to the
+writer thread at least every `commit_interval_s`.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import math
+import time
+from collections import deque
+from collections.abc import Callable
+from concurrent.futures import Future
+from datetime import datetime, timezone
+from typing import Any
+
+from server.db.writer import SampleWriter, WriteBatch
+from server.runtime.hub import Hub
+from server.sources.base import SourceError, VehicleSource
+from telemetry.columns import COLUMNS, INTEGER_COLUMNS
+
+MAX_WARP = 20.0
+MIN_WARP = 0.05
+MAX_CATCH_UP_TICKS = 50  # more than 1 s behind: skip ahead instead of stepping it all (counted)
+JITTER_WINDOW = 3000  # ticks kept for the jitter statistics (60 s)
+
+
+def clean_row(row: dict[str, Any]) -> dict[str, Any]:
+    """The flight-log fields of a source row, JSON- and SQL-safe: NaN/inf -> None, integers as int."""
+    out: dict[str, Any] = {}
+    for name in COLUMNS:
+        value = row.get(name)
+        if isinstance(value, float):
+            if not math.isfinite(value):
+                value = None
+        elif value is not None and name in INTEGER_COLUMNS:
+            value = int(value)
+        out[name] = value
+    return out
+
+
+def percentile(values: list[float], q: float) -> float | None:
+    if not values:
+        return None
+    ordered = sorted(values)
+    return ordered[min(len(ordered) - 1, int(q * len(ordered)))]
+
+
+class Session:
+    """A running flight: its source, loop task, counters and the command queue."""
+
+    def __init__(self, flight_id: int, source: VehicleSource, hub: Hub, writer: SampleWriter,
+                 commit_interval_s: float = 0.5) -> None:
+        self.flight_id = flight_id
+        self.source = source
+        self.hub = hub
+        self.writer = writer
+        self.commit_interval_s = commit_interval_s
+        self.started_wall = datetime.now(timezone.utc)
+        self.paused = False
+        self.warp = 1.0
+        self.seq = 0
+        self.t_s = 0.0
+        self.ticks = 0
+        self.late_resets = 0
+        self.jitter_s: deque[float] = deque(maxlen=JITTER_WINDOW)
+        self.last_sample_at: float | None = None  # monotonic time of the newest sample
+        self.last_write: Future | None = None
+        self._credit = 0.0  # controller ticks owed to a paced source
+        self._rows: list[dict[str, Any]] = []
+        self._events: list[dict[str, Any]] = []
+        self._commands: list[tuple[Callable[[], Any], asyncio.Future]] = []
+        self._flush_now = False
+        self._stop_status: str | None = None
+        self._task: asyncio.Task | None = None
+
+    # ----- life cycle -----------------------------------------------------------------------
+    def start(self) -> None:
+        self._task = asyncio.get_running_loop().create_task(self._run(), name=f"flight-{self.flight_id}")
+
+    @property
+    def running(self) -> bool:
+        return self._task is not None and not self._task.done()
+
+    async def stop(self, status: str = "completed", operator: str | None = None, reason: str = "stopped") -> None:
+        """End the flight: the last rows and the flight's final state are committed before this returns."""
+        if self._stop_status is None:
+            self.event("session_stop", {"status": status, "reason": reason}, operator)
+            self._stop_status = status
+        if self._task is not None:
+            await asyncio.shield(self._task)
+        if self.last_write is not None:
+            await asyncio.wrap_future(self.last_write)
+
+    # ----- commands (applied at the next tick boundary) ---------------------------------------
+    async def call(self, fn: Callable[[], Any]) -> Any:
+        """Run `fn` at the next tick boundary and return its result (or raise its exception)."""
+        if not self.running:
+            raise SourceError("the session has ended")
+        fut = asyncio.get_running_loop().create_future()
+        self._commands.append((fn, fut))
+        return await fut
+
+    async def command(self, fn: Callable[[], Any], operator: str | None) -> Any:
+        """An operator command: `fn` at the next tick boundary; the events it causes name the operator."""
+        def run() -> Any:
+            result = fn()
+            self._drain_events(operator)
+            return result
+        return await self.call(run)
+
+    def event(self, kind: str, data: dict[str, Any], operator: str | None = None) -> dict[str, Any]:
+        """Record an event now: broadcast it and have it committed with the next write (soon)."""
+        evt = {"t_s": self.t_s, "at": datetime.now(timezone.utc), "kind": kind, "operator": operator,
+               "data": data}
+        self._events.append(evt)
+        self._flush_now = True
+        self.hub.publish(json.dumps({"type": "event", "flight_id": self.flight_id, "t_s": self.t_s, "kind": kind,
+                                     "operator": operator, "data": data}, default=str))
+        return evt
+
+    def set_sim(self, paused: bool | None, warp: float | None) -> None:
+        if not self.source.steps_in_time and (paused is not None or warp is not None):
+            raise SourceError(f"a {self.source.name} source runs in real time: no pause or time warp")
+        if warp is not None:
+            if not MIN_WARP <= warp <= MAX_WARP:
+                raise ValueError(f"warp: must be within [{MIN_WARP}, {MAX_WARP}], got {warp}")
+            self.warp = float(warp)
+        if paused is not None:
+            self.paused = bool(paused)
+
+    # ----- samples --------------------------------------------------------------------------
+    def ingest(self, row: dict[str, Any]) -> None:
+        """Broadcast and buffer one sample (the loop does this for produced rows; live sources may too)."""
+        clean = clean_row(row)
+        self.seq += 1
+        if clean["t_s"] is not None:
+            self.t_s = clean["t_s"]
+        self.last_sample_at = time.monotonic()
+        self.hub.publish(json.dumps({"type": "sample", "flight_id": self.flight_id, "seq": self.seq,
+                                     "t_wall": time.time(), **clean}))
+        clean["seq"] = self.seq
+        self._rows.append(clean)
+
+    def _flush(self, final: dict[str, Any] | None = None) -> None:
+        flight = {"sample_count": self.seq, "duration_s": self.t_s}
+        if final:
+            flight.update(final)
+        self.last_write = self.writer.submit(WriteBatch(self.flight_id, self._rows, self._events, flight))
+        self._rows, self._events, self._flush_now = [], [], False
+
+    # ----- the loop -------------------------------------------------------------------------
+    def _tick(self, ticks_due: int) -> None:
+        commands, self._commands = self._commands, []
+        for fn, fut in commands:
+            try:
+                result = fn()
+            except Exception as exc:  # handed back to the caller, which answers 4xx
+                if not fut.done():
+                    fut.set_exception(exc)
+            else:
+                if not fut.done():
+                    fut.set_result(result)
+        steps = 0
+        if self.source.steps_in_time and not self.paused:
+            self._credit += ticks_due * self.warp
+            steps = int(self._credit)
+            self._credit -= steps
+        for row in self.source.produce(steps):
+            self.ingest(row)
+        self._drain_events(None)
+
+    def _drain_events(self, operator: str | None) -> None:
+        for evt in self.source.drain_events():
+            kind = str(evt.get("kind") or "event")
+            self.event(kind, {k: v for k, v in evt.items() if k != "kind"}, operator)
+
+    async def _run(self) -> None:
+        loop = asyncio.get_running_loop()
+        period = self.source.dt_s
+        start = loop.time()
+        last_commit = start
+        tick = 0  # index of the last deadline handled
+        try:
+            while self._stop_status is None:
+                deadline = start + (tick + 1) * period
+                delay = deadline - loop.time()
+                if delay > 0:
+                    await asyncio.sleep(delay)
+                now = loop.time()
+                self.jitter_s.append(now - deadline)
+                due = int((now - start) / period + 1e-9) - tick  # deadlines passed (1 unless late)
+                if due > MAX_CATCH_UP_TICKS:
+                    self.late_resets += 1
+                    tick += due - 1
+                    due = 1
+                tick += max(due, 1)
+                self.ticks += 1
+                self._tick(max(due, 1))
+                if self._flush_now or now - last_commit >= self.commit_interval_s:
+                    self._flush()
+                    last_commit = now
+        finally:
+            for _, fut in self._commands:
+                if not fut.done():
+                    fut.set_exception(SourceError("the session has ended"))
+            self._flush({"status": self._stop_status or "interrupted", "ended_at": datetime.now(timezone.utc)})
+            self.source.close()
+
+    # ----- status ---------------------------------------------------------------------------
+    def status(self) -> dict[str, Any]:
+        jitter = list(self.jitter_s)
+        age = None if self.last_sample_at is None else time.monotonic() - self.last_sample_at
+        return {
+            "flight_id": self.flight_id, "source": self.source.name, "source_detail": self.source.detail,
+            "started_at": self.started_wall, "running": self.running, "paused": self.paused, "warp": self.warp,
+            "t_s": self.t_s, "samples": self.seq,
+            "link": {"sample_age_s": age, "healthy": age is not None and age < 1.0, **self.source.link()},
+            "loop": {"ticks": self.ticks, "late_resets": self.late_resets,
+                     "jitter_p50_ms": _ms(percentile(jitter, 0.50)), "jitter_p99_ms": _ms(percentile(jitter, 0.99)),
+                     "jitter_max_ms": _ms(max(jitter) if jitter else None)},
+            "db": {"rows_written": self.writer.rows_written, "pending_batches": self.writer.pending,
+                   "writer_cpu_s": self.writer.cpu_s, "errors": self.writer.errors},
+            "ws": self.hub.counters(),
+        }
+
+
+def _ms(seconds: float | None) -> float | None:
+    return None if seconds is None else round(seconds * 1000.0, 3)

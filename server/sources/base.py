@@ -1,0 +1,54 @@
+"""The contract between the runtime and a vehicle source (the simulator now, live MAVLink next).
+
+The session loop calls, once per 50 Hz tick and always on the event-loop thread:
+  1. the operator commands queued since the last tick (`set_mode`, `set_setpoints`, ... below),
+  2. `produce(steps)`: a simulator advances `steps` controller ticks (0 when paused, several when
+     time-warped) and returns their rows; a live source returns the rows that arrived since the last
+     call (it may instead push each row at once with `Session.ingest` for lower latency),
+  3. `drain_events()`: what the vehicle or its controller reported (mode changes, failsafe, ...).
+Rows are flight-log samples keyed by `telemetry.columns.COLUMNS` (None for unknown values).
+Command methods raise ValueError with a message naming the field for a request they cannot apply;
+`SourceError` says the source cannot do it at all (e.g. time warp on a live vehicle).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+from pydantic import BaseModel
+
+
+class SourceError(ValueError):
+    """The source cannot do what was asked (the request itself was well formed)."""
+
+
+class VehicleSource(Protocol):
+    name: str  # "sim", "mavlink"
+    detail: str | None  # shown with the flight, e.g. the MAVLink URL
+    dt_s: float  # the controller tick
+    steps_in_time: bool  # True: the runtime paces it (pause, time warp); False: live, paced by the vehicle
+
+    def produce(self, steps: int) -> list[dict[str, Any]]: ...
+    def drain_events(self) -> list[dict[str, Any]]: ...
+    def set_mode(self, mode: str, options: dict[str, Any]) -> None: ...
+    def set_setpoints(self, setpoints: dict[str, float], streamed: bool) -> None: ...
+    def load_mission(self, waypoints: Sequence[Sequence[float]], guidance: dict[str, Any]) -> None: ...
+    def gains(self) -> dict[str, Any]: ...
+    def update_gains(self, update: dict[str, Any]) -> dict[str, Any]: ...  # returns the new gain set
+    def set_iterms(self, iterms: dict[str, float]) -> None: ...
+    def set_wind(self, speed_mps: float, from_deg: float, gust_sigma_mps: float) -> None: ...
+    def link(self) -> dict[str, Any]: ...  # link health and counters for GET /api/session
+    def close(self) -> None: ...
+
+
+@dataclass(frozen=True)
+class SourceSpec:
+    """How POST /api/session builds a source: its request model and a factory (run off the event loop)."""
+
+    name: str
+    request: type[BaseModel]
+    create: Callable[[Any], VehicleSource]
+    config: Callable[[Any], dict[str, Any]]  # what the flight row records about the request
+    warm_up: Callable[[], None] | None = None  # e.g. compile numba kernels before the first tick

@@ -1,0 +1,181 @@
+"""The simulator as a vehicle source: `server.flight.SimFlight` stepped by the runtime in real time."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from server.sources.base import SourceSpec
+
+# operator setpoints at the edge (degrees) -> the controller's SI keys
+SETPOINT_KEYS = {"roll_deg": "roll_rad", "pitch_deg": "pitch_rad", "yaw_deg": "yaw_rad", "u_mps": "u_mps",
+                 "height_m": "height_m", "yaw_rate_dps": "yaw_rate_rps"}
+_DEGREE_KEYS = {"roll_deg", "pitch_deg", "yaw_deg", "yaw_rate_dps"}
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+
+class WindRequest(_Strict):
+    speed_mps: float = Field(0.0, ge=0.0, le=30.0)
+    from_deg: float = Field(0.0, ge=-360.0, le=360.0, description="meteorological: where it blows from")
+    gust_sigma_mps: float = Field(0.0, ge=0.0, le=10.0)
+
+
+class SimSessionRequest(_Strict):
+    """Start the simulator: parameter preset and overrides, gains, wind, sensors, initial state."""
+
+    source: Literal["sim"] = "sim"
+    preset: str = Field("mk2", max_length=64, description="mk2, flight-2012-04-12, flight-2012-04-15")
+    params: dict[str, float | list[float]] = Field(default_factory=dict, description="overrides by name, SI")
+    gain_preset: str = Field("retuned", max_length=64, description="retuned or as_in_8 (Table 3-1)")
+    gains: dict[str, dict[str, float]] = Field(default_factory=dict, description='e.g. {"height": {"P": 0.5}}')
+    wind: WindRequest = Field(default_factory=WindRequest)
+    sensors: Literal["ideal", "sgps", "dgps"] = "ideal"
+    seed: int = Field(0, ge=0, le=2**31 - 1)
+    initial: dict[str, float] = Field(default_factory=dict, description="flight-log state fields, e.g. height_m")
+    mission_id: int | None = Field(None, description="load this stored mission (fly it with mode waypoint)")
+
+
+class SimSource:
+    """One simulated airship and its controller, paced by the runtime (pause and time warp allowed)."""
+
+    name = "sim"
+    detail = None
+    steps_in_time = True
+
+    def __init__(self, request: SimSessionRequest) -> None:
+        from control.gains import GainSet
+        from server.flight import SimFlight
+
+        gains = GainSet.preset(request.gain_preset).updated(request.gains)
+        self.flight = SimFlight(preset=request.preset, params=request.params, gains=gains.as_dict(),
+                                wind_speed_mps=request.wind.speed_mps, wind_from_deg=request.wind.from_deg,
+                                gust_sigma_mps=request.wind.gust_sigma_mps, sensors=request.sensors,
+                                seed=request.seed, initial=request.initial)
+        self.controller = self.flight.controller
+        self.dt_s = self.flight.dt
+        self.waypoints: list[list[float]] | None = None
+
+    @property
+    def t(self) -> float:
+        """Time of the next tick (the controller's clock for what is applied now)."""
+        return self.flight.t
+
+    def produce(self, steps: int) -> list[dict[str, Any]]:
+        return [self.flight.step() for _ in range(steps)]
+
+    def drain_events(self) -> list[dict[str, Any]]:
+        return [_event(e) for e in self.controller.drain_events()]
+
+    def set_mode(self, mode: str, options: dict[str, Any]) -> None:
+        c, t = self.controller, self.t
+        if mode == "idle":
+            c.idle(t)
+        elif mode == "manual":
+            c.manual(options.get("thrust_n") or [0.0] * 4, _radians(options.get("servo_deg") or [0.0] * 4), t)
+        elif mode == "frozen":
+            servo = options.get("servo_deg")
+            c.frozen(options.get("average_s", 5.0), None if servo is None else _radians(servo), t)
+        elif mode == "closed_loop":
+            c.closed_loop(_si_setpoints(options.get("setpoints") or {}), t=t)
+        elif mode == "waypoint":
+            if self.waypoints is None:
+                raise ValueError("mode: waypoint needs a mission: POST /api/session/mission first")
+            c.waypoint(self.waypoints, None, t)
+        else:
+            raise ValueError(f"mode: unknown mode {mode!r}")
+
+    def set_setpoints(self, setpoints: dict[str, float | None], streamed: bool) -> None:
+        self.controller.set_setpoints(_si_setpoints(setpoints), streamed=streamed, t=self.t)
+
+    def load_mission(self, waypoints: Sequence[Sequence[float]], guidance: dict[str, Any]) -> None:
+        from control.guidance import checked_waypoints
+
+        checked_waypoints(waypoints)
+        self.controller.set_guidance(_guidance_update(guidance), self.t)
+        self.waypoints = [list(map(float, w)) for w in waypoints]
+
+    def gains(self) -> dict[str, Any]:
+        return {**self.controller.gains.as_dict(), "hlc": self.controller.guidance.model_dump()}
+
+    def update_gains(self, update: dict[str, Any]) -> dict[str, Any]:
+        """Validate the whole update first (LLC gains, filters, `hlc`), then apply it all."""
+        update = dict(update)
+        hlc = update.pop("hlc", None)
+        c = self.controller
+        new_gains = c.gains.updated(update)
+        new_guidance = c.guidance if hlc is None else c.guidance.updated(_mapping("hlc", hlc))
+        c.set_gains(new_gains, self.t)
+        c.set_guidance(new_guidance, self.t)
+        return self.gains()
+
+    def set_iterms(self, iterms: dict[str, float]) -> None:
+        if iterms:
+            self.controller.set_i_terms(iterms, self.t)
+        else:
+            self.controller.reset_i_terms(self.t)
+
+    def set_wind(self, speed_mps: float, from_deg: float, gust_sigma_mps: float) -> None:
+        self.flight.set_wind(speed_mps, from_deg, gust_sigma_mps)
+
+    def link(self) -> dict[str, Any]:
+        return {"kind": "simulator", "failsafe": self.controller.failsafe}
+
+    def close(self) -> None:
+        pass
+
+
+def _radians(values: Sequence[float]) -> list[float]:
+    return [math.radians(v) for v in values]
+
+
+def _si_setpoints(setpoints: dict[str, float | None]) -> dict[str, float | None]:
+    out: dict[str, float | None] = {}
+    for key, value in setpoints.items():
+        if key not in SETPOINT_KEYS:
+            raise ValueError(f"{key}: unknown setpoint (expected one of {', '.join(SETPOINT_KEYS)})")
+        out[SETPOINT_KEYS[key]] = math.radians(value) if key in _DEGREE_KEYS and value is not None else value
+    return out
+
+
+def _mapping(field: str, value: Any) -> dict[str, Any]:
+    if not isinstance(value, dict):
+        raise ValueError(f"{field}: must be an object, got {value!r}")
+    return value
+
+
+def _guidance_update(guidance: dict[str, Any]) -> dict[str, Any]:
+    """A stored mission's guidance settings as a GuidanceConfig update (`guidance` names the law)."""
+    update = {k: v for k, v in guidance.items() if k != "guidance"}
+    if "guidance" in guidance:
+        update["law"] = guidance["guidance"]
+    return update
+
+
+def _event(evt: dict[str, Any]) -> dict[str, Any]:
+    """A controller event for the log: `kind` from its type, a one-line message, its fields."""
+    out = {k: v for k, v in evt.items() if k not in ("type", "t")}
+    kind = evt.get("type", "controller")
+    if kind == "mode":
+        out.setdefault("message", f"mode {evt.get('from')} -> {evt.get('to')}")
+    elif kind == "gains":
+        out.setdefault("message", "; ".join(f"{c['loop']}.{c['term']} {c['old']:g} -> {c['new']:g}"
+                                            for c in evt.get("changes", [])))
+    return {"kind": kind, **out}
+
+
+def _config(request: SimSessionRequest) -> dict[str, Any]:
+    return request.model_dump(exclude={"source", "mission_id"})
+
+
+def _warm_up() -> None:
+    """Compile the simulator's and controller's numba kernels once, off the event loop."""
+    SimSource(SimSessionRequest()).produce(2)
+
+
+SIM_SPEC = SourceSpec(name="sim", request=SimSessionRequest, create=SimSource, config=_config, warm_up=_warm_up)
