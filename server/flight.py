@@ -36,15 +36,15 @@ class SimFlight:
         """Change the steady wind and the gust intensity from the next tick on."""
         self.airship.wind.set(speed_mps, from_deg, gust_sigma_mps)
 
-    def measure(self):
+    def measure(self, truth=None):
         """What the controller sees now (the sensor model applied to the true state)."""
-        return self.sensors.measure(self.t, self.airship.truth())
+        return self.sensors.measure(self.t, self.airship.truth() if truth is None else truth)
 
     def step(self) -> dict[str, Any]:
         """One tick: the sample at the current time, then the airship advanced by dt under it."""
-        meas = self.measure()
-        cmd = self.controller.tick(meas, self.t)
-        row: dict[str, Any] = {"t_s": self.t, **self.airship.fields(), **self.controller.sample()}
+        truth = self.airship.truth()
+        cmd = self.controller.tick(self.measure(truth), self.t)
+        row: dict[str, Any] = {"t_s": self.t, **self.airship.fields(truth), **self.controller.sample()}
         row["battery_cpu_v"] = row["battery_motor_v"] = None
         row["gps_sats"] = self.sensors.satellites
         self.airship.advance(cmd, self.dt)

@@ -10,6 +10,7 @@ import math
 from typing import Mapping
 
 import numpy as np
+from numba import njit
 
 from sim.dynamics import N_ACT, N_STATE, WORK_SIZE, Model, advance, advance_batch, build_model
 from sim.frames import body_to_ned_matrix, euler_to_quaternion, quaternion_to_euler
@@ -51,11 +52,47 @@ def substeps(dt: float) -> int:
     return max(1, math.ceil(dt / PHYSICS_STEP_S - 1e-9))
 
 
-def true_measurement(x: np.ndarray) -> np.ndarray:
+@njit(cache=True)
+def measure_truth(x: np.ndarray, out: np.ndarray) -> None:
     """The controller's 12-vector (north, east, down, vn, ve, vd, roll, pitch, yaw, p, q, r) of x."""
-    r = body_to_ned_matrix(x[3], x[4], x[5], x[6])
-    vel_ned = np.array(r).reshape(3, 3) @ x[7:10]
-    return np.concatenate([x[0:3], vel_ned, quaternion_to_euler(x[3], x[4], x[5], x[6]), x[10:13]])
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = body_to_ned_matrix(x[3], x[4], x[5], x[6])
+    u, v, w = x[7], x[8], x[9]
+    out[0], out[1], out[2] = x[0], x[1], x[2]
+    out[3] = r00 * u + r01 * v + r02 * w
+    out[4] = r10 * u + r11 * v + r12 * w
+    out[5] = r20 * u + r21 * v + r22 * w
+    out[6], out[7], out[8] = quaternion_to_euler(x[3], x[4], x[5], x[6])
+    out[9], out[10], out[11] = x[10], x[11], x[12]
+
+
+PLANT_FIELDS = (
+    "north_m", "east_m", "down_m", "height_m", "u_mps", "v_mps", "w_mps", "vn_mps", "ve_mps", "vd_mps",
+    "roll_deg", "pitch_deg", "yaw_deg", "p_dps", "q_dps", "r_dps",
+    *(f"thrust{i + 1}_n" for i in THRUSTERS), *(f"servo{i + 1}_deg" for i in THRUSTERS),
+    "fx_thrust_n", "fz_thrust_n", "mx_thrust_nm", "my_thrust_nm", "mz_thrust_nm",
+    "wind_n_mps", "wind_e_mps", "wind_d_mps", "airspeed_mps",
+)
+
+
+@njit(cache=True)
+def plant_sample(x, act, wrench, wind, truth, out) -> None:
+    """The PLANT_FIELDS values (degrees for angles) of the state x, in order, into `out`."""
+    to_deg = 180.0 / math.pi
+    out[0], out[1], out[2], out[3] = x[0], x[1], x[2], -x[2]
+    out[4], out[5], out[6] = x[7], x[8], x[9]
+    out[7], out[8], out[9] = truth[3], truth[4], truth[5]
+    for j in range(6):
+        out[10 + j] = truth[6 + j] * to_deg
+    for i in range(4):
+        out[16 + i] = act[i]
+        out[20 + i] = act[4 + i] * to_deg
+    out[24], out[25] = wrench[6], wrench[8]
+    out[26], out[27], out[28] = wrench[9], wrench[10], wrench[11]
+    out[29], out[30], out[31] = wind[0], wind[1], wind[2]
+    an = truth[3] - wind[0]
+    ae = truth[4] - wind[1]
+    ad = truth[5] - wind[2]
+    out[32] = math.sqrt(an * an + ae * ae + ad * ad)
 
 
 class Airship:
@@ -81,31 +118,16 @@ class Airship:
 
     def truth(self) -> np.ndarray:
         """The true state in the controller's measurement layout."""
-        return true_measurement(self.x)
+        out = np.empty(12)
+        measure_truth(self.x, out)
+        return out
 
-    def fields(self, meas: np.ndarray | None = None) -> dict[str, float]:
+    def fields(self, truth: np.ndarray | None = None) -> dict[str, float]:
         """Plant fields of a flight-log sample (true state, actuators, thruster wrench, wind)."""
-        x, act = self.x, self.act
-        m = self.truth() if meas is None else meas
-        wind = self.wind.current[0]
-        r = np.array(body_to_ned_matrix(x[3], x[4], x[5], x[6])).reshape(3, 3)
-        airspeed = float(np.linalg.norm(x[7:10] - r.T @ wind))
-        deg = math.degrees
-        row = {
-            "north_m": x[0], "east_m": x[1], "down_m": x[2], "height_m": -x[2],
-            "u_mps": x[7], "v_mps": x[8], "w_mps": x[9],
-            "vn_mps": m[3], "ve_mps": m[4], "vd_mps": m[5],
-            "roll_deg": deg(m[6]), "pitch_deg": deg(m[7]), "yaw_deg": deg(m[8]),
-            "p_dps": deg(x[10]), "q_dps": deg(x[11]), "r_dps": deg(x[12]),
-            "fx_thrust_n": self.wrench[6], "fz_thrust_n": self.wrench[8],
-            "mx_thrust_nm": self.wrench[9], "my_thrust_nm": self.wrench[10], "mz_thrust_nm": self.wrench[11],
-            "wind_n_mps": wind[0], "wind_e_mps": wind[1], "wind_d_mps": wind[2],
-            "airspeed_mps": airspeed,
-        }
-        for i in THRUSTERS:
-            row[f"thrust{i + 1}_n"] = act[i]
-            row[f"servo{i + 1}_deg"] = deg(act[4 + i])
-        return row
+        out = np.empty(len(PLANT_FIELDS))
+        plant_sample(self.x, self.act, self.wrench, self.wind.current[0],
+                     self.truth() if truth is None else truth, out)
+        return dict(zip(PLANT_FIELDS, out.tolist()))
 
 
 class AirshipBatch:

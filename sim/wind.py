@@ -89,13 +89,14 @@ class Wind:
         stds = np.stack([_unit_gain_std(self.a[:, 0], False), _unit_gain_std(self.a[:, 1], True),
                          _unit_gain_std(self.a[:, 2], True)], axis=1)
         self.gains = self.sigma[:, None] * np.array([1.0, 1.0, ratio]) / stds
+        self.gusty = bool(np.any(self.sigma > 0.0))
 
     def block(self, n_steps: int) -> np.ndarray:
         """NED wind (N x n_steps+1 x 3) at the boundaries of the next n_steps physics steps."""
         out = np.empty((self.n, n_steps + 1, 3))
         out[:, 0] = self.current
         out[:, 1:] = self.mean[:, None, :]
-        if np.any(self.sigma > 0.0):
+        if self.gusty:
             gusts = np.empty((self.n, n_steps, 3))
             _filter_block(self.state, self.rng.standard_normal((self.n, n_steps, 3)), self.a, self.gains, gusts)
             out[:, 1:] += np.einsum("ikc,icj->ikj", gusts, self.axes)
