@@ -90,6 +90,13 @@ class VehicleEndpoint:
         for msg in self.streamer.messages(sample, tick):
             self.send(msg)
 
+    def send_event(self, event: dict[str, Any]) -> None:
+        """A controller event as STATUSTEXT ("failsafe" and the like as warnings)."""
+        kind = event.get("type", "event")
+        details = " ".join(f"{k}={v}" for k, v in event.items() if k not in ("type", "t", "changes"))
+        severity = M.MAV_SEVERITY_WARNING if kind.startswith("failsafe") else M.MAV_SEVERITY_INFO
+        self.send(M.MAVLink_statustext_message(severity, f"{kind} {details}".strip()[:50].encode()))
+
     # -- incoming -------------------------------------------------------------------------
     def poll(self, now: float) -> None:
         """Read and answer everything that has arrived; never blocks."""

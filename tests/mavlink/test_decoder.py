@@ -8,6 +8,7 @@ import random
 import pytest
 
 from control.gains import FILTERS, LOOPS, TERMS, GainSet
+from control.guidance import GuidanceConfig
 from telemetry.columns import COLUMNS
 from telemetry.mavlink.decoder import (
     NAMED_VALUE_COLUMNS, NAMED_VALUE_MAX, SAMPLE_FIELDS, SampleDecoder, body_velocity,
@@ -170,12 +171,17 @@ def test_manual_control_names_an_unknown_setpoint():
 def test_every_gain_has_a_parameter_and_back():
     gains = GainSet.preset().as_dict()
     params = params_from_gains(gains)
-    assert len(params) == len(LOOPS) * len(TERMS) + len(FILTERS) == len(PARAMS)
+    assert len(params) == len(LOOPS) * len(TERMS) + len(FILTERS)
+    everything = params_from_gains({**gains, "guidance": GuidanceConfig().model_dump()})
+    assert len(everything) == len(PARAMS) and everything["HLC_LAW"] == 0.0
     assert all(len(name) <= 16 for name in params)
     assert params["LLC_HGT_P"] == gains["height"]["P"]
     assert gains_update("LLC_HGT_P", 0.5) == {"height": {"P": 0.5}}
     assert updates_as_params({"height": {"P": 0.5}, "filters": {"height_hz": 2.0}}) == {
         "LLC_HGT_P": 0.5, "FLT_HGT_HZ": 2.0}
+    assert gains_update("HLC_LAW", 1) == {"guidance": {"law": "ghost"}}
+    with pytest.raises(ValueError, match="HLC_LAW"):
+        gains_update("HLC_LAW", 0.5)
     with pytest.raises(ValueError, match="LLC_NOPE"):
         gains_update("LLC_NOPE", 1.0)
     with pytest.raises(ValueError, match="LLC_HGT_P"):

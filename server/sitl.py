@@ -1,0 +1,138 @@
+"""The simulated airship as a MAVLink vehicle (SITL): SimFlight + the controller suite behind a
+VehicleEndpoint, in real time at 50 Hz.
+
+It streams telemetry as a MAV_TYPE_AIRSHIP (telemetry.mavlink.encoder), and maps the ground
+station's requests onto the flight controller:
+- modes (MAV_CMD_DO_SET_MODE / SET_MODE, custom_mode of telemetry.mavlink.dialect.MODES):
+  idle; manual (holds the last command); closed_loop (setpoints start from the measured state);
+  frozen (average of the last FROZEN_AVERAGE_S s of commands); waypoint (flies the uploaded
+  mission; refused without one of at least two waypoints);
+- parameters: gains, filter cut-offs and guidance settings (telemetry.mavlink.params);
+- missions: MAV_CMD_NAV_WAYPOINT items; a new mission restarts the waypoint mode on it;
+- MANUAL_CONTROL and SET_POSITION_TARGET_LOCAL_NED / SET_ATTITUDE_TARGET: streamed setpoints
+  in closed_loop (the controller's failsafe holds when they stop), ignored in other modes.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from typing import Any, Mapping
+
+from server.commands.simulate import setpoints_si
+from server.flight import SimFlight
+from telemetry.columns import THRUSTERS
+from telemetry.mavlink.mission import MissionItem, item_waypoint
+from telemetry.mavlink.params import gains_update, params_from_gains
+from telemetry.mavlink.vehicle import VehicleEndpoint, VehicleHandlers
+
+DEFAULT_ORIGIN = (45.5048, -73.5772, 30.0)  # lat, lon [deg], alt [m] of the local NED origin
+FROZEN_AVERAGE_S = 2.0
+MAX_LAG_S = 0.5  # further behind real time than this, the loop restarts its schedule
+
+
+class SitlVehicle:
+    """One simulated airship on a MAVLink link (see the module docstring)."""
+
+    def __init__(self, url: str, *, preset: str = "mk2", wind_speed_mps: float = 0.0,
+                 wind_from_deg: float = 0.0, gust_sigma_mps: float = 0.0, sensors: str = "ideal",
+                 seed: int = 0, initial: Mapping[str, float] | None = None,
+                 origin: tuple[float, float, float] = DEFAULT_ORIGIN, system: int = 1,
+                 secret_key: bytes | None = None) -> None:
+        self.flight = SimFlight(preset=preset, wind_speed_mps=wind_speed_mps,
+                                wind_from_deg=wind_from_deg, gust_sigma_mps=gust_sigma_mps,
+                                sensors=sensors, seed=seed, initial=initial)
+        self.origin = origin
+        self.waypoints: list[tuple[float, float, float]] = []
+        self.sample: dict[str, Any] = {}
+        self.tick = 0
+        self.ignored_setpoints = 0
+        handlers = VehicleHandlers(params=self._params, set_param=self._set_param,
+                                   set_mode=self._set_mode, setpoints=self._setpoints,
+                                   mission=self._mission)
+        self.endpoint = VehicleEndpoint(url, handlers, origin=origin, system=system,
+                                        secret_key=secret_key)
+
+    @property
+    def controller(self) -> Any:
+        return self.flight.controller
+
+    # -- the loop -------------------------------------------------------------------------
+    def step(self) -> dict[str, Any]:
+        """One tick: answer the ground station, advance the flight, stream the telemetry."""
+        self.endpoint.poll(time.monotonic())
+        self.sample = self.flight.step()
+        for event in self.controller.drain_events():
+            self.endpoint.send_event(event)
+        self.endpoint.send_telemetry(self.sample, self.tick)
+        self.tick += 1
+        return self.sample
+
+    def run(self, stop: threading.Event | None = None, duration_s: float | None = None) -> None:
+        """Step in real time (absolute deadlines) until `stop` is set or `duration_s` has passed."""
+        stop = stop or threading.Event()
+        dt = self.flight.dt
+        start, ticks = time.monotonic(), 0
+        while not stop.is_set() and (duration_s is None or ticks * dt < duration_s):
+            self.step()
+            ticks += 1
+            lag = time.monotonic() - (start + ticks * dt)
+            if lag > MAX_LAG_S:
+                start, ticks = time.monotonic(), 0
+            elif lag < 0:
+                stop.wait(-lag)
+
+    def close(self) -> None:
+        self.endpoint.close()
+
+    # -- what the ground station asks -----------------------------------------------------
+    def _settings(self) -> dict[str, Any]:
+        return {**self.controller.gains.as_dict(), "guidance": self.controller.guidance.model_dump()}
+
+    def _params(self) -> dict[str, float]:
+        return params_from_gains(self._settings())
+
+    def _set_param(self, name: str, value: float) -> float:
+        update = gains_update(name, value)
+        t = self.flight.t
+        if "guidance" in update:
+            self.controller.set_guidance(self.controller.guidance.updated(update["guidance"]), t)
+        else:
+            self.controller.set_gains(update, t)
+        return self._params()[name]
+
+    def _set_mode(self, mode: str) -> bool:
+        fc, t = self.controller, self.flight.t
+        try:
+            if mode == "idle":
+                fc.idle(t)
+            elif mode == "manual":
+                last = self.sample
+                fc.manual([last.get(f"thrust{i}_cmd_n") or 0.0 for i in THRUSTERS],
+                          [math.radians(last.get(f"servo{i}_cmd_deg") or 0.0) for i in THRUSTERS], t)
+            elif mode == "closed_loop":
+                fc.closed_loop(t=t)
+            elif mode == "frozen":
+                fc.frozen(FROZEN_AVERAGE_S, t=t)
+            elif mode == "waypoint":
+                fc.waypoint(self.waypoints, t=t)
+            else:
+                return False
+        except ValueError:
+            return False
+        return True
+
+    def _setpoints(self, setpoints: dict[str, float], now: float) -> None:
+        if self.controller.mode != "closed_loop":
+            self.ignored_setpoints += 1
+            return
+        try:
+            self.controller.set_setpoints(setpoints_si(setpoints), streamed=True, t=self.flight.t)
+        except ValueError:
+            self.ignored_setpoints += 1
+
+    def _mission(self, items: list[MissionItem]) -> None:
+        self.waypoints = [item_waypoint(item, self.origin) for item in items]
+        if self.controller.mode == "waypoint" and len(self.waypoints) >= 2:
+            self.controller.waypoint(self.waypoints, t=self.flight.t)
