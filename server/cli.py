@@ -11,6 +11,7 @@ COMMAND_MODULES = (
     "server.commands.simulate",
     "server.commands.serve",
     "server.commands.db",
+    "server.commands.sitl",
 )
 
 
