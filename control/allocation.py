@@ -60,7 +60,7 @@ def allocate(forward: float, up: float, thrust_max: float) -> tuple[float, float
     forward part is delivered. T is then limited to [0, thrust_max] keeping the direction.
     """
     if up >= 0.0:
-        alpha = math.atan2(forward, up)
+        alpha = math.atan2(forward, up + 0.0)  # + 0.0 turns -0.0 into 0.0 (atan2 -> pi)
         thrust = math.hypot(forward, up)
     else:
         alpha = math.pi / 2.0 if forward >= 0.0 else -math.pi / 2.0
