@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Mapping
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -72,6 +72,20 @@ def _four(field: str, values: Iterable[Any], lo: float, hi: float) -> np.ndarray
         if not lo <= v <= hi:
             raise ValueError(f"{field}[{i}]: {v:g} is out of range [{lo:g}, {hi:g}]")
     return out
+
+
+class KernelState(NamedTuple):
+    """A FlightController's kernel arrays: llc_step(params, llc, meas, setp, dt, cmd) and, in
+    the waypoint mode, guidance_step(gcfg, gstate, waypoints, meas, dt, setp) before it."""
+
+    params: np.ndarray
+    llc: np.ndarray
+    setp: np.ndarray
+    gcfg: np.ndarray
+    gstate: np.ndarray
+    waypoints: np.ndarray
+    cmd: np.ndarray
+    waypoint_mode: bool
 
 
 class FlightController:
@@ -292,6 +306,12 @@ class FlightController:
                 and t - self._stream_t > self._failsafe_timeout_s:
             self._enter_failsafe(meas, t)
         llc_step(self._params, self._llc, meas, self._setp, dt, cmd)
+
+    def kernel_state(self) -> KernelState:
+        """The arrays the compiled kernels step (live views, not copies), for batch runners that
+        tick many airships in compiled code between the mode changes made through this class."""
+        return KernelState(self._params, self._llc, self._setp, self._gcfg, self._gstate,
+                           self._waypoints, self._cmd, self._mode == "waypoint")
 
     # ----- status -----------------------------------------------------------------------------
     def sample(self) -> dict[str, Any]:
