@@ -21,6 +21,7 @@ export const state = {
   latest: null,          // newest telemetry sample (flight-log field names)
   latestAt: 0,           // performance.now() when it arrived
   session: null,         // GET /api/session
-  mission: null,         // mission being edited/flown: {id, name, waypoints: [[N,E,D]...], ...}
+  mission: null,         // mission being edited: {id, name, waypoints: [[N,E,D]...], guidance, ...}
+  flown: null,           // mission the running flight flies (same shape), or null
   canWrite: false,       // operator token present
 };

@@ -67,7 +67,7 @@ export class FlightsPanel {
       const tr = document.createElement("tr");
       tr.dataset.id = f.id;
       if (f.id === this.selected) tr.classList.add("selected");
-      tr.append(td(f.id), td((f.started_at ?? f.start ?? "").replace("T", " ").slice(0, 19)), td(f.status),
+      tr.append(td(f.id), td((f.started_at ?? f.start ?? "").replace("T", " ").slice(0, 16)), td(f.status),
         td(duration(flightDuration(f))), td(f.source), td(f.mission_name ?? f.mission?.name ?? f.mission_id ?? ""));
       tr.addEventListener("click", () => guarded(null, () => this.open(f.id)));
       return tr;
@@ -87,9 +87,9 @@ export class FlightsPanel {
     const events = doc.events ?? f.events ?? [];
     $("flight-events").querySelector("tbody").replaceChildren(...events.map((ev) => {
       const tr = document.createElement("tr");
-      const { t_s, time, type, kind, operator, id: _id, flight_id: _fid, ...rest } = ev;
-      const t = Number.isFinite(t_s) ? t_s.toFixed(2) : (time ?? ev.at ?? "");
-      tr.append(td(t), td(type ?? kind), td(JSON.stringify(rest.details ?? rest.data ?? rest)), td(operator ?? ""));
+      const { message, ...rest } = ev.data ?? {};
+      tr.append(td(Number.isFinite(ev.t_s) ? ev.t_s.toFixed(2) : ""), td(ev.kind),
+        td(message ?? JSON.stringify(rest)), td(ev.operator ?? ""));
       return tr;
     }));
     const header = await csvHeader(id);

@@ -7,12 +7,12 @@ const $ = (id) => document.getElementById(id);
 
 /** Per loop: the setpoint key of PUT /api/session/setpoints, the sample field it shows up in, units. */
 const LOOPS = {
-  roll: { setpoint: "roll_deg", sample: "roll_d_deg", unit: "deg", gains: ["N/deg", "N/(deg s)", "N/(deg/s)"] },
-  pitch: { setpoint: "pitch_deg", sample: "pitch_d_deg", unit: "deg", gains: ["N/deg", "N/(deg s)", "N/(deg/s)"] },
-  yaw: { setpoint: "yaw_deg", sample: "yaw_d_deg", unit: "deg", gains: ["N/deg", "N/(deg s)", "N/(deg/s)"] },
-  speed: { setpoint: "u_mps", sample: "u_d_mps", unit: "m/s", gains: ["N/(m/s)", "N/m", "N/(m/s\u00b2)"] },
-  height: { setpoint: "height_m", sample: "height_d_m", unit: "m", gains: ["N/m", "N/(m s)", "N/(m/s)"] },
-  yaw_rate: { setpoint: "yaw_rate_dps", sample: "yaw_rate_d_dps", unit: "deg/s", gains: ["N/(deg/s)", "N/deg", "N/(deg/s\u00b2)"] },
+  roll: { setpoint: "roll_deg", sample: "roll_d_deg", unit: "deg" },
+  pitch: { setpoint: "pitch_deg", sample: "pitch_d_deg", unit: "deg" },
+  yaw: { setpoint: "yaw_deg", sample: "yaw_d_deg", unit: "deg" },
+  speed: { setpoint: "u_mps", sample: "u_d_mps", unit: "m/s" },
+  height: { setpoint: "height_m", sample: "height_d_m", unit: "m" },
+  yaw_rate: { setpoint: "yaw_rate_dps", sample: "yaw_rate_d_dps", unit: "deg/s" },
 };
 const TERMS = ["P", "I", "D"];
 
@@ -76,12 +76,13 @@ export class GainsPanel {
     $("btn-setpoints-apply").addEventListener("click", (e) => guarded(e.target, () => this.applySetpoints(), (err) => this.rejected(err)));
     $("btn-iterms").addEventListener("click", (e) => guarded(e.target, () => this.setIterms(), (err) => this.rejected(err)));
     $("btn-preset-load").addEventListener("click", (e) => guarded(e.target, () => this.loadPreset()));
-    on("session", () => { if (!this.built) this.refresh(); });
+    on("session", (s) => { if (!this.built && s?.active) this.refresh(); });
     setInterval(() => this.renderSetpoints(), 250);
   }
 
-  /** GET the applied gains; pending edits are kept. */
+  /** GET the applied gains (GET /api/session/gains: {gains, units, max, presets}); pending edits are kept. */
   async refresh() {
+    if (!state.session?.active) return;
     let doc;
     try { doc = await api.gains(); } catch { return; }
     this.document = doc;
@@ -129,7 +130,7 @@ export class GainsPanel {
         this.inputs.set(path, input);
         const unit = document.createElement("span");
         unit.className = "unit";
-        unit.textContent = info.gains[i];
+        unit.textContent = this.document.units?.[loop]?.[i] ?? "";
         tr.append(cell(input, unit, appliedSpan(path)));
       });
       const iterm = gainInput(`iterm.${loop}`);

@@ -4,7 +4,8 @@ import { on, state } from "./bus.js";
 import { FlightsPanel } from "./flights.js";
 import { GainsPanel } from "./gains.js";
 import { Joystick } from "./joystick.js";
-import { MissionEditor } from "./mission.js";
+import { api } from "./api.js";
+import { fromServer, MissionEditor } from "./mission.js";
 import { PlanView } from "./planview.js";
 import { LivePlots, PLOT_COLUMNS } from "./plots.js";
 import { drawThrusters, renderReadouts } from "./readouts.js";
@@ -27,9 +28,17 @@ on("flight-restart", () => samples.clear());
 
 const tileSettings = () => ({ url: $("tile-url").value.trim(), lat: parseFloat($("tile-lat").value), lon: parseFloat($("tile-lon").value) });
 const trail = () => ({ north: samples.tail(["north_m"], 120)[0], east: samples.tail(["east_m"], 120)[0] });
-const planSource = () => ({ mission: state.mission, sample: state.latest, trail: trail(), activeIndex: state.latest?.wp_index ?? -1, tiles: tileSettings() });
+/** What a plan view shows: the live one the mission being flown, the editor the mission being edited. */
+const planSource = (missionOf) => (withTrail) => {
+  const mission = missionOf();
+  const flying = mission && state.flown && mission.id === state.flown.id;
+  return {
+    mission, sample: state.latest, activeIndex: flying ? state.latest?.wp_index ?? -1 : -1,
+    trail: withTrail ? trail() : null, tiles: withTrail ? tileSettings() : null,
+  };
+};
 
-const livePlan = new PlanView($("plan-live"), { source: planSource });
+const livePlan = new PlanView($("plan-live"), { source: planSource(() => state.flown ?? state.mission) });
 livePlan.follow = $("plan-follow").checked;
 $("plan-follow").addEventListener("change", () => { livePlan.follow = $("plan-follow").checked; livePlan.dirty = true; });
 $("btn-plan-fit").addEventListener("click", () => { $("plan-follow").checked = false; livePlan.follow = false; livePlan.fit(); });
@@ -37,13 +46,27 @@ $("btn-trail-clear").addEventListener("click", () => { samples.clear(); livePlan
 
 let editor;
 const editPlan = new PlanView($("plan-edit"), {
-  source: planSource,
+  source: planSource(() => state.mission),
   editable: true,
   onEdit: () => editor.onPlanEdit(),
   onSelect: (i) => editor?.highlightSelected(i),
 });
 editor = new MissionEditor(editPlan);
 on("mission", () => { livePlan.dirty = true; editPlan.dirty = true; });
+
+/** Follow the mission the running flight flies: from its flight record at start, then its mission events. */
+async function showFlownMission(missionId) {
+  state.flown = missionId ? { ...fromServer(await api.mission(missionId)), id: missionId } : null;
+  livePlan.dirty = true;
+  editPlan.dirty = true;
+}
+on("event", (ev) => {
+  if (ev.type === "hello" && ev.flight_id) {
+    api.flight(ev.flight_id).then((f) => showFlownMission(f.mission_id)).catch(() => {});
+  } else if (ev.type === "event" && ev.kind === "mission" && ev.data?.mission_id) {
+    showFlownMission(ev.data.mission_id).catch(() => {});
+  }
+});
 for (const id of ["tile-url", "tile-lat", "tile-lon"]) $(id).addEventListener("change", () => { editPlan.dirty = true; livePlan.dirty = true; });
 
 const plots = new LivePlots($("plots"), samples, { pauseButton: $("btn-plot-pause"), windowSelect: $("plot-window") });
@@ -67,11 +90,12 @@ for (const tab of document.querySelectorAll("#tabs button")) {
 // One animation-frame loop: each view draws at most once per frame, and only when something changed.
 let drawnSample = null;
 let readoutsAt = 0;
-export const frameStats = { frames: 0 };
+export const frameStats = { frames: 0, work: new Float64Array(4096) };   // ms of work per frame, a ring
 function frame(now) {
+  const started = performance.now();
   const fresh = state.latest !== drawnSample;
   drawnSample = state.latest;
-  plots.render();
+  plots.render(now);
   livePlan.render(fresh);
   editPlan.render(fresh);
   if (fresh && now - readoutsAt >= READOUT_PERIOD_MS) {
@@ -80,11 +104,11 @@ function frame(now) {
     drawThrusters($("thrusters"), state.latest);
     renderMode(state.latest);
   }
-  frameStats.frames++;
+  frameStats.work[frameStats.frames++ % frameStats.work.length] = performance.now() - started;
   requestAnimationFrame(frame);
 }
 drawThrusters($("thrusters"), null);
 renderReadouts($("readouts"), null);
 requestAnimationFrame(frame);
 connectTelemetry();
-window.airshipGs = { state, samples, plots, frameStats };   // for tests and the console
+window.airshipGs = { state, samples, plots, frameStats, livePlan, editPlan };   // for tests and the console

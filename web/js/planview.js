@@ -17,7 +17,7 @@ export function gridStep(pxPerMetre, px = 70) {
 export class PlanView {
   /**
    * @param canvas   the canvas to draw on
-   * @param source   () => {mission, sample, trail: {north: [], east: []}, activeIndex, tiles}
+   * @param source   (withTrail) => {mission, sample, trail: {north: [], east: []} (when asked), activeIndex, tiles}
    * @param editable true in the mission editor
    * @param onEdit   (kind, index, waypoints) after an add, move or delete
    */
@@ -40,19 +40,22 @@ export class PlanView {
     canvas.addEventListener("contextmenu", (e) => this.contextMenu(e));
     canvas.tabIndex = 0;
     canvas.addEventListener("keydown", (e) => this.keyDown(e));
-    new ResizeObserver(() => { this.dirty = true; }).observe(canvas);
+    this.size = { w: 0, h: 0 };   // CSS px, from the ResizeObserver (0 while hidden): no layout reads per frame
+    this.drawnPose = null;
+    new ResizeObserver(([entry]) => {
+      this.size = { w: entry.contentRect.width, h: entry.contentRect.height };
+      this.dirty = true;
+    }).observe(canvas);
   }
 
   /** Screen position (CSS px) of a north-east point. */
   toScreen(n, e) {
-    return [this.canvas.clientWidth / 2 + (e - this.centre[1]) * this.scale,
-      this.canvas.clientHeight / 2 - (n - this.centre[0]) * this.scale];
+    return [this.size.w / 2 + (e - this.centre[1]) * this.scale, this.size.h / 2 - (n - this.centre[0]) * this.scale];
   }
 
   /** North-east point (m) under a screen position. */
   toWorld(x, y) {
-    return [this.centre[0] - (y - this.canvas.clientHeight / 2) / this.scale,
-      this.centre[1] + (x - this.canvas.clientWidth / 2) / this.scale];
+    return [this.centre[0] - (y - this.size.h / 2) / this.scale, this.centre[1] + (x - this.size.w / 2) / this.scale];
   }
 
   /** Zoom and pan so that the waypoints and the airship are all in view. */
@@ -64,7 +67,7 @@ export class PlanView {
     const ns = pts.map((p) => p[0]), es = pts.map((p) => p[1]);
     const [n0, n1, e0, e1] = [Math.min(...ns), Math.max(...ns), Math.min(...es), Math.max(...es)];
     this.centre = [(n0 + n1) / 2, (e0 + e1) / 2];
-    const spanPx = Math.min(this.canvas.clientWidth, this.canvas.clientHeight) * 0.8;
+    const spanPx = Math.min(this.size.w, this.size.h) * 0.8 || 400;
     this.scale = Math.min(40, Math.max(0.5, spanPx / Math.max(10, n1 - n0, e1 - e0)));
     this.dirty = true;
   }
@@ -170,14 +173,26 @@ export class PlanView {
     this.dirty = true;
   }
 
-  /** Draw when something changed (`force`: new telemetry). Called on animation frames. */
-  render(force = false) {
-    if (!(force || this.dirty) || !this.canvas.offsetParent) return;
+  /** Has the airship moved by half a pixel or turned by half a degree since the last drawing? */
+  poseChanged(sample) {
+    const p = this.drawnPose;
+    if (!sample || !p) return sample !== p;
+    return Math.hypot(sample.north_m - p.north_m, sample.east_m - p.east_m) * this.scale >= 0.5
+      || Math.abs(sample.yaw_deg - p.yaw_deg) >= 0.5 || Math.abs((sample.yaw_d_deg ?? 0) - (p.yaw_d_deg ?? 0)) >= 0.5
+      || sample.wp_index !== p.wp_index;
+  }
+
+  /** Draw when something changed: an edit, a resize, or new telemetry (`fresh`) that moves a pixel. */
+  render(fresh = false) {
+    if (this.size.w <= 0) return;
+    const { sample } = this.source(false);
+    if (!this.dirty && !(fresh && this.poseChanged(sample))) return;
     this.dirty = false;
-    const { mission, sample, trail, activeIndex, tiles } = this.source();
+    this.drawnPose = sample;
+    const { mission, trail, activeIndex, tiles } = this.source(true);
     if (this.follow && sample && Number.isFinite(sample.north_m)) this.centre = [sample.north_m, sample.east_m];
     const c = this.canvas, dpr = window.devicePixelRatio || 1;
-    const w = c.clientWidth, h = c.clientHeight;
+    const { w, h } = this.size;
     if (c.width !== Math.round(w * dpr) || c.height !== Math.round(h * dpr)) {
       c.width = Math.round(w * dpr); c.height = Math.round(h * dpr);
     }

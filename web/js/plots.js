@@ -6,17 +6,26 @@ const C = { red: "#c62828", blue: "#1f6feb", green: "#1a7f37", amber: "#b58100",
 
 /** What is plotted: one entry per plot, several signals each (flight-log field names). */
 export const PLOT_DEFS = [
-  { title: "Roll and pitch, deg", series: [
+  { title: "Roll and pitch, deg", minSpan: 2, series: [
     ["roll_deg", "roll", C.red], ["roll_d_deg", "roll_d", C.red, DASH],
     ["pitch_deg", "pitch", C.blue], ["pitch_d_deg", "pitch_d", C.blue, DASH]] },
-  { title: "Yaw, deg", series: [["yaw_deg", "yaw", C.violet], ["yaw_d_deg", "yaw_d", C.violet, DASH]] },
-  { title: "Height, m", series: [["height_m", "h", C.green], ["height_d_m", "h_d", C.green, DASH]] },
-  { title: "Speed, m/s", series: [
+  { title: "Yaw, deg", minSpan: 10, series: [["yaw_deg", "yaw", C.violet], ["yaw_d_deg", "yaw_d", C.violet, DASH]] },
+  { title: "Height, m", minSpan: 1, series: [["height_m", "h", C.green], ["height_d_m", "h_d", C.green, DASH]] },
+  { title: "Speed, m/s", minSpan: 0.5, series: [
     ["u_mps", "u", C.blue], ["u_d_mps", "u_d", C.blue, DASH], ["airspeed_mps", "airspeed", C.grey]] },
-  { title: "Thrust, N", series: [
+  { title: "Thrust, N", minSpan: 1, series: [
     ["thrust1_n", "T1", C.red], ["thrust2_n", "T2", C.amber], ["thrust3_n", "T3", C.green], ["thrust4_n", "T4", C.blue]] },
-  { title: "Cross-track error, m", series: [["xtrack_m", "y_t", C.red], ["vtrack_m", "z_t", C.blue]] },
+  { title: "Cross-track error, m", minSpan: 1, series: [["xtrack_m", "y_t", C.red], ["vtrack_m", "z_t", C.blue]] },
 ];
+
+/** A y range around the data, at least `minSpan` wide (a flat trace sits mid-plot, not on a 0-100 axis). */
+export function paddedRange(minSpan) {
+  return (u, min, max) => {
+    if (min === null || max === null) return [-minSpan / 2, minSpan / 2];
+    const pad = Math.max(0, minSpan - (max - min)) / 2 + 0.05 * (max - min);
+    return [min - pad, max + pad];
+  };
+}
 
 /** Every column the plots need, t_s first. */
 export const PLOT_COLUMNS = ["t_s", ...new Set(PLOT_DEFS.flatMap((d) => d.series.map((s) => s[0])))];
@@ -27,7 +36,7 @@ export function makePlot(def, el, width, height = 130, hooks = {}, syncKey = "ai
     title: def.title,
     width,
     height,
-    scales: { x: { time: false } },
+    scales: { x: { time: false }, y: { range: paddedRange(def.minSpan) } },
     axes: [{ size: 30 }, { size: 46 }],
     legend: { live: true },
     cursor: { sync: { key: syncKey }, drag: { x: true, y: false } },
@@ -58,9 +67,21 @@ export class LivePlots {
       container.append(el);
       return { def, plot: makePlot(def, el, width, 130, zoomHooks) };
     });
+    this.width = width;
+    this.drawnAt = -Infinity;
     pauseButton.addEventListener("click", () => this.setPaused(!this.paused));
     windowSelect.addEventListener("change", () => { this.seconds = Number(windowSelect.value); this.drawnVersion = -1; });
-    new ResizeObserver(() => this.resize()).observe(container);
+    new ResizeObserver(([entry]) => { this.width = entry.contentRect.width; this.resize(); }).observe(container);
+  }
+
+  /**
+   * Shortest time between redraws, ms: the time the trace takes to scroll half a pixel (a 60 s window
+   * 500 px wide scrolls 8 px/s, so redrawing more often than ~17 Hz would not change a pixel).
+   */
+  redrawPeriodMs() {
+    const w = this.window;
+    const span = w.length ? Math.min(this.seconds, w.last("t_s") - w.data.t_s[w.start]) : 0;
+    return this.width > 0 ? (500 * span) / this.width : Infinity;
   }
 
   /** Zoom every plot to the time range selected on `source`, and pause so the view holds still. */
@@ -82,14 +103,18 @@ export class LivePlots {
   }
 
   resize() {
-    const width = Math.max(300, this.container.clientWidth - 4);
+    if (this.width <= 0) return;   // hidden
+    const width = Math.max(300, this.width - 4);
     for (const { plot } of this.plots) if (Math.abs(plot.width - width) > 1) plot.setSize({ width, height: plot.height });
   }
 
-  /** Called on each animation frame: redraw only when new samples came and the plots are visible. */
-  render() {
-    if (this.paused || this.window.version === this.drawnVersion || !this.container.offsetParent) return;
+  /** Called on each animation frame: redraw when new samples came, the plots are visible and the
+   * trace would move by half a pixel or more. */
+  render(now) {
+    if (this.paused || this.window.version === this.drawnVersion || this.width <= 0) return;
+    if (this.drawnVersion !== -1 && now - this.drawnAt < this.redrawPeriodMs()) return;
     this.drawnVersion = this.window.version;
+    this.drawnAt = now;
     const [t, ...cols] = this.window.tail(PLOT_COLUMNS, this.seconds);
     const byName = Object.fromEntries(PLOT_COLUMNS.slice(1).map((c, i) => [c, cols[i]]));
     for (const { def, plot } of this.plots) plot.setData([t, ...def.series.map((s) => byName[s[0]])]);

@@ -22,8 +22,9 @@ const HULL_DIAMETER = 1.5;
  */
 export function drawThrusters(canvas, sample, thrustMax = 10) {
   const dpr = window.devicePixelRatio || 1;
-  const w = canvas.clientWidth, h = canvas.clientHeight;
-  if (!w || !h) return;   // not on screen
+  if (!canvas.cssSize?.[0]) canvas.cssSize = [canvas.clientWidth, canvas.clientHeight];   // its CSS size is fixed
+  const [w, h] = canvas.cssSize;
+  if (!w || !h) return;   // not on screen yet
   if (canvas.width !== Math.round(w * dpr)) { canvas.width = Math.round(w * dpr); canvas.height = Math.round(h * dpr); }
   const g = canvas.getContext("2d");
   g.setTransform(dpr, 0, 0, dpr, 0, 0);

@@ -1,4 +1,6 @@
 // The /ws/telemetry client: every sample and event of the running flight, reconnecting when the link drops.
+// Messages (server/api/ws.py): {type: "hello", columns, flight_id}, {type: "sample", <flight-log fields>,
+// flight_id, seq, t_wall}, {type: "event", kind, t_s, operator, data}.
 import { emit, state } from "./bus.js";
 
 let socket = null;
@@ -17,18 +19,15 @@ export function classify(message, onSample, onEvent) {
     return;
   }
   if (!message || typeof message !== "object") return;
-  const type = message.type ?? message.kind;
-  if (type === "sample" || type === "samples") {
-    const body = message.data ?? message.sample ?? message.samples ?? message.rows;
-    if (body) classify(Array.isArray(body) ? body : { ...body, type: undefined }, onSample, onEvent);
-    return;
-  }
-  if (type === undefined && "t_s" in message) { onSample(message); return; }
-  if (type !== undefined) onEvent(message);
+  const type = message.type;
+  if (type === "sample" || (type === undefined && "t_s" in message)) onSample(message);
+  else if (type === "samples" && Array.isArray(message.samples)) classify(message.samples, onSample, onEvent);
+  else if (type !== undefined) onEvent(message);
 }
 
 function handleSample(sample) {
-  if (state.latest && typeof sample.t_s === "number" && sample.t_s < state.latest.t_s - 1e-9) emit("flight-restart", sample);
+  const previous = state.latest;
+  if (previous && (sample.flight_id !== previous.flight_id || sample.t_s < previous.t_s - 1e-9)) emit("flight-restart", sample);
   state.latest = sample;
   state.latestAt = performance.now();
   counters.samples++;

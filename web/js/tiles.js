@@ -44,7 +44,7 @@ class TileLayer {
   /** Draw the tiles covering the view; `onLoad` asks for a redraw when one arrives. */
   draw(g, view, { url, lat, lon }, onLoad) {
     if (!Number.isFinite(lat) || !Number.isFinite(lon)) return;
-    const w = view.canvas.clientWidth, h = view.canvas.clientHeight;
+    const { w, h } = view.size;
     const metresPerPx = 1 / view.scale;
     const z = Math.max(0, Math.min(21, Math.round(Math.log2((156543.03 * Math.cos((lat * Math.PI) / 180)) / metresPerPx))));
     const [nTop, eLeft] = view.toWorld(0, 0), [nBottom, eRight] = view.toWorld(w, h);

@@ -16,6 +16,7 @@ export function sampleWarnings(sample, ageS, sessionActive) {
   const out = [];
   if (!counters.connected) out.push("server unreachable");
   else if (sessionActive && ageS > 1) out.push(`link lost: no sample for ${ageS.toFixed(1)} s`);
+  if (state.session?.link?.failsafe) out.push("stale joystick: setpoints stopped, the failsafe holds height and heading");
   if (!sample || ageS > 5) return out;
   const sat = [1, 2, 3, 4].filter((i) => (sample[`thrust${i}_cmd_n`] ?? 0) >= THRUST_MAX_N - 1e-6);
   if (sat.length) out.push(`thrust saturation: thruster ${sat.join(", ")}`);
@@ -32,10 +33,12 @@ export function sampleWarnings(sample, ageS, sessionActive) {
 
 /** Text of a server event worth a warning, or null. */
 export function eventWarning(event) {
-  const type = String(event.type ?? event.kind ?? "");
-  const text = event.message ?? event.text ?? event.detail ?? event.reason ?? event.name;
-  if (/warn|failsafe|link|error|alarm/i.test(type)) return text ? String(text) : type;
-  return null;
+  if (event.type !== "event") return null;
+  const kind = String(event.kind ?? "");
+  if (!/warn|failsafe|link|error|alarm|saturat|lost/i.test(kind)) return null;
+  const data = event.data ?? {};
+  const text = data.message ?? data.text ?? data.reason ?? data.detail;
+  return text ? `${kind.replace(/_/g, " ")}: ${text}` : kind.replace(/_/g, " ");
 }
 
 /** Another panel sets (or clears with null) its own warning. */

@@ -1,0 +1,224 @@
+"""The browser GUI in Debian's headless chromium against a real server flying the simulator (issue 5 sec 2)."""
+
+from __future__ import annotations
+
+import csv
+import io
+
+import pytest
+
+from telemetry.columns import COLUMNS
+
+TABS = ("fly", "tune", "mission", "joystick", "flights")
+
+
+def wait_for_link(page, timeout_ms: int = 15000) -> None:
+    page.wait_for_function("document.getElementById('link-status').textContent === 'link ok'", timeout=timeout_ms)
+
+
+def latest(page, field: str):
+    return page.evaluate(f"window.airshipGs.state.latest?.[{field!r}] ?? null")
+
+
+def wrap180(angle: float) -> float:
+    return (angle + 180.0) % 360.0 - 180.0
+
+
+def stored_gain(server, loop: str, term: str) -> float:
+    doc = server.call("GET", "/api/session/gains").json()
+    return doc.get("gains", doc)[loop][term]
+
+
+def test_every_view_loads_without_console_errors(operator):
+    wait_for_link(operator.page)
+    for tab in TABS:
+        operator.tab(tab)
+        operator.page.wait_for_timeout(700)
+        operator.screenshot(f"view-{tab}")
+    assert operator.errors == []
+
+
+def test_readouts_and_plots_follow_the_simulator(operator):
+    page = operator.page
+    wait_for_link(page)
+    t0 = page.text_content("td[data-r=t_s]")
+    frames0 = page.evaluate("window.airshipGs.plots.frames")
+    page.wait_for_timeout(1500)
+    t1 = page.text_content("td[data-r=t_s]")
+    assert t0 != t1, "the time readout did not move"
+    assert float(t1.split()[0]) > float(t0.split()[0])
+    frames = page.evaluate("window.airshipGs.plots.frames") - frames0
+    assert frames >= 20, f"only {frames} plot redraws in 1.5 s"
+    # the plots hold the stream at the full 50 Hz: about 75 new points in 1.5 s
+    xs = page.evaluate("window.airshipGs.plots.plots[2].plot.data[0]")
+    assert len(xs) >= 60
+    steps = [b - a for a, b in zip(xs[-50:], xs[-49:])]
+    assert max(steps) == pytest.approx(0.02, abs=1e-6)
+    heights = page.evaluate("window.airshipGs.plots.plots[2].plot.data[1]")
+    assert heights[-1] == pytest.approx(latest(page, "height_m"), abs=0.5)
+    operator.screenshot("fly-live")
+    assert operator.errors == []
+
+
+def test_adding_and_dragging_waypoints_changes_the_stored_mission(operator, server):
+    page = operator.page
+    operator.tab("mission")
+    page.click("#btn-mission-new")
+    canvas = page.locator("#plan-edit")
+    box = canvas.bounding_box()
+    clicks = [(box["width"] / 2 + dx, box["height"] / 2 + dy) for dx, dy in ((-120, 80), (0, -120), (150, 40))]
+    for x, y in clicks:
+        canvas.click(position={"x": x, "y": y})
+    assert page.locator("#wp-table tbody tr").count() == 3
+    page.fill("#mission-name", "gui test mission")
+    page.dispatch_event("#mission-name", "change")
+    page.click("#btn-mission-save")
+    page.wait_for_function("document.getElementById('mission-id').textContent.startsWith('id ')")
+    mission_id = int(page.text_content("#mission-id").split()[1])
+    stored = server.call("GET", f"/api/missions/{mission_id}").json()
+    scale = page.evaluate("window.airshipGs.editPlan.scale")
+    centre = page.evaluate("window.airshipGs.editPlan.centre")
+    expected = [(centre[0] - (y - box["height"] / 2) / scale, centre[1] + (x - box["width"] / 2) / scale) for x, y in clicks]
+    waypoints = stored.get("mission", stored)["waypoints"]
+    assert len(waypoints) == 3
+    for wp, (n, e) in zip(waypoints, expected):
+        assert wp[0] == pytest.approx(n, abs=0.06) and wp[1] == pytest.approx(e, abs=0.06)
+
+    # drag the second waypoint 80 px east and 40 px south
+    x, y = box["x"] + clicks[1][0], box["y"] + clicks[1][1]
+    page.mouse.move(x, y)
+    page.mouse.down()
+    page.mouse.move(x + 40, y + 20, steps=4)
+    page.mouse.move(x + 80, y + 40, steps=4)
+    page.mouse.up()
+    assert "unsaved" in page.text_content("#mission-id")
+    page.click("#btn-mission-save")
+    page.wait_for_function("!document.getElementById('mission-id').textContent.includes('unsaved')")
+    moved = server.call("GET", f"/api/missions/{mission_id}").json()
+    moved = moved.get("mission", moved)["waypoints"]
+    assert moved[1][1] - waypoints[1][1] == pytest.approx(80 / scale, abs=0.1)
+    assert moved[1][0] - waypoints[1][0] == pytest.approx(-40 / scale, abs=0.1)
+    assert moved[0] == waypoints[0] and moved[2] == waypoints[2]
+
+    # delete the first one with a right click
+    x0, y0 = clicks[0]
+    canvas.click(position={"x": x0, "y": y0}, button="right")
+    assert page.locator("#wp-table tbody tr").count() == 2
+    operator.screenshot("mission-edited")
+    assert operator.errors == []
+
+
+def test_an_applied_gain_reaches_the_controller_and_a_rejected_one_says_why(operator, server):
+    page = operator.page
+    operator.tab("tune")
+    field = page.locator("#gains-table input[data-path$='height.P']")
+    field.wait_for()
+    before = stored_gain(server, "height", "P")
+    new = 0.55 if before != 0.55 else 0.6
+    field.fill(str(new))
+    assert "pending" in field.get_attribute("class")
+    assert stored_gain(server, "height", "P") == before, "editing alone must not apply"
+    page.click("#btn-gains-apply")
+    page.wait_for_function("!document.querySelector(\"#gains-table input[data-path$='height.P']\").classList.contains('pending')")
+    assert stored_gain(server, "height", "P") == pytest.approx(new)
+    applied = page.text_content("[data-applied-for$='height.P']")
+    assert f"{new:.4f}" in applied
+
+    field.fill("99")
+    page.click("#btn-gains-apply")
+    error = page.locator("#gains-table .field-error")
+    error.wait_for()
+    assert "range" in error.text_content() or "99" in error.text_content()
+    assert "rejected" in field.get_attribute("class")
+    assert stored_gain(server, "height", "P") == pytest.approx(new), "a rejected value changed the gains"
+    operator.screenshot("tune-rejected")
+    assert [e for e in operator.errors if "422" not in e and "400" not in e] == []
+
+
+def test_the_virtual_stick_moves_the_yaw_setpoint(operator, server):
+    page = operator.page
+    wait_for_link(page)
+    server.call("PUT", "/api/session/mode", json={"mode": "closed_loop"}).raise_for_status()
+    operator.tab("joystick")
+    page.check("#joy-enable")
+    page.wait_for_function("document.getElementById('joy-state').textContent === 'dead-man released'")
+    page.wait_for_function("window.airshipGs.state.latest?.mode === 'closed_loop'")
+    yaw0 = latest(page, "yaw_d_deg")
+    stick = page.locator("#vstick").bounding_box()
+    cx, cy = stick["x"] + stick["width"] / 2, stick["y"] + stick["height"] / 2
+    page.mouse.move(cx, cy)
+    page.mouse.down()
+    page.mouse.move(cx + stick["width"] / 2, cy, steps=5)   # full right: yaw at the full-stick rate
+    page.wait_for_function("document.getElementById('joy-state').textContent === 'streaming'")
+    page.wait_for_timeout(2000)
+    operator.screenshot("joystick-streaming")
+    yaw1 = latest(page, "yaw_d_deg")
+    page.mouse.up()
+    rate = float(page.input_value("[data-joy=yawRate]"))
+    turned = wrap180(yaw1 - yaw0)
+    assert turned > 0.5 * rate, f"yaw setpoint moved {turned:.1f} deg in 2 s at {rate} deg/s"
+    page.wait_for_function("document.getElementById('joy-state').textContent === 'dead-man released'")
+    page.uncheck("#joy-enable")
+    assert operator.errors == []
+
+
+def download_csv(page) -> list[list[str]]:
+    with page.expect_download() as info:
+        page.click("#csv-link")
+    path = info.value.path()
+    with open(path, newline="") as f:
+        return list(csv.reader(io.StringIO(f.read())))
+
+
+def test_the_csv_download_holds_the_flight_log_columns(operator):
+    page = operator.page
+    wait_for_link(page)
+    operator.tab("flights")
+    page.locator("#flights-table tbody tr").first.click()
+    page.locator("#csv-columns input").first.wait_for()
+    page.click("#btn-cols-all")
+    rows = download_csv(page)
+    assert tuple(rows[0][: len(COLUMNS)]) == COLUMNS
+    assert len(rows) > 10 and all(len(r) == len(rows[0]) for r in rows[1:])
+
+    page.click("#btn-cols-none")
+    for name in ("t_s", "height_m", "yaw_deg"):
+        page.check(f"#csv-columns input[value={name}]")
+    rows = download_csv(page)
+    assert rows[0] == ["t_s", "height_m", "yaw_deg"]
+    page.wait_for_timeout(500)
+    operator.screenshot("flights")
+    assert operator.errors == []
+
+
+def test_without_the_token_the_gui_is_read_only_and_says_so(viewer):
+    page = viewer.page
+    dialog = page.locator("#token-dialog")
+    dialog.wait_for()
+    assert dialog.get_attribute("open") is not None, "the token is asked for on the first visit"
+    viewer.screenshot("token-dialog")
+    page.click("#btn-token-readonly")
+    assert "read-only" in page.text_content("#auth-status")
+    for selector in ("#btn-connect", "#btn-stop", "#mode-buttons button", "#btn-gains-apply", "#btn-mission-save", "#joy-enable"):
+        for el in page.locator(selector).all():
+            assert el.is_disabled(), f"{selector} is usable without the token"
+    wait_for_link(page)   # viewing still works
+    page.reload()
+    page.wait_for_timeout(500)
+    assert page.locator("#token-dialog").get_attribute("open") is None, "asked for the token twice"
+    assert "read-only" in page.text_content("#auth-status")
+    viewer.screenshot("read-only")
+    assert viewer.errors == []
+
+
+def test_a_token_entered_once_is_kept(viewer, server):
+    page = viewer.page
+    page.locator("#token-dialog").wait_for()
+    page.fill("#token-input", server.token)
+    page.click("#btn-token-save")
+    assert page.text_content("#auth-status") == "operator"
+    page.reload()
+    page.wait_for_timeout(300)
+    assert page.text_content("#auth-status") == "operator"
+    assert not page.locator("#btn-connect").is_disabled()
+    assert viewer.errors == []
