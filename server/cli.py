@@ -9,6 +9,7 @@ import sys
 # Each module defines `register(subparsers)`, which adds its sub-command(s) and sets `func`.
 COMMAND_MODULES = (
     "server.commands.simulate",
+    "server.commands.montecarlo",
     "server.commands.serve",
     "server.commands.db",
     "server.commands.sitl",

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from server.flight import SimFlight
+from server.phases import apply_phase
 from telemetry.columns import NUMERIC_COLUMNS
 from telemetry.csvlog import write_csv
 from telemetry.scenario import Scenario, ScenarioError, load_scenario
@@ -47,37 +48,6 @@ def flight_for(scenario: Scenario) -> SimFlight:
         seed=scenario.seed, initial=scenario.initial.given(), dt=scenario.dt_s)
 
 
-SETPOINT_KEYS = {"roll_deg": "roll_rad", "pitch_deg": "pitch_rad", "yaw_deg": "yaw_rad",
-                 "u_mps": "u_mps", "height_m": "height_m", "yaw_rate_dps": "yaw_rate_rps"}
-DEGREE_KEYS = {"roll_deg", "pitch_deg", "yaw_deg", "yaw_rate_dps"}
-
-
-def setpoints_si(setpoints: dict) -> dict[str, float]:
-    """Scenario setpoints (degrees) as the controller's SI setpoints."""
-    return {SETPOINT_KEYS[k]: math.radians(v) if k in DEGREE_KEYS else v for k, v in setpoints.items()}
-
-
-def apply_phase(flight: SimFlight, phase) -> None:
-    """Hand one scenario phase to the flight controller."""
-    fc, t = flight.controller, flight.t
-    if phase.mode == "idle":
-        fc.idle(t)
-    elif phase.mode == "manual":
-        fc.manual(phase.thrust_n, [math.radians(a) for a in phase.servo_deg], t)
-    elif phase.mode == "closed_loop":
-        fc.closed_loop(setpoints_si(phase.setpoints.model_dump(exclude_none=True)), t=t)
-    elif phase.mode == "frozen":
-        servo = None if phase.servo_deg is None else [math.radians(a) for a in phase.servo_deg]
-        fc.frozen(phase.average_s, servo, t)
-    else:
-        config = {"law": phase.guidance, **phase.hlc}
-        if phase.u_d_mps is not None:
-            config["u_d_mps"] = phase.u_d_mps
-        if phase.switch_radius_m is not None:
-            config["switch_radius_m"] = phase.switch_radius_m
-        fc.waypoint(phase.waypoints, config, t)
-
-
 class Progress:
     """A progress bar on stderr, shown only once a run has taken more than a couple of seconds."""
 
@@ -110,7 +80,7 @@ def run(scenario: Scenario, quiet: bool = True) -> tuple[np.ndarray, list[str], 
     progress = Progress(ticks, quiet)
     for k in range(ticks):
         while next_phase < len(starts) and starts[next_phase] <= flight.t + 1e-9:
-            apply_phase(flight, scenario.phases[next_phase])
+            apply_phase(flight.controller, scenario.phases[next_phase], flight.t)
             next_phase += 1
         row = flight.step()
         modes.append(row["mode"])

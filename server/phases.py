@@ -1,0 +1,37 @@
+"""Scenario phases (scenario-format.md) handed to the flight controller."""
+
+from __future__ import annotations
+
+import math
+
+from control.controller import FlightController
+from telemetry.scenario import Phase
+
+SETPOINT_KEYS = {"roll_deg": "roll_rad", "pitch_deg": "pitch_rad", "yaw_deg": "yaw_rad",
+                 "u_mps": "u_mps", "height_m": "height_m", "yaw_rate_dps": "yaw_rate_rps"}
+DEGREE_KEYS = {"roll_deg", "pitch_deg", "yaw_deg", "yaw_rate_dps"}
+
+
+def setpoints_si(setpoints: dict) -> dict[str, float]:
+    """Scenario setpoints (degrees) as the controller's SI setpoints."""
+    return {SETPOINT_KEYS[k]: math.radians(v) if k in DEGREE_KEYS else v for k, v in setpoints.items()}
+
+
+def apply_phase(fc: FlightController, phase: Phase, t: float) -> None:
+    """Hand one scenario phase, starting at time t, to the flight controller."""
+    if phase.mode == "idle":
+        fc.idle(t)
+    elif phase.mode == "manual":
+        fc.manual(phase.thrust_n, [math.radians(a) for a in phase.servo_deg], t)
+    elif phase.mode == "closed_loop":
+        fc.closed_loop(setpoints_si(phase.setpoints.model_dump(exclude_none=True)), t=t)
+    elif phase.mode == "frozen":
+        servo = None if phase.servo_deg is None else [math.radians(a) for a in phase.servo_deg]
+        fc.frozen(phase.average_s, servo, t)
+    else:
+        config = {"law": phase.guidance, **phase.hlc}
+        if phase.u_d_mps is not None:
+            config["u_d_mps"] = phase.u_d_mps
+        if phase.switch_radius_m is not None:
+            config["switch_radius_m"] = phase.switch_radius_m
+        fc.waypoint(phase.waypoints, config, t)

@@ -1,0 +1,61 @@
+"""`airship-gs montecarlo`: N flights of one scenario under drawn winds, with per-run metrics."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+
+SHORT_MISSION = {
+    "name": "short square", "duration_s": 70, "seed": 2,
+    "initial": {"height_m": 0.0},
+    "phases": [
+        {"at_s": 0, "mode": "closed_loop", "setpoints": {"roll_deg": 0, "pitch_deg": 0, "yaw_deg": 0,
+                                                         "u_mps": 0, "height_m": 4}},
+        {"at_s": 10, "mode": "waypoint", "waypoints": [[0, 0, -4], [0, 15, -4], [15, 15, -4]]},
+    ],
+}
+
+
+def montecarlo(tmp_path, *args, scenario=SHORT_MISSION):
+    path = tmp_path / "s.json"
+    path.write_text(json.dumps(scenario))
+    return subprocess.run([sys.executable, "-m", "server.cli", "montecarlo", str(path), *args],
+                          capture_output=True, text=True, timeout=300)
+
+
+def test_runs_write_one_metric_row_each_and_calm_runs_complete(tmp_path):
+    out = tmp_path / "mc.csv"
+    proc = montecarlo(tmp_path, "--runs", "6", "--seed", "5", "--wind-speed", "0:0.6", "--wind-from", "0:360",
+                      "--gust", "0:0.2", "--csv", str(out), "--quiet")
+    assert proc.returncode == 0, proc.stderr
+    assert "mission completed: 6 of 6" in proc.stdout
+    header = out.read_text().splitlines()[0].split(",")
+    assert header[:4] == ["run", "wind_speed_mps", "wind_from_deg", "gust_sigma_mps"]
+    table = np.loadtxt(out, delimiter=",", skiprows=1)
+    assert table.shape == (6, 10)
+    col = {name: table[:, i] for i, name in enumerate(header)}
+    assert np.all((col["wind_speed_mps"] >= 0) & (col["wind_speed_mps"] <= 0.6))
+    assert np.all(col["completed"] == 1)
+    assert np.all((col["time_s"] > 30) & (col["time_s"] < 70))
+    assert np.all(col["xtrack_rms_m"] <= col["xtrack_max_m"])
+    assert np.all(col["xtrack_max_m"] < 15.0)
+    # Energy: about the hover thrust (6.9 N) for the whole flight, a little more to fly.
+    assert np.all((col["energy_ns"] > 6.0 * 60) & (col["energy_ns"] < 12.0 * 70))
+
+
+def test_same_seed_same_draws_and_metrics(tmp_path):
+    a, b = (tmp_path / "a.csv"), (tmp_path / "b.csv")
+    for out in (a, b):
+        assert montecarlo(tmp_path, "--runs", "3", "--seed", "9", "--wind-speed", "0:1",
+                          "--csv", str(out), "--quiet").returncode == 0
+    assert a.read_text() == b.read_text()
+
+
+def test_bad_arguments_exit_2_with_one_line(tmp_path):
+    proc = montecarlo(tmp_path, "--runs", "3", "--wind-speed", "2:1")
+    assert proc.returncode == 2 and "--wind-speed" in proc.stderr
+    frozen = {**SHORT_MISSION, "phases": [SHORT_MISSION["phases"][0],
+                                          {"at_s": 10, "mode": "frozen", "average_s": 5}]}
+    proc = montecarlo(tmp_path, "--runs", "2", scenario=frozen)
+    assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1
