@@ -6,14 +6,15 @@ import argparse
 import importlib
 import sys
 
-# Each module defines `register(subparsers)`, which adds its sub-command(s) and sets `func`.
-COMMAND_MODULES = (
-    "server.commands.simulate",
-    "server.commands.montecarlo",
-    "server.commands.serve",
-    "server.commands.db",
-    "server.commands.sitl",
-)
+# Sub-command name -> the module that defines it with `register(subparsers)` (setting `func`).
+# Only the invoked command's module is imported, so a headless run does not load the server.
+COMMANDS = {
+    "simulate": "server.commands.simulate",
+    "montecarlo": "server.commands.montecarlo",
+    "serve": "server.commands.serve",
+    "db": "server.commands.db",
+    "sitl": "server.commands.sitl",
+}
 
 
 class _Parser(argparse.ArgumentParser):
@@ -24,16 +25,20 @@ class _Parser(argparse.ArgumentParser):
         raise SystemExit(2)
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The parser with every sub-command, or just `only`."""
     parser = _Parser(prog="airship-gs", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    for name in COMMAND_MODULES:
-        importlib.import_module(name).register(sub)
+    for name, module in COMMANDS.items():
+        if only in (None, name):
+            importlib.import_module(module).register(sub)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    argv = sys.argv[1:] if argv is None else argv
+    only = argv[0] if argv and argv[0] in COMMANDS else None
+    args = build_parser(only).parse_args(argv)
     return int(args.func(args) or 0)
 
 
