@@ -245,7 +245,8 @@ class FlightController:
                 raise ValueError(f"{loop}: unknown loop (expected one of {', '.join(LOOP_INDEX)})")
             v = _finite(loop, value)
             if abs(v) > self._thrust_max:
-                raise ValueError(f"{loop}: {v:g} is out of range [-{self._thrust_max:g}, {self._thrust_max:g}] N")
+                limit = self._thrust_max
+                raise ValueError(f"{loop}: {v:g} is out of range [-{limit:g}, {limit:g}] N")
             checked[loop] = v
         for loop, v in checked.items():
             self._llc[X_ITERM + LOOP_INDEX[loop]] = v
@@ -257,7 +258,8 @@ class FlightController:
         values["height"] = float(self._params[P_HOVER_TRIM])
         self.set_i_terms(values, t)
 
-    def set_guidance(self, config: GuidanceConfig | Mapping[str, Any], t: float | None = None) -> GuidanceConfig:
+    def set_guidance(self, config: GuidanceConfig | Mapping[str, Any],
+                     t: float | None = None) -> GuidanceConfig:
         """Replace or update (thesis units) the guidance settings; applies at the next tick."""
         new = config if isinstance(config, GuidanceConfig) else self._guidance.updated(dict(config))
         if new != self._guidance:

@@ -59,8 +59,8 @@ class CommandHistory:
         self._next = (self._next + 1) % self._times.size
 
     def window(self, t_now: float, average_s: float) -> np.ndarray:
-        """The commands of the last `average_s` seconds up to t_now: (k, CMD_SIZE), k may be 0."""
+        """The commands of the window (t_now - average_s, t_now]: (k, CMD_SIZE), k may be 0."""
         if not 0.0 < average_s <= self.span_s:
             raise ValueError(f"average_s: {average_s:g} is out of range (0, {self.span_s:g}] s")
-        keep = self._times > t_now - average_s - 1e-9
+        keep = self._times > t_now - average_s + 1e-9  # the boundary sample is out
         return self._cmds[keep]

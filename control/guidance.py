@@ -89,7 +89,8 @@ def checked_waypoints(waypoints) -> np.ndarray:
     """Waypoints as a C-contiguous float64 (n, 3) array of [N, E, D] m; ValueError when not."""
     arr = np.ascontiguousarray(waypoints, dtype=np.float64)
     if arr.ndim != 2 or arr.shape[1] != 3 or arr.shape[0] < 2:
-        raise ValueError(f"waypoints: need a list of at least 2 [N, E, D] points, got shape {arr.shape}")
+        raise ValueError(f"waypoints: need a list of at least 2 [N, E, D] points, "
+                         f"got shape {arr.shape}")
     if not np.all(np.isfinite(arr)):
         raise ValueError("waypoints: every coordinate must be a finite number")
     return arr

@@ -104,7 +104,8 @@ def _filtered(params: np.ndarray, state: np.ndarray, loop: int, raw: float, dt: 
 
 
 @njit(cache=True)
-def _errors(meas: np.ndarray, setp: np.ndarray, u: float) -> tuple[float, float, float, float, float, float]:
+def _errors(meas: np.ndarray, setp: np.ndarray,
+            u: float) -> tuple[float, float, float, float, float, float]:
     """Errors (roll, pitch, yaw wrapped to +-pi, speed, height, yaw rate or 0 when off)."""
     yaw_rate_error = 0.0 if math.isnan(setp[S_YAW_RATE]) else setp[S_YAW_RATE] - meas[M_R]
     return (setp[S_ROLL] - meas[M_ROLL], setp[S_PITCH] - meas[M_PITCH],
