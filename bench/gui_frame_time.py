@@ -1,8 +1,11 @@
 """GUI frame time: 30 s of the simulator streaming at 50 Hz into the Fly view with every live plot drawing.
 
 Prints the p95 (and p50, p99, max) interval between animation frames, the GUI's own work per frame,
-and the page's main-thread busy fraction (Chrome's TaskDuration over wall time, from the DevTools
-Performance domain), in Debian's headless chromium against a real `airship-gs serve`.
+and the page's main-thread busy fraction, in Debian's headless chromium against a real `airship-gs serve`.
+Busy is the CPU time of the renderer's main thread (Linux per-thread accounting, /proc/PID/task/PID/stat)
+over wall time; Chrome's own TaskDuration (DevTools Performance domain) is printed beside it, but that
+is wall time spent in tasks and so counts time the thread waited for a core on a loaded machine. The
+load average is printed too: on a busy 2-core machine the frame intervals stretch with it.
 Targets (issue 5 sec 3): p95 frame time under 20 ms, main thread busy under 25 % of one core.
 
     .venv/bin/python bench/gui_frame_time.py [--seconds 30]
@@ -11,8 +14,10 @@ Targets (issue 5 sec 3): p95 frame time under 20 ms, main thread busy under 25 %
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
@@ -27,6 +32,39 @@ window.__frameTimes = [];
 const probe = (t) => { window.__frameTimes.push(t); requestAnimationFrame(probe); };
 requestAnimationFrame(probe);
 """
+
+
+def _ancestors(pid: int) -> set[int]:
+    out = set()
+    while pid > 1:
+        try:
+            stat = Path(f"/proc/{pid}/stat").read_text()
+        except OSError:
+            break
+        pid = int(stat.rsplit(")", 1)[1].split()[1])
+        out.add(pid)
+    return out
+
+
+def our_renderers() -> list[int]:
+    """Chromium renderer processes started (through Playwright's driver) by this process."""
+    pids = []
+    for cmdline in Path("/proc").glob("[0-9]*/cmdline"):
+        try:
+            if b"--type=renderer" not in cmdline.read_bytes():
+                continue
+        except OSError:
+            continue
+        pid = int(cmdline.parent.name)
+        if os.getpid() in _ancestors(pid):
+            pids.append(pid)
+    return pids
+
+
+def main_thread_cpu_s(pid: int) -> float:
+    """CPU time (user + system) of a process's main thread, s."""
+    fields = Path(f"/proc/{pid}/task/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
 def percentiles(values: np.ndarray) -> str:
@@ -54,11 +92,15 @@ def measure(seconds: float) -> dict[str, float]:
         def metrics() -> dict[str, float]:
             return {m["name"]: m["value"] for m in cdp.send("Performance.getMetrics")["metrics"]}
 
+        renderers = our_renderers()
         m0 = metrics()
+        c0, w0 = [main_thread_cpu_s(p) for p in renderers], time.monotonic()
         n0 = page.evaluate("[window.__frameTimes.length, window.airshipGs.frameStats.frames]")
         s0 = page.evaluate("window.airshipGs.samples.version")
         page.wait_for_timeout(seconds * 1000)
         m1 = metrics()
+        cpu = max((main_thread_cpu_s(p) - c for p, c in zip(renderers, c0)), default=float("nan"))
+        cpu_wall = time.monotonic() - w0
         times = np.array(page.evaluate(f"window.__frameTimes.slice({n0[0]})"))
         frames = page.evaluate("window.airshipGs.frameStats.frames") - n0[1]
         ring = np.array(page.evaluate("Array.from(window.airshipGs.frameStats.work)"))
@@ -72,7 +114,9 @@ def measure(seconds: float) -> dict[str, float]:
     return {
         "wall_s": wall, "frames": len(intervals), "samples": samples, "points": points,
         "interval": intervals, "work": work,
-        "busy": (m1["TaskDuration"] - m0["TaskDuration"]) / wall,
+        "busy": cpu / cpu_wall,
+        "task": (m1["TaskDuration"] - m0["TaskDuration"]) / wall,
+        "load": os.getloadavg()[0],
         "script": (m1["ScriptDuration"] - m0["ScriptDuration"]) / wall,
         "layout": (m1["LayoutDuration"] + m1["RecalcStyleDuration"] - m0["LayoutDuration"] - m0["RecalcStyleDuration"]) / wall,
     }
@@ -89,8 +133,10 @@ def main() -> int:
     print(f"  animation frames      {r['frames']} ({r['frames'] / r['wall_s']:.1f} per s)")
     print(f"  frame interval        {percentiles(r['interval'])}")
     print(f"  GUI work per frame    {percentiles(r['work'])}")
-    print(f"  main thread busy      {100 * r['busy']:.1f} % of one core (script {100 * r['script']:.1f} %, "
+    print(f"  main thread busy      {100 * r['busy']:.1f} % of one core (CPU time of the renderer main thread)")
+    print(f"  Chrome TaskDuration   {100 * r['task']:.1f} % of wall time (script {100 * r['script']:.1f} %, "
           f"style+layout {100 * r['layout']:.1f} %)")
+    print(f"  load average (1 min)  {r['load']:.2f} on {os.cpu_count()} cores")
     ok = p95 < 20.0 and r["busy"] < 0.25
     print(f"  targets p95 < 20 ms and busy < 25 %: {'met' if ok else 'NOT met'}")
     return 0 if ok else 1

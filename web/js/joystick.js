@@ -135,6 +135,14 @@ export class Joystick {
     const socket = new WebSocket(url);
     this.socket = socket;
     socket.addEventListener("open", () => setClientWarning("control", null));
+    socket.addEventListener("message", (e) => {   // {type: "hello"} first, then {type: "error", detail} per refusal
+      let msg;
+      try { msg = JSON.parse(e.data); } catch { return; }
+      if (msg.type !== "error") return;
+      setClientWarning("control", `joystick setpoint refused: ${msg.detail}`);
+      clearTimeout(this.errorTimer);
+      this.errorTimer = setTimeout(() => setClientWarning("control", null), 3000);
+    });
     socket.addEventListener("close", (e) => {
       if (this.socket !== socket) return;
       setClientWarning("control", `joystick link closed${e.reason ? `: ${e.reason}` : ""}`);

@@ -77,11 +77,12 @@ export function initSession() {
     const mav = $("source-kind").value === "mavlink";
     $("mavlink-url").hidden = !mav;
     $("sim-preset").hidden = mav;
+    $("sim-sensors").hidden = mav;
   });
   $("btn-connect").addEventListener("click", (e) => guarded(e.target, async () => {
     const body = $("source-kind").value === "mavlink"
       ? { source: "mavlink", url: $("mavlink-url").value.trim() }
-      : { source: "sim", preset: $("sim-preset").value };
+      : { source: "sim", preset: $("sim-preset").value, sensors: $("sim-sensors").value };
     await api.startSession(body);
     toast("Session started");
     await refreshSession();
