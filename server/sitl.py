@@ -20,15 +20,14 @@ import threading
 import time
 from typing import Any, Mapping
 
-from server.commands.simulate import setpoints_si
 from server.flight import SimFlight
+from server.sources.sim import _si_setpoints
 from telemetry.columns import THRUSTERS
-from telemetry.mavlink.mission import MissionItem, item_waypoint
+from telemetry.mavlink.dialect import FROZEN_AVERAGE_S
+from telemetry.mavlink.mission import DEFAULT_ORIGIN, MissionItem, item_waypoint
 from telemetry.mavlink.params import gains_update, params_from_gains
 from telemetry.mavlink.vehicle import VehicleEndpoint, VehicleHandlers
 
-DEFAULT_ORIGIN = (45.5048, -73.5772, 30.0)  # lat, lon [deg], alt [m] of the local NED origin
-FROZEN_AVERAGE_S = 2.0
 MAX_LAG_S = 0.5  # further behind real time than this, the loop restarts its schedule
 
 
@@ -128,7 +127,7 @@ class SitlVehicle:
             self.ignored_setpoints += 1
             return
         try:
-            self.controller.set_setpoints(setpoints_si(setpoints), streamed=True, t=self.flight.t)
+            self.controller.set_setpoints(_si_setpoints(setpoints), streamed=True, t=self.flight.t)
         except ValueError:
             self.ignored_setpoints += 1
 

@@ -11,6 +11,7 @@ import threading
 from sim.params import PRESETS
 from sim.sensors import SENSOR_MODELS
 from telemetry.mavlink.link import signing_key
+from telemetry.mavlink.mission import DEFAULT_ORIGIN
 
 DEFAULT_URL = "udpout:127.0.0.1:14550"
 
@@ -26,8 +27,6 @@ def _origin(text: str) -> tuple[float, float, float]:
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    from server.sitl import DEFAULT_ORIGIN
-
     p = subparsers.add_parser("sitl", help="run the simulated airship as a MAVLink vehicle",
                               description=__doc__)
     p.add_argument("--mavlink", default=DEFAULT_URL, metavar="URL",

@@ -28,6 +28,7 @@ MODES: dict[int, str] = {
     3: "frozen",
     4: "waypoint",
 }
+FROZEN_AVERAGE_S = 5.0  # frozen over MAVLink averages this window (the mode carries no options)
 MODE_NUMBERS: dict[str, int] = {name: number for number, name in MODES.items()}
 
 

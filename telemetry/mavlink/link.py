@@ -12,7 +12,8 @@ PARAM_VALUE ..., missing ones by PARAM_REQUEST_READ), `set_param` (PARAM_SET -> 
 echo), `upload_mission` / `download_mission` (mission protocol; a failed upload leaves the
 vehicle's old mission in place), `set_joystick` (MANUAL_CONTROL at `manual_rate_hz` while the
 operator's setpoints keep arriving), `send_guidance_setpoints` (SET_POSITION_TARGET_LOCAL_NED
-and SET_ATTITUDE_TARGET, for a vehicle without its own guidance).
+and SET_ATTITUDE_TARGET: LLC setpoints, e.g. from the ground station's guidance for a vehicle
+without its own).
 """
 
 from __future__ import annotations
@@ -46,6 +47,24 @@ COMMAND_TIMEOUT_S = 1.0
 COMMAND_RETRIES = 3
 TIMER_PERIOD_S = 0.01
 REAL32 = M.MAV_PARAM_TYPE_REAL32
+GUIDANCE_SETPOINTS = ("roll_deg", "pitch_deg", "yaw_deg", "u_mps", "height_m", "yaw_rate_dps")
+POSITION_TARGET_BITS = {
+    "height_m": M.POSITION_TARGET_TYPEMASK_Z_IGNORE, "u_mps": M.POSITION_TARGET_TYPEMASK_VX_IGNORE,
+    "yaw_deg": M.POSITION_TARGET_TYPEMASK_YAW_IGNORE, "yaw_rate_dps": M.POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE,
+}
+POSITION_TARGET_ALWAYS_IGNORED = (
+    M.POSITION_TARGET_TYPEMASK_X_IGNORE | M.POSITION_TARGET_TYPEMASK_Y_IGNORE
+    | M.POSITION_TARGET_TYPEMASK_VY_IGNORE | M.POSITION_TARGET_TYPEMASK_VZ_IGNORE
+    | M.POSITION_TARGET_TYPEMASK_AX_IGNORE | M.POSITION_TARGET_TYPEMASK_AY_IGNORE
+    | M.POSITION_TARGET_TYPEMASK_AZ_IGNORE)
+ATTITUDE_TARGET_RATES_IGNORED = (
+    M.ATTITUDE_TARGET_TYPEMASK_BODY_ROLL_RATE_IGNORE | M.ATTITUDE_TARGET_TYPEMASK_BODY_PITCH_RATE_IGNORE
+    | M.ATTITUDE_TARGET_TYPEMASK_BODY_YAW_RATE_IGNORE | M.ATTITUDE_TARGET_TYPEMASK_THROTTLE_IGNORE)
+
+
+def real32(value: float) -> float:
+    """A REAL32 parameter value as the decimal it was set from (0.0199999996 -> 0.02)."""
+    return float(f"{value:.7g}")
 
 
 class LinkError(Exception):
@@ -328,7 +347,7 @@ class MavlinkLink:
                     if msg is None:
                         break
                     count = msg.param_count
-                    values[msg.param_index] = (msg.param_id, msg.param_value)
+                    values[msg.param_index] = (msg.param_id, real32(msg.param_value))
                 if count is not None and len(values) >= count:
                     return dict(values[index] for index in sorted(values))
                 for index in range(count or 0):
@@ -352,7 +371,7 @@ class MavlinkLink:
                         continue
                     if not math.isclose(echo.param_value, value, rel_tol=1e-6, abs_tol=1e-9):
                         raise LinkError(f"vehicle refused {name}={value:g}: it keeps {echo.param_value:g}")
-                    return echo.param_value
+                    return real32(echo.param_value)
         raise LinkError(f"no PARAM_VALUE for {name} after {retries + 1} tries")
 
     def upload_mission(self, items: list[MissionItem], *, timeout_s: float = TIMEOUT_S,
@@ -419,23 +438,27 @@ class MavlinkLink:
         self._manual = manual_control_fields(setpoints)
         self._manual_at = time.monotonic()
 
-    def send_guidance_setpoints(self, *, roll_deg: float, pitch_deg: float, yaw_deg: float,
-                                u_mps: float, height_m: float) -> None:
-        """Low-level setpoints computed by the ground station's guidance, for a vehicle that has
-        only the low-level controller: SET_POSITION_TARGET_LOCAL_NED (z = -height, vx = forward
-        speed in MAV_FRAME_BODY_OFFSET_NED, yaw) and SET_ATTITUDE_TARGET (roll, pitch, yaw)."""
+    def send_guidance_setpoints(self, setpoints: dict[str, float]) -> None:
+        """Low-level setpoints from the ground station (its guidance or its operator), for a vehicle's
+        LLC: SET_POSITION_TARGET_LOCAL_NED carries height_m (z = -height), u_mps (vx in
+        MAV_FRAME_BODY_OFFSET_NED), yaw_deg and yaw_rate_dps, each field flagged ignored when not
+        given; SET_ATTITUDE_TARGET carries roll_deg and pitch_deg (with the yaw) when either is given."""
+        unknown = set(setpoints) - set(GUIDANCE_SETPOINTS)
+        if unknown:
+            raise ValueError(f"unknown setpoint(s) {sorted(unknown)}; known: {', '.join(GUIDANCE_SETPOINTS)}")
         target = self._target()
         rad = math.pi / 180.0
-        ignore = (M.POSITION_TARGET_TYPEMASK_X_IGNORE | M.POSITION_TARGET_TYPEMASK_Y_IGNORE
-                  | M.POSITION_TARGET_TYPEMASK_VY_IGNORE | M.POSITION_TARGET_TYPEMASK_VZ_IGNORE
-                  | M.POSITION_TARGET_TYPEMASK_AX_IGNORE | M.POSITION_TARGET_TYPEMASK_AY_IGNORE
-                  | M.POSITION_TARGET_TYPEMASK_AZ_IGNORE | M.POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE)
         time_ms = int((time.monotonic() - self._opened_at) * 1e3) & 0xFFFFFFFF
+        mask = POSITION_TARGET_ALWAYS_IGNORED
+        for key, bit in POSITION_TARGET_BITS.items():
+            if key not in setpoints:
+                mask |= bit
         self.send(M.MAVLink_set_position_target_local_ned_message(
-            time_ms, *target, M.MAV_FRAME_BODY_OFFSET_NED, ignore, 0, 0, -height_m, u_mps, 0, 0,
-            0, 0, 0, yaw_deg * rad, 0))
-        self.send(M.MAVLink_set_attitude_target_message(
-            time_ms, *target, M.ATTITUDE_TARGET_TYPEMASK_BODY_ROLL_RATE_IGNORE
-            | M.ATTITUDE_TARGET_TYPEMASK_BODY_PITCH_RATE_IGNORE | M.ATTITUDE_TARGET_TYPEMASK_BODY_YAW_RATE_IGNORE
-            | M.ATTITUDE_TARGET_TYPEMASK_THROTTLE_IGNORE,
-            list(euler_to_quaternion(roll_deg * rad, pitch_deg * rad, yaw_deg * rad)), 0, 0, 0, 0))
+            time_ms, *target, M.MAV_FRAME_BODY_OFFSET_NED, mask, 0, 0, -setpoints.get("height_m", 0.0),
+            setpoints.get("u_mps", 0.0), 0, 0, 0, 0, 0, setpoints.get("yaw_deg", 0.0) * rad,
+            setpoints.get("yaw_rate_dps", 0.0) * rad))
+        if "roll_deg" in setpoints or "pitch_deg" in setpoints:
+            q = euler_to_quaternion(setpoints.get("roll_deg", 0.0) * rad, setpoints.get("pitch_deg", 0.0) * rad,
+                                    setpoints.get("yaw_deg", 0.0) * rad)
+            self.send(M.MAVLink_set_attitude_target_message(
+                time_ms, *target, ATTITUDE_TARGET_RATES_IGNORED, list(q), 0, 0, 0, 0))

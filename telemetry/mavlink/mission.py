@@ -26,6 +26,7 @@ M = mavlink
 GLOBAL_FRAMES = (M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, M.MAV_FRAME_GLOBAL_RELATIVE_ALT)
 LOCAL_FRAMES = (M.MAV_FRAME_LOCAL_NED,)
 FLYABLE_COMMANDS = (M.MAV_CMD_NAV_WAYPOINT,)
+DEFAULT_ORIGIN = (45.5048, -73.5772, 30.0)  # lat, lon [deg], alt [m]: both ends' origin when none is set
 TIMEOUT_S = 1.5  # the protocol's default item timeout
 RETRIES = 5
 

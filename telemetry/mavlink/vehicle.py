@@ -38,7 +38,7 @@ class VehicleHandlers:
 
     params() -> name -> value; set_param(name, value) -> the value now in force (ValueError
     when refused); set_mode(name) -> accepted?; setpoints(dict, now) for joystick and guidance
-    setpoints (keys roll_deg, pitch_deg, yaw_deg, u_mps, height_m); mission(items) when an
+    setpoints (keys roll_deg, pitch_deg, yaw_deg, u_mps, height_m, yaw_rate_dps); mission(items) when an
     upload completes."""
 
     params: Callable[[], dict[str, float]]
@@ -206,14 +206,16 @@ class VehicleEndpoint:
             setpoints["u_mps"] = msg.vx
         if not msg.type_mask & M.POSITION_TARGET_TYPEMASK_YAW_IGNORE:
             setpoints["yaw_deg"] = msg.yaw * DEG
+        if not msg.type_mask & M.POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE:
+            setpoints["yaw_rate_dps"] = msg.yaw_rate * DEG
         if setpoints:
             self.handlers.setpoints(setpoints, now)
 
     def _attitude_target(self, msg: Any, now: float) -> None:
         if msg.type_mask & M.ATTITUDE_TARGET_TYPEMASK_ATTITUDE_IGNORE:
             return
-        roll, pitch, yaw = quaternion_to_euler(*msg.q)
-        self.handlers.setpoints({"roll_deg": roll * DEG, "pitch_deg": pitch * DEG, "yaw_deg": yaw * DEG}, now)
+        roll, pitch, _ = quaternion_to_euler(*msg.q)  # yaw travels in SET_POSITION_TARGET_LOCAL_NED
+        self.handlers.setpoints({"roll_deg": roll * DEG, "pitch_deg": pitch * DEG}, now)
 
     _HANDLERS: dict[str, Callable[[VehicleEndpoint, Any, float], None]] = {
         "PARAM_REQUEST_LIST": _param_request_list,

@@ -102,3 +102,37 @@ def wait_until(predicate, timeout_s: float = 5.0, period_s: float = 0.02) -> boo
             return True
         time.sleep(period_s)
     return predicate()
+
+
+class LiveServer:
+    """The ground-station app on uvicorn, on its own thread, on a free 127.0.0.1 port."""
+
+    def __init__(self, data_dir, token: str = "mavlink-test-token") -> None:
+        import uvicorn
+
+        from server.app import create_app
+        from server.settings import Settings
+
+        self.token = token
+        self.sock = socket.socket()
+        self.sock.bind(("127.0.0.1", 0))
+        port = self.sock.getsockname()[1]
+        self.app = create_app(Settings(data_dir=data_dir, token=token), port=port)
+        self.url, self.ws_url = f"http://127.0.0.1:{port}", f"ws://127.0.0.1:{port}"
+        self._server = uvicorn.Server(uvicorn.Config(self.app, log_level="warning", lifespan="on"))
+        self._thread = threading.Thread(target=self._server.run, kwargs={"sockets": [self.sock]}, daemon=True)
+
+    def __enter__(self) -> "LiveServer":
+        self._thread.start()
+        if not wait_until(lambda: self._server.started or not self._thread.is_alive(), 60):
+            raise RuntimeError("the server did not start")
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self._server.should_exit = True
+        self._thread.join(30)
+
+    def client(self):
+        import httpx
+
+        return httpx.Client(base_url=self.url, headers={"Authorization": f"Bearer {self.token}"}, timeout=30)

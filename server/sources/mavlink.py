@@ -1,0 +1,298 @@
+"""A live MAVLink vehicle as a source: `telemetry.mavlink.link.MavlinkLink` behind the runtime.
+
+Samples are pushed to the session the moment their frame message arrives (`attach`), not polled at
+the next tick, so a sample reaches the WebSocket clients within milliseconds. Commands that need
+the vehicle's answer (mode, gains as PARAM_SET, mission upload) are validated at once (422 naming
+the field) and then run on one worker thread in order; they return a concurrent Future that the
+session awaits off the tick, so the REST call answers with the vehicle's confirmation or refusal
+(409) and the 50 Hz loop never waits. The raw link is recorded as `flight-<id>.tlog` in the data
+folder's `tlogs/` (GET /api/flights/{id}/link.tlog).
+
+Operator request -> MAVLink:
+- mode -> MAV_CMD_DO_SET_MODE (custom_mode of telemetry.mavlink.dialect.MODES) -> COMMAND_ACK;
+- PUT setpoints -> SET_POSITION_TARGET_LOCAL_NED (height, forward speed, yaw, yaw rate) and
+  SET_ATTITUDE_TARGET (roll, pitch): the ground station's setpoints for a vehicle's LLC;
+- joystick (/ws/control, streamed) -> MANUAL_CONTROL at a fixed 20 Hz (telemetry.mavlink.manual);
+- gains -> one PARAM_SET per changed term (telemetry.mavlink.params), each confirmed by PARAM_VALUE;
+- mission -> the mission protocol; the guidance settings of the mission as HLC_* parameters.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import collections
+import math
+import threading
+import time
+import uuid
+from collections.abc import Sequence
+from concurrent.futures import Future, ThreadPoolExecutor
+from pathlib import Path
+from typing import Any, Callable, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, SecretStr, field_validator
+
+from server.sources.base import SourceError, SourceSpec
+from server.sources.sim import _guidance_update
+from telemetry.mavlink.dialect import FROZEN_AVERAGE_S, mode_number
+from telemetry.mavlink.link import LinkError, MavlinkLink, signing_key
+from telemetry.mavlink.mission import DEFAULT_ORIGIN, MissionError, waypoint_items
+from telemetry.mavlink.params import PARAMS, gains_update, updates_as_params
+
+FIRST_HEARTBEAT_WAIT_S = 3.0
+URL_PREFIXES = ("udpin:", "udpout:", "udp:", "tcp:")
+SERIAL_PREFIXES = ("/dev/", "COM")
+
+
+class MavlinkSessionRequest(BaseModel):
+    """Connect to a live MAVLink vehicle (or the SITL) by pymavlink URL."""
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+    source: Literal["mavlink"] = "mavlink"
+    url: str = Field(..., min_length=3, max_length=256,
+                     description="udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT or a serial device")
+    baud: int = Field(57600, ge=1200, le=4_000_000, description="serial baud rate")
+    vehicle_system: int | None = Field(None, ge=1, le=255, description="default: the first vehicle heard")
+    signing_key: SecretStr | None = Field(None, description="MAVLink 2 signing: passphrase or 64 hex digits")
+    mission_id: int | None = Field(None, description="upload this stored mission at the start")
+
+    @field_validator("url")
+    @classmethod
+    def _known_url(cls, url: str) -> str:
+        if url.startswith(SERIAL_PREFIXES):
+            return url
+        if not url.startswith(URL_PREFIXES):
+            raise ValueError(f"expected one of {', '.join(URL_PREFIXES)} or a serial device, got {url!r}")
+        host, _, port = url.split(":", 1)[1].rpartition(":")
+        if not host or not port.isdigit() or not 0 < int(port) < 65536:
+            raise ValueError(f"expected HOST:PORT after the scheme, got {url!r}")
+        return url
+
+
+def _gain_dict(params: dict[str, float]) -> dict[str, Any]:
+    """The vehicle's parameters as the runtime's gain dict ({loop: {P, I, D}, filters, hlc})."""
+    out: dict[str, dict[str, Any]] = {}
+    for name, value in params.items():
+        if name in PARAMS:
+            for section, values in gains_update(name, value).items():
+                out.setdefault("hlc" if section == "guidance" else section, {}).update(values)
+    return out
+
+
+class MavlinkSource:
+    """One live vehicle (see the module docstring)."""
+
+    name = "mavlink"
+    steps_in_time = False
+
+    def __init__(self, request: MavlinkSessionRequest, *, tlog_dir: Path,
+                 origin: tuple[float, float, float] | None) -> None:
+        self.detail = request.url
+        self.dt_s = 0.02
+        self.origin = origin or DEFAULT_ORIGIN
+        tlog_dir.mkdir(parents=True, exist_ok=True)
+        self.tlog_dir = tlog_dir
+        self._params: dict[str, float] = {}
+        self._events: collections.deque[dict[str, Any]] = collections.deque()
+        self._pending_rows: list[dict[str, Any]] = []
+        self._push: Callable[[dict[str, Any]], None] | None = None
+        self._lock = threading.Lock()
+        self._worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix="mavlink-commands")
+        self._mission_loaded = False
+        self._last_upload: Future | None = None
+        self._started = time.monotonic()
+        secret = signing_key(request.signing_key.get_secret_value()) if request.signing_key else None
+        self.mav = MavlinkLink(request.url, baud=request.baud, vehicle_system=request.vehicle_system,
+                                origin=self.origin, secret_key=secret,
+                                tlog_path=tlog_dir / f"pending-{uuid.uuid4().hex}.tlog",
+                                on_sample=self._on_sample, on_event=self._on_event)
+        try:
+            self.mav.start()
+        except OSError as exc:
+            raise ValueError(f"url: cannot open {request.url}: {exc}") from None
+        deadline = time.monotonic() + FIRST_HEARTBEAT_WAIT_S
+        while not self.mav.link_ok and time.monotonic() < deadline:
+            time.sleep(0.02)
+        if self.mav.link_ok:  # link_up queued the parameter fetch: let it finish
+            self._worker.submit(lambda: None).result(timeout=10.0)
+
+    # -- the runtime's hooks --------------------------------------------------------------
+    def attach(self, session: Any) -> None:
+        """Bound to its session: name the .tlog after the flight and push samples to it."""
+        tlog = self.mav.tlog
+        target = self.tlog_dir / f"flight-{session.flight_id}.tlog"
+        tlog.path.rename(target)
+        tlog.path = target
+        loop = asyncio.get_running_loop()
+        with self._lock:
+            self._push = lambda row: loop.call_soon_threadsafe(session.ingest, row)
+            rows, self._pending_rows = self._pending_rows, []
+        for row in rows:
+            session.ingest(row)
+
+    def _on_sample(self, sample: dict[str, Any]) -> None:
+        sample["t_s"] = time.monotonic() - self._started
+        with self._lock:
+            push = self._push
+            if push is None:
+                self._pending_rows = self._pending_rows[-49:] + [sample]
+                return
+        try:
+            push(sample)
+        except RuntimeError:  # the event loop has closed
+            pass
+
+    def _on_event(self, event: dict[str, Any]) -> None:
+        kind = event.get("type", "link")
+        data = {k: v for k, v in event.items() if k != "type"}
+        if kind == "link_lost":
+            data["message"] = f"link lost: no HEARTBEAT for {event['silent_s']:.1f} s"
+            data["level"] = "warning"
+        elif kind in ("link_restored", "link_up"):
+            self._worker.submit(self._fetch_params_quietly)
+        elif kind == "mode":
+            kind, data = "vehicle_mode", {"from": event["old"], "to": event["new"]}
+        self._events.append({"kind": kind, **data})
+
+    def _fetch_params_quietly(self) -> None:
+        try:
+            params = self.mav.fetch_params()
+            with self._lock:
+                self._params.update(params)
+        except LinkError as exc:
+            self._events.append({"kind": "warning", "message": str(exc)})
+
+    # -- VehicleSource ----------------------------------------------------------------------
+    def produce(self, steps: int) -> list[dict[str, Any]]:
+        return []  # samples are pushed as they arrive (attach)
+
+    def drain_events(self) -> list[dict[str, Any]]:
+        events = []
+        while self._events:
+            events.append(self._events.popleft())
+        return events
+
+    def _run(self, fn: Callable[[], Any]) -> Future:
+        def guarded() -> Any:
+            try:
+                return fn()
+            except (LinkError, MissionError) as exc:
+                raise SourceError(str(exc)) from None
+        return self._worker.submit(guarded)
+
+    def set_mode(self, mode: str, options: dict[str, Any]) -> Future:
+        mode_number(mode)  # ValueError naming an unknown mode
+        setpoints = dict(options.get("setpoints") or {})
+        extra = sorted(k for k in ("thrust_n", "servo_deg") if options.get(k) is not None)
+        if options.get("average_s", FROZEN_AVERAGE_S) != FROZEN_AVERAGE_S:
+            extra.append("average_s")
+        if extra:
+            raise SourceError(f"{', '.join(extra)}: not sent to a MAVLink vehicle (in manual it holds its "
+                              f"last command, in frozen it averages over {FROZEN_AVERAGE_S:g} s)")
+
+        def apply() -> None:
+            if mode == "waypoint" and self._last_upload is not None and self._last_upload.exception():
+                raise self._last_upload.exception()  # the upload just before failed: say why
+            if mode == "waypoint" and not self._mission_loaded:
+                raise ValueError("mode: waypoint needs a mission: POST /api/session/mission first")
+            self.mav.set_mode(mode)
+            if setpoints:
+                self._send_setpoints(setpoints)
+        return self._run(apply)
+
+    def set_setpoints(self, setpoints: dict[str, float | None], streamed: bool) -> None:
+        given = {k: v for k, v in setpoints.items() if v is not None}
+        if streamed:
+            self.mav.set_joystick({k: v for k, v in given.items() if k != "yaw_rate_dps"})
+            return
+        self._send_setpoints(given)
+
+    def _send_setpoints(self, setpoints: dict[str, float]) -> None:
+        for key, value in setpoints.items():
+            if not math.isfinite(value):
+                raise ValueError(f"{key}: must be a finite number")
+        self.mav.send_guidance_setpoints(setpoints)
+
+    def load_mission(self, waypoints: Sequence[Sequence[float]], guidance: dict[str, Any]) -> Future:
+        from control.guidance import GuidanceConfig, checked_waypoints
+
+        checked_waypoints(waypoints)
+        update = _guidance_update(guidance)
+        GuidanceConfig().updated(update)  # validate before anything is sent
+        params = updates_as_params({"guidance": update}) if update else {}
+        items = waypoint_items([list(map(float, w)) for w in waypoints], self.origin)
+
+        def apply() -> None:
+            self.mav.upload_mission(items)
+            self._mission_loaded = True
+            self._events.append({"kind": "mission_uploaded", "waypoints": len(items)})
+            self._set_params(params)
+        self._last_upload = self._run(apply)
+        return self._last_upload
+
+    def gains(self) -> dict[str, Any]:
+        with self._lock:
+            return _gain_dict(self._params)
+
+    def update_gains(self, update: dict[str, Any]) -> Future:
+        from control.gains import GainSet
+        from control.guidance import GuidanceConfig
+
+        update = dict(update)
+        hlc = update.pop("hlc", None)
+        GainSet.preset().updated(update)  # ranges and names, 422 before anything is sent
+        if hlc is not None:
+            if not isinstance(hlc, dict):
+                raise ValueError(f"hlc: must be an object, got {hlc!r}")
+            GuidanceConfig().updated(hlc)
+            update["guidance"] = hlc
+        params = updates_as_params(update)
+
+        def apply() -> dict[str, Any]:
+            self._set_params(params)
+            return self.gains()
+        return self._run(apply)
+
+    def _set_params(self, params: dict[str, float]) -> None:
+        for name, value in params.items():
+            confirmed = self.mav.set_param(name, value)
+            with self._lock:
+                old = self._params.get(name)
+                self._params[name] = confirmed
+            self._events.append({"kind": "param_confirmed", "name": name, "old": old, "new": confirmed})
+
+    def set_iterms(self, iterms: dict[str, float]) -> None:
+        raise SourceError("i-terms: a MAVLink vehicle's integrators cannot be set from the ground station")
+
+    def set_wind(self, speed_mps: float, from_deg: float, gust_sigma_mps: float) -> None:
+        raise SourceError("a mavlink source has real wind: it cannot be set")
+
+    def link(self) -> dict[str, Any]:
+        return {"kind": "mavlink", **self.mav.status()}
+
+    def close(self) -> None:
+        self._worker.shutdown(wait=False, cancel_futures=True)
+        self.mav.close()
+
+
+def _config(request: MavlinkSessionRequest) -> dict[str, Any]:
+    config = request.model_dump(exclude={"source", "mission_id", "signing_key"})
+    config["signing"] = request.signing_key is not None
+    return config
+
+
+def live_request(source: str) -> MavlinkSessionRequest:
+    """The session request of `serve --source mavlink:URL` (ValidationError naming a bad URL)."""
+    return MavlinkSessionRequest(url=source.removeprefix("mavlink:"))
+
+
+def mavlink_spec(tlog_dir: Path, origin: tuple[float, float, float] | None) -> SourceSpec:
+    """The MAVLink source for a server whose data folder holds `tlog_dir` and whose geodetic origin
+    is `origin` (lat, lon, alt; the SITL's default when None)."""
+    return SourceSpec(name="mavlink", request=MavlinkSessionRequest,
+                      create=lambda request: MavlinkSource(request, tlog_dir=tlog_dir, origin=origin),
+                      config=_config)
+
+
+MAVLINK_SPEC = mavlink_spec(Path("data") / "tlogs", None)
