@@ -9,7 +9,7 @@ from fastapi import FastAPI
 from fastapi.middleware.cors import CORSMiddleware
 from fastapi.staticfiles import StaticFiles
 
-from server.api import flights, health, session, ws
+from server.api import flights, health, session, tlog, ws
 from server.api.limits import BodySizeLimit
 from server.auth import load_or_create_token
 from server.db.engine import make_engine, make_sessionmaker
@@ -18,8 +18,9 @@ from server.db.writer import SampleWriter
 from server.runtime.hub import Hub
 from server.runtime.manager import Runtime
 from server.settings import Settings
-from server.sources import SOURCES
+from server.sources import configured_sources
 from server.sources.base import SourceSpec
+from server.sources.mavlink import live_request
 
 SWITCH_INTERVAL_S = 0.001  # GIL hand-over: a busy request thread delays the 50 Hz tick by at most this
 
@@ -43,10 +44,12 @@ def create_app(settings: Settings | None = None, *, sources: dict[str, SourceSpe
         app.state.hub = Hub(settings.ws_queue_len, settings.ws_lag_limit_s)
         writer = SampleWriter(engine)
         app.state.runtime = Runtime(app.state.sessionmaker, writer, app.state.hub,
-                                    SOURCES if sources is None else sources,
+                                    configured_sources(settings) if sources is None else sources,
                                     commit_interval_s=settings.commit_interval_s,
                                     max_sessions=settings.max_sessions)
         app.state.runtime.warm_up()
+        if settings.source.startswith("mavlink:"):  # serve --source mavlink:URL connects at start
+            await app.state.runtime.start(live_request(settings.source), None)
         try:
             yield
         finally:
@@ -62,7 +65,7 @@ def create_app(settings: Settings | None = None, *, sources: dict[str, SourceSpe
     app.add_middleware(CORSMiddleware, allow_origins=[settings.own_origin(port), *settings.cors_origins],
                        allow_methods=["*"], allow_headers=["*"])
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_upload_bytes)
-    for module in (health, session, flights, ws):
+    for module in (health, session, flights, tlog, ws):
         app.include_router(module.router)
     if settings.web_dir.is_dir():
         app.mount("/", StaticFiles(directory=settings.web_dir, html=True), name="web")

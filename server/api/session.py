@@ -102,11 +102,11 @@ async def fly_mission(body: FlyMission, session: ActiveSession, operator: Operat
     if mission is None:
         raise HTTPException(404, f"mission_id: no mission {body.mission_id}")
 
-    def apply() -> None:
+    def apply() -> Any:
         session.source.load_mission(mission.waypoints, mission.guidance)
         session.event("mission", {"mission_id": mission.id, "name": mission.name,
                                   "waypoints": len(mission.waypoints)}, operator)
-        session.source.set_mode("waypoint", {})
+        return session.source.set_mode("waypoint", {})
     await run_command(session, apply, operator)
     return {"mission_id": mission.id, "mode": "waypoint"}
 

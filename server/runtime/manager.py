@@ -63,6 +63,8 @@ class Runtime:
                 raise
             session = Session(flight_id, source, self.hub, self.writer, self.commit_interval_s)
             self.sessions[flight_id] = session
+            if hasattr(source, "attach"):  # a live source pushes its samples to the session
+                source.attach(session)
             session.event("session_start", {"source": source.name, "detail": source.detail,
                                             "mission_id": None if mission is None else mission.id}, operator)
             session.start()

@@ -99,12 +99,16 @@ class Session:
 
     # ----- commands (applied at the next tick boundary) ---------------------------------------
     async def call(self, fn: Callable[[], Any]) -> Any:
-        """Run `fn` at the next tick boundary and return its result (or raise its exception)."""
+        """Run `fn` at the next tick boundary and return its result (or raise its exception); a
+        concurrent Future it returns is awaited (without holding up the loop) for its result."""
         if not self.running:
             raise SourceError("the session has ended")
         fut = asyncio.get_running_loop().create_future()
         self._commands.append((fn, fut))
-        return await fut
+        result = await fut
+        if isinstance(result, Future):  # a live source's exchange with the vehicle, awaited off the tick
+            result = await asyncio.wrap_future(result)
+        return result
 
     async def command(self, fn: Callable[[], Any], operator: str | None) -> Any:
         """An operator command: `fn` at the next tick boundary; the events it causes name the operator."""

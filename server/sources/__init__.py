@@ -6,9 +6,18 @@ pydantic model of its request and a factory. A live source (MAVLink) registers i
 
 from __future__ import annotations
 
+from typing import Any
+
 from server.sources.base import SourceSpec, VehicleSource
+from server.sources.mavlink import MAVLINK_SPEC, mavlink_spec
 from server.sources.sim import SIM_SPEC
 
-SOURCES: dict[str, SourceSpec] = {SIM_SPEC.name: SIM_SPEC}
+SOURCES: dict[str, SourceSpec] = {SIM_SPEC.name: SIM_SPEC, MAVLINK_SPEC.name: MAVLINK_SPEC}
 
-__all__ = ["SOURCES", "SourceSpec", "VehicleSource"]
+
+def configured_sources(settings: Any) -> dict[str, SourceSpec]:
+    """The sources with the server's settings applied (MAVLink: .tlog folder, geodetic origin)."""
+    return {**SOURCES, "mavlink": mavlink_spec(settings.data_dir / "tlogs", settings.origin())}
+
+
+__all__ = ["SOURCES", "SourceSpec", "VehicleSource", "configured_sources"]
