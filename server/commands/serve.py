@@ -17,7 +17,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--host", help="address to bind (default 127.0.0.1)")
     p.add_argument("--port", type=int, help="port (default 8000; 0 picks a free one)")
     p.add_argument("--db", help="SQLAlchemy database URL (default an SQLite file in the data folder)")
-    p.add_argument("--source", help="vehicle source: sim (default)")
+    p.add_argument("--source", help="vehicle source: sim (default; idle until POST /api/session) or "
+                                    "mavlink:URL (connect to that vehicle at start, e.g. mavlink:udpin:0.0.0.0:14550)")
     p.add_argument("--data-dir", help="data folder (default ./data)")
     p.set_defaults(func=run)
 
@@ -32,8 +33,14 @@ def settings_from(args: argparse.Namespace) -> Settings:
         first = exc.errors()[0]
         _fail(f"{'.'.join(map(str, first['loc']))}: {first['msg']}")
     from server.sources import SOURCES
-    if settings.source not in SOURCES:
-        _fail(f"source: unknown {settings.source!r} (expected one of {', '.join(SOURCES)})")
+    if settings.source.split(":", 1)[0] not in SOURCES or settings.source == "mavlink":
+        _fail(f"source: unknown {settings.source!r} (expected sim or mavlink:URL)")
+    if settings.source.startswith("mavlink:"):
+        from server.sources.mavlink import live_request
+        try:
+            live_request(settings.source)
+        except ValidationError as exc:
+            _fail(f"source: {exc.errors()[0]['msg']}")
     return settings
 
 
