@@ -34,11 +34,10 @@ def rule_error(path: str, problem: str) -> PydanticCustomError:
 
 
 def _reject_duplicate_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
-    obj: dict[str, Any] = {}
-    for key, value in pairs:
-        if key in obj:
-            raise ValueError(f"duplicate key {key!r}")
-        obj[key] = value
+    obj = dict(pairs)
+    if len(obj) != len(pairs):
+        keys = [key for key, _ in pairs]
+        raise ValueError(f"duplicate key {next(k for k in keys if keys.count(k) > 1)!r}")
     return obj
 
 
@@ -108,6 +107,10 @@ def _problem(err: Any) -> str:
         return f"must have at least {ctx['min_length']} item(s), got {ctx['actual_length']}"
     if kind == "too_long":
         return f"must have at most {ctx['max_length']} item(s), got {ctx['actual_length']}"
+    if kind == "string_too_short":
+        return f"must have at least {ctx['min_length']} character(s)"
+    if kind == "string_too_long":
+        return f"must have at most {ctx['max_length']} characters, got {len(value)}"
     if kind == "literal_error":
         return f"must be one of {ctx['expected']}, got {describe_value(value)}"
     if kind == "union_tag_invalid":
