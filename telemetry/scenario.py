@@ -19,15 +19,14 @@ from pydantic_core import PydanticCustomError
 from sim.params import PRESETS, ParamError, load_params
 from telemetry.validation import (GuidanceSettings, NonNegativeFloat, PositiveFloat,
                                   StrictModel, Waypoints, describe_validation_error,
-                                  describe_value, fixed_length, loads_json, rule_error)
+                                  describe_value, fixed_list, loads_json, rule_error)
 
 MAX_DURATION_S = 86_400.0
 """Longest scenario accepted (one day), a guard against runaway runs."""
 
 ServoAngle = Annotated[float, Field(ge=-90, le=90)]
-PerThruster = fixed_length(4)
-ThrustList = Annotated[list[NonNegativeFloat], PerThruster]
-ServoList = Annotated[list[ServoAngle], PerThruster]
+ThrustList = fixed_list(NonNegativeFloat, 4)
+ServoList = fixed_list(ServoAngle, 4)
 
 
 class ScenarioError(ValueError):

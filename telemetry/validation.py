@@ -142,8 +142,8 @@ def describe_validation_error(exc: ValidationError, union_tags: frozenset[str] =
     return f"{format_path(tuple(loc)) or '(document)'}: {_problem(err)}"
 
 
-def fixed_length(n: int) -> BeforeValidator:
-    """A list of exactly `n` values ('expected 4 values, got 3')."""
+def fixed_list(item: Any, n: int) -> Any:
+    """A list of exactly `n` items ('expected 4 values, got 3'), so typed in the schema too."""
 
     def check(value: Any) -> Any:
         if isinstance(value, list) and len(value) != n:
@@ -151,7 +151,7 @@ def fixed_length(n: int) -> BeforeValidator:
                                       {"n": n, "got": len(value)})
         return value
 
-    return BeforeValidator(check)
+    return Annotated[list[item], BeforeValidator(check), Field(min_length=n, max_length=n)]
 
 
 def _check_waypoint_count(value: Any, info: ValidationInfo) -> Any:
@@ -175,10 +175,10 @@ def _check_above_ground(point: list[float]) -> list[float]:
     return point
 
 
-Waypoint = Annotated[list[float], fixed_length(3), AfterValidator(_check_above_ground)]
+Waypoint = Annotated[fixed_list(float, 3), AfterValidator(_check_above_ground)]
 """[N, E, D] in metres, local NED about the origin, at or above the ground (D <= 0)."""
 
-Waypoints = Annotated[list[Waypoint], BeforeValidator(_check_waypoint_count)]
+Waypoints = Annotated[list[Waypoint], BeforeValidator(_check_waypoint_count), Field(min_length=2)]
 """At least 2 waypoints, at most the context's `max_waypoints` (default MAX_WAYPOINTS)."""
 
 PositiveFloat = Annotated[float, Field(gt=0)]
