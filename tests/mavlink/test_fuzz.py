@@ -82,3 +82,47 @@ def test_garbage_never_stops_the_relay(seed):
     assert 0 < c["other_system"] <= other.sent
     assert c["bad_crc"] > 0 and c["bad_data"] > 0
     assert c["read_errors"] == 0
+
+
+@pytest.mark.slow
+def test_server_port_survives_garbage_and_reports_counters(tmp_path):
+    """The same seeded garbage into a running server's MAVLink port: it keeps relaying samples and
+    GET /api/session shows counters that add up."""
+    from .conftest import LiveServer
+
+    rng = random.Random(7)
+    port = free_udp_port()
+    vehicle, other = _Frames(1), _Frames(42)
+    with LiveServer(tmp_path) as server, server.client() as api, \
+            socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+        r = api.post("/api/session", json={"source": "mavlink", "url": f"udpin:127.0.0.1:{port}",
+                                           "vehicle_system": 1})
+        assert r.status_code == 201, r.text
+        start = time.monotonic()
+        n = 0
+        while time.monotonic() - start < FUZZ_S and n < MAX_DATAGRAMS:
+            roll = rng.random()
+            if roll < 0.4:
+                data = vehicle.next(rng)
+            elif roll < 0.6:
+                data = other.next(rng)
+            elif roll < 0.8:
+                data = rng.randbytes(rng.randint(1, 300))
+            else:
+                frame = bytearray(vehicle.next(rng))
+                frame[rng.randrange(len(frame))] ^= 0xFF
+                data = bytes(frame[:rng.randint(1, len(frame))])
+            sock.sendto(data, ("127.0.0.1", port))
+            n += 1
+            if n % 20 == 0:
+                time.sleep(0.002)
+        before = api.get("/api/session").json()["samples"]
+        for _ in range(50):
+            sock.sendto(vehicle.next(rng), ("127.0.0.1", port))
+            time.sleep(0.005)
+        assert wait_until(lambda: api.get("/api/session").json()["samples"] >= before + 40, 5.0)
+        c = api.get("/api/session").json()["link"]["counters"]
+        assert c["decoded"] + c["ignored"] + c["drops"] == vehicle.sent
+        assert c["messages"] == c["decoded"] + c["ignored"] + c["other_system"]
+        assert c["bad_crc"] > 0 and c["bad_data"] > 0 and 0 < c["other_system"] <= other.sent
+        assert api.delete("/api/session").status_code == 200
