@@ -311,9 +311,16 @@ class FlightController:
 
     def kernel_state(self) -> KernelState:
         """The arrays the compiled kernels step (live views, not copies), for batch runners that
-        tick many airships in compiled code between the mode changes made through this class."""
+        tick many airships in compiled code between the mode changes made through this class.
+        After stepping them, call `ticked_externally`."""
         return KernelState(self._params, self._llc, self._setp, self._gcfg, self._gstate,
                            self._waypoints, self._cmd, self._mode == "waypoint")
+
+    def ticked_externally(self, t: float) -> None:
+        """The kernels were stepped outside `tick` up to the tick at time t (the command array
+        of `kernel_state` holds its command); the frozen mode's history does not see those ticks."""
+        self._t = t
+        self._history.push(t, self._cmd)
 
     # ----- status -----------------------------------------------------------------------------
     def sample(self) -> dict[str, Any]:
@@ -389,8 +396,9 @@ class FlightController:
     @staticmethod
     def _measured_setpoints(meas: np.ndarray) -> dict[str, float]:
         return {"roll_rad": meas[M_ROLL], "pitch_rad": meas[M_PITCH], "yaw_rad": meas[M_YAW],
-                "u_mps": body_forward_speed(meas[M_VN], meas[M_VE], meas[M_VD], meas[M_PITCH],
-                                            meas[M_YAW]),
+                "u_mps": body_forward_speed(meas[M_VN], meas[M_VE], meas[M_VD],
+                                            math.sin(meas[M_PITCH]), math.cos(meas[M_PITCH]),
+                                            math.sin(meas[M_YAW]), math.cos(meas[M_YAW])),
                 "height_m": -meas[M_DOWN]}
 
     def _enter_failsafe(self, meas: np.ndarray, t: float) -> None:

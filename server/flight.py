@@ -8,10 +8,13 @@ from __future__ import annotations
 
 from typing import Any, Mapping
 
+import numpy as np
+
 from control.controller import FlightController
 from control.gains import GainSet
 from sim.params import load_params
-from sim.plant import PHYSICS_STEP_S, Airship
+from server.compiled_flight import LOG_FIELDS, N_ACC, fly_ticks
+from sim.plant import PHYSICS_STEP_S, Airship, substeps
 from sim.sensors import Sensors
 from sim.wind import Wind
 
@@ -39,6 +42,19 @@ class SimFlight:
     def measure(self, truth=None):
         """What the controller sees now (the sensor model applied to the true state)."""
         return self.sensors.measure(self.t, self.airship.truth() if truth is None else truth)
+
+    def fly_compiled(self, n: int) -> np.ndarray:
+        """n closed-loop ticks in compiled code (ideal sensors, no events): LOG_FIELDS rows."""
+        ks, ship, m = self.controller.kernel_state(), self.airship, self.airship.model
+        log = np.empty((1, n, len(LOG_FIELDS)))
+        sub = substeps(self.dt)
+        fly_ticks(n, self.t, self.dt, sub, ship.wind.block(n * sub), ship.x[None], ship.act[None],
+                  ks.cmd[None], ship.work[None], ship.wrench[None], m.scalars, m.inv_mass, m.j_a,
+                  m.positions, ks.params, ks.llc[None], ks.setp[None], ks.gcfg, ks.gstate[None],
+                  ks.waypoints, ks.waypoint_mode, np.zeros((1, N_ACC)), log)
+        self.t += n * self.dt
+        self.controller.ticked_externally(self.t - self.dt)
+        return log[0]
 
     def step(self) -> dict[str, Any]:
         """One tick: the sample at the current time, then the airship advanced by dt under it."""

@@ -12,27 +12,20 @@ from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
-from numba import njit, prange
 
 from control.controller import FlightController
 from control.gains import GainSet
-from control.guidance import guidance_step
-from control.kinematics import wrap_angle
-from control.layout import GS_DONE, GS_TARGET, GS_YT, GS_ZT, S_PITCH, S_ROLL, S_YAW
-from control.llc import llc_step
+from server.compiled_flight import (
+    CHUNK_S, N_ACC, NO_LOG, A_DONE_T, A_ENERGY, A_XT_MAX, A_XT_N, A_XT_SUM2, A_ATT_MAX, fly_ticks,
+)
 from server.phases import apply_phase
-from sim.dynamics import advance
 from sim.params import load_params
 from sim.plant import PHYSICS_STEP_S, AirshipBatch, measure_truth, substeps
 from sim.wind import Wind
 from telemetry.scenario import Scenario
 
-CHUNK_S = 10.0
-CAPTURE_M = 1.0  # a wayline counts as captured once both cross-track errors are within this
-
 # Per-run metric columns, in order.
 METRICS = ("completed", "time_s", "xtrack_max_m", "xtrack_rms_m", "energy_ns", "attitude_err_max_deg")
-_DONE_T, _CAPTURED, _XT_MAX, _XT_SUM2, _XT_N, _ENERGY, _ATT_MAX, N_ACC = range(8)
 
 
 @dataclass(frozen=True)
@@ -50,57 +43,17 @@ class WindDraws:
         return cls(rng.uniform(*speed, runs), rng.uniform(*from_deg, runs), rng.uniform(*gust, runs))
 
 
-@njit(cache=True)
-def _accumulate(acc, meas, setp, cmd, gstate, waypoint_mode, t, dt):
-    """Add one tick to a run's metric accumulators."""
-    for i in range(4):
-        acc[_ENERGY] += cmd[i] * dt
-    if not waypoint_mode:
-        return
-    err = max(abs(meas[6] - setp[S_ROLL]), abs(meas[7] - setp[S_PITCH]),
-              abs(wrap_angle(meas[8] - setp[S_YAW])))
-    acc[_ATT_MAX] = max(acc[_ATT_MAX], math.degrees(err))
-    done = gstate[GS_DONE] != 0.0
-    if done and math.isnan(acc[_DONE_T]):
-        acc[_DONE_T] = t
-    if done:
-        return
-    yt, zt = gstate[GS_YT], gstate[GS_ZT]
-    if acc[_CAPTURED] == 0.0 and gstate[GS_TARGET] >= 1 and abs(yt) < CAPTURE_M and abs(zt) < CAPTURE_M:
-        acc[_CAPTURED] = 1.0
-    if acc[_CAPTURED] != 0.0:
-        acc[_XT_MAX] = max(acc[_XT_MAX], abs(yt))
-        acc[_XT_SUM2] += yt * yt
-        acc[_XT_N] += 1.0
-
-
-@njit(cache=True, parallel=True)
-def fly_ticks(n_ticks, t0, dt, sub, winds, xs, acts, cmds, works, wrenches, sc, inv_mass, j_a, positions,
-              llc_params, llcs, setps, gcfg, gstates, waypoints, waypoint_mode, accs):
-    """Fly every airship n_ticks controller ticks (guidance, LLC, plant), accumulating metrics."""
-    for i in prange(xs.shape[0]):
-        meas = np.empty(12)
-        for k in range(n_ticks):
-            measure_truth(xs[i], meas)
-            if waypoint_mode:
-                guidance_step(gcfg, gstates[i], waypoints, meas, dt, setps[i])
-            llc_step(llc_params, llcs[i], meas, setps[i], dt, cmds[i])
-            _accumulate(accs[i], meas, setps[i], cmds[i], gstates[i], waypoint_mode, t0 + k * dt, dt)
-            advance(xs[i], acts[i], cmds[i], dt / sub, sub, winds[i, k * sub:(k + 1) * sub + 1],
-                    sc, inv_mass, j_a, positions, works[i], wrenches[i])
-
-
 def _metrics(acc: np.ndarray) -> np.ndarray:
     """Per-run metric table (runs x METRICS) from the accumulators."""
     out = np.full((acc.shape[0], len(METRICS)), np.nan)
-    done = ~np.isnan(acc[:, _DONE_T])
+    done = ~np.isnan(acc[:, A_DONE_T])
     out[:, 0] = done
-    out[:, 1] = acc[:, _DONE_T]
-    seen = acc[:, _XT_N] > 0
-    out[seen, 2] = acc[seen, _XT_MAX]
-    out[seen, 3] = np.sqrt(acc[seen, _XT_SUM2] / acc[seen, _XT_N])
-    out[:, 4] = acc[:, _ENERGY]
-    out[:, 5] = acc[:, _ATT_MAX]
+    out[:, 1] = acc[:, A_DONE_T]
+    seen = acc[:, A_XT_N] > 0
+    out[seen, 2] = acc[seen, A_XT_MAX]
+    out[seen, 3] = np.sqrt(acc[seen, A_XT_SUM2] / acc[seen, A_XT_N])
+    out[:, 4] = acc[:, A_ENERGY]
+    out[:, 5] = acc[:, A_ATT_MAX]
     return out
 
 
@@ -122,7 +75,7 @@ def fly_montecarlo(scenario: Scenario, draws: WindDraws,
     batch = AirshipBatch(params, wind, scenario.initial.given())
     controllers = [FlightController(gains, thrust_max_n=params.thrust_max, dt_s=dt) for _ in range(runs)]
     acc = np.zeros((runs, N_ACC))
-    acc[:, _DONE_T] = np.nan
+    acc[:, A_DONE_T] = np.nan
     total_ticks = int(math.floor(scenario.duration_s / dt + 1e-9)) + 1
     starts = [int(round(p.at_s / dt)) for p in scenario.phases] + [total_ticks]
     sub, m = substeps(dt), batch.model
@@ -147,13 +100,14 @@ def fly_montecarlo(scenario: Scenario, draws: WindDraws,
                 fly_ticks(n, k * dt, dt, sub, wind.block(n * sub), batch.x, batch.act, cmds, batch.work,
                           batch.wrench, m.scalars, m.inv_mass, m.j_a, m.positions, states[0].params,
                           llcs, setps, states[0].gcfg, gstates, states[0].waypoints,
-                          states[0].waypoint_mode, acc)
+                          states[0].waypoint_mode, acc, NO_LOG)
             else:
                 for _ in range(n):
                     batch.advance(cmds, dt)
-                acc[:, _ENERGY] += cmds[:, :4].sum(axis=1) * dt * n
+                acc[:, A_ENERGY] += cmds[:, :4].sum(axis=1) * dt * n
             k += n
             progress(k * dt)
-        for i, s in enumerate(states):  # hand the kernel state back for the next mode change
+        for i, (fc, s) in enumerate(zip(controllers, states)):  # hand the kernel state back
             s.llc[:], s.setp[:], s.gstate[:], s.cmd[:] = llcs[i], setps[i], gstates[i], cmds[i]
+            fc.ticked_externally((end - 1) * dt)
     return _metrics(acc)

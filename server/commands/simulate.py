@@ -12,13 +12,15 @@ from pathlib import Path
 
 import numpy as np
 
+from server.compiled_flight import CHUNK_S, LOG_FIELDS
 from server.flight import SimFlight
 from server.phases import apply_phase
 from telemetry.columns import NUMERIC_COLUMNS
 from telemetry.csvlog import write_csv
 from telemetry.scenario import Scenario, ScenarioError, load_scenario
 
-PROGRESS_AFTER_S = 2.0
+PROGRESS_AFTER_S = float(os.environ.get("AIRSHIP_GS_PROGRESS_AFTER_S", "2.0"))  # show the bar after this
+LOG_COLUMNS = [NUMERIC_COLUMNS.index(name) for name in LOG_FIELDS]
 
 
 class UsageError(Exception):
@@ -55,37 +57,53 @@ class Progress:
         self.total, self.quiet, self.start, self.bar = total, quiet, time.perf_counter(), None
 
     def update(self, done: int) -> None:
-        if self.quiet or done % 500:
+        if self.quiet:
             return
         if self.bar is None and time.perf_counter() - self.start > PROGRESS_AFTER_S:
             from tqdm import tqdm
             self.bar = tqdm(total=self.total, unit="tick", file=sys.stderr, leave=False)
-            self.bar.update(done)
-        elif self.bar is not None:
-            self.bar.update(500)
+        if self.bar is not None:
+            self.bar.update(done - self.bar.n)
 
     def close(self) -> None:
         if self.bar is not None:
             self.bar.close()
 
 
+def compiled_phase(scenario: Scenario, index: int) -> bool:
+    """Whether a phase can fly in compiled code after its entry tick: a closed-loop phase with
+    ideal sensors that no frozen phase follows (the frozen mode averages the logged commands)."""
+    following = scenario.phases[index + 1].mode if index + 1 < len(scenario.phases) else None
+    return (scenario.sensors == "ideal" and scenario.phases[index].mode in ("closed_loop", "waypoint")
+            and following != "frozen")
+
+
 def run(scenario: Scenario, quiet: bool = True) -> tuple[np.ndarray, list[str], SimFlight]:
     """Fly `scenario`: the numeric log (ticks x NUMERIC_COLUMNS, NaN = blank), modes, the flight."""
     flight = flight_for(scenario)
-    ticks = int(math.floor(scenario.duration_s / scenario.dt_s + 1e-9)) + 1
+    dt = scenario.dt_s
+    ticks = int(math.floor(scenario.duration_s / dt + 1e-9)) + 1
     values = np.full((ticks, len(NUMERIC_COLUMNS)), np.nan)
     modes: list[str] = []
-    starts = [phase.at_s for phase in scenario.phases]
-    next_phase = 0
+    bounds = [round(phase.at_s / dt) for phase in scenario.phases] + [ticks]
+    chunk = max(1, int(CHUNK_S / dt))
     progress = Progress(ticks, quiet)
-    for k in range(ticks):
-        while next_phase < len(starts) and starts[next_phase] <= flight.t + 1e-9:
-            apply_phase(flight.controller, scenario.phases[next_phase], flight.t)
-            next_phase += 1
-        row = flight.step()
-        modes.append(row["mode"])
-        values[k] = [np.nan if row[c] is None else row[c] for c in NUMERIC_COLUMNS]
-        progress.update(k + 1)
+    for index, phase in enumerate(scenario.phases):
+        apply_phase(flight.controller, phase, flight.t)
+        k, end = bounds[index], bounds[index + 1]
+        fast = compiled_phase(scenario, index)
+        while k < end:
+            if fast and k > bounds[index]:
+                n = min(end - k, chunk)
+                values[k:k + n, LOG_COLUMNS] = flight.fly_compiled(n)
+                modes.extend([phase.mode] * n)
+            else:
+                n = 1
+                row = flight.step()
+                modes.append(row["mode"])
+                values[k] = [np.nan if row[c] is None else row[c] for c in NUMERIC_COLUMNS]
+            k += n
+            progress.update(k)
     progress.close()
     return values, modes, flight
 

@@ -1,6 +1,7 @@
 """`airship-gs simulate`: the headless scenario runner, end to end through the real CLI."""
 
 import json
+import os
 import subprocess
 import sys
 
@@ -19,7 +20,7 @@ MANUAL = {
 }
 
 
-def simulate(tmp_path, scenario, *extra, stdin=None):
+def simulate(tmp_path, scenario, *extra, stdin=None, env=None):
     src = "-"
     if stdin is None:
         path = tmp_path / "scenario.json"
@@ -27,7 +28,8 @@ def simulate(tmp_path, scenario, *extra, stdin=None):
         src = str(path)
     out = tmp_path / "out.csv"
     proc = subprocess.run([sys.executable, "-m", "server.cli", "simulate", src, "--csv", str(out), *extra],
-                          input=stdin, capture_output=True, text=True, timeout=120)
+                          input=stdin, capture_output=True, text=True, timeout=120,
+                          env=None if env is None else {**os.environ, **env})
     return proc, out
 
 
@@ -99,8 +101,10 @@ def test_nan_in_the_document_is_rejected(tmp_path):
 
 
 def test_long_runs_show_a_progress_bar_unless_quiet(tmp_path):
-    long = {**MANUAL, "duration_s": 400}
-    proc, _ = simulate(tmp_path, long)
+    quick = {"AIRSHIP_GS_PROGRESS_AFTER_S": "0"}  # what a long run shows, without waiting for one
+    proc, _ = simulate(tmp_path, MANUAL, env=quick)
     assert proc.returncode == 0 and "tick" in proc.stderr
-    proc, _ = simulate(tmp_path, long, "--quiet")
+    proc, _ = simulate(tmp_path, MANUAL, "--quiet", env=quick)
+    assert proc.returncode == 0 and proc.stderr == ""
+    proc, _ = simulate(tmp_path, MANUAL)  # a 4 s flight takes well under the default 2 s
     assert proc.returncode == 0 and proc.stderr == ""

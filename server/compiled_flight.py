@@ -1,0 +1,103 @@
+"""Closed-loop flight in compiled code: many airships (or one) between two mode changes.
+
+Mode changes go through each airship's `FlightController` (the same code as a live flight);
+between them `fly_ticks` steps the controller kernels and the plant for every airship in one
+compiled loop, accumulating Monte Carlo metrics and, optionally, logging every sample.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from control.guidance import guidance_step
+from control.kinematics import wrap_angle
+from control.layout import GS_DONE, GS_TARGET, GS_YT, GS_ZT, S_HEIGHT, S_PITCH, S_ROLL, S_U, S_YAW, S_YAW_RATE
+from control.llc import llc_step
+from sim.dynamics import advance
+from sim.plant import PLANT_FIELDS, measure_truth, plant_sample
+
+CHUNK_S = 10.0
+CAPTURE_M = 1.0  # a wayline counts as captured once both cross-track errors are within this
+
+# Metric accumulators per airship.
+A_DONE_T, A_CAPTURED, A_XT_MAX, A_XT_SUM2, A_XT_N, A_ENERGY, A_ATT_MAX, N_ACC = range(8)
+
+# The numeric flight-log fields logged by `log_row`, in order.
+LOG_FIELDS = (
+    "t_s", *PLANT_FIELDS,
+    "roll_d_deg", "pitch_d_deg", "yaw_d_deg", "u_d_mps", "height_d_m", "yaw_rate_d_dps",
+    *(f"thrust{i}_cmd_n" for i in range(1, 5)), *(f"servo{i}_cmd_deg" for i in range(1, 5)),
+    "xtrack_m", "vtrack_m", "wp_index",
+)
+NO_LOG = np.zeros((1, 0, len(LOG_FIELDS)))
+_N_PLANT = len(PLANT_FIELDS)
+
+
+@njit(cache=True)
+def log_row(row, t, x, act, wrench, wind, truth, setp, cmd, gstate, waypoint_mode):
+    """One closed-loop sample in LOG_FIELDS order (as FlightController.sample() and
+    Airship.fields() give it; NaN for a blank cell)."""
+    row[0] = t
+    plant_sample(x, act, wrench, wind, truth, row[1:1 + _N_PLANT])
+    j = 1 + _N_PLANT
+    to_deg = 180.0 / math.pi
+    row[j] = setp[S_ROLL] * to_deg
+    row[j + 1] = setp[S_PITCH] * to_deg
+    row[j + 2] = wrap_angle(setp[S_YAW]) * to_deg
+    row[j + 3] = setp[S_U]
+    row[j + 4] = setp[S_HEIGHT]
+    row[j + 5] = setp[S_YAW_RATE] * to_deg
+    for i in range(4):
+        row[j + 6 + i] = cmd[i]
+        row[j + 10 + i] = cmd[4 + i] * to_deg
+    nan = math.nan
+    row[j + 14] = gstate[GS_YT] if waypoint_mode else nan
+    row[j + 15] = gstate[GS_ZT] if waypoint_mode else nan
+    row[j + 16] = gstate[GS_TARGET] if waypoint_mode else nan
+
+
+@njit(cache=True)
+def _accumulate(acc, meas, setp, cmd, gstate, waypoint_mode, t, dt):
+    """Add one tick to a run's metric accumulators."""
+    for i in range(4):
+        acc[A_ENERGY] += cmd[i] * dt
+    if not waypoint_mode:
+        return
+    err = max(abs(meas[6] - setp[S_ROLL]), abs(meas[7] - setp[S_PITCH]),
+              abs(wrap_angle(meas[8] - setp[S_YAW])))
+    acc[A_ATT_MAX] = max(acc[A_ATT_MAX], math.degrees(err))
+    done = gstate[GS_DONE] != 0.0
+    if done and math.isnan(acc[A_DONE_T]):
+        acc[A_DONE_T] = t
+    if done:
+        return
+    yt, zt = gstate[GS_YT], gstate[GS_ZT]
+    if acc[A_CAPTURED] == 0.0 and gstate[GS_TARGET] >= 1 and abs(yt) < CAPTURE_M and abs(zt) < CAPTURE_M:
+        acc[A_CAPTURED] = 1.0
+    if acc[A_CAPTURED] != 0.0:
+        acc[A_XT_MAX] = max(acc[A_XT_MAX], abs(yt))
+        acc[A_XT_SUM2] += yt * yt
+        acc[A_XT_N] += 1.0
+
+
+@njit(cache=True, parallel=True)
+def fly_ticks(n_ticks, t0, dt, sub, winds, xs, acts, cmds, works, wrenches, sc, inv_mass, j_a, positions,
+              llc_params, llcs, setps, gcfg, gstates, waypoints, waypoint_mode, accs, log):
+    """Fly every airship n_ticks closed-loop controller ticks (guidance in the waypoint mode,
+    LLC, plant), accumulating metrics and, when `log` has rows, logging LOG_FIELDS per tick."""
+    for i in prange(xs.shape[0]):
+        meas = np.empty(12)
+        for k in range(n_ticks):
+            measure_truth(xs[i], meas)
+            if waypoint_mode:
+                guidance_step(gcfg, gstates[i], waypoints, meas, dt, setps[i])
+            llc_step(llc_params, llcs[i], meas, setps[i], dt, cmds[i])
+            _accumulate(accs[i], meas, setps[i], cmds[i], gstates[i], waypoint_mode, t0 + k * dt, dt)
+            if log.shape[1]:
+                log_row(log[i, k], t0 + k * dt, xs[i], acts[i], wrenches[i], winds[i, k * sub], meas,
+                        setps[i], cmds[i], gstates[i], waypoint_mode)
+            advance(xs[i], acts[i], cmds[i], dt / sub, sub, winds[i, k * sub:(k + 1) * sub + 1],
+                    sc, inv_mass, j_a, positions, works[i], wrenches[i])
