@@ -84,7 +84,7 @@ def measure(seconds: float) -> dict[str, float]:
         page.add_init_script(f"localStorage.setItem('airship-gs.token', {server.token!r});"
                              "localStorage.setItem('airship-gs.token-asked', '1');" + FRAME_PROBE)
         page.goto(server.url + "/")
-        page.wait_for_function("document.getElementById('link-status').textContent === 'link ok'", timeout=20000)
+        page.wait_for_function("document.getElementById('link-status').textContent === 'link ok'", timeout=60000)
         page.wait_for_timeout(2000)   # let the plots fill a little and the JIT warm up
         cdp = context.new_cdp_session(page)
         cdp.send("Performance.enable")

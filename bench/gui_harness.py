@@ -43,7 +43,7 @@ class GuiServer:
         self.url = f"http://127.0.0.1:{self.port}"
         self.log_path = log_path or self.data_dir / "server.log"
         self.proc: subprocess.Popen | None = None
-        self.client = httpx.Client(base_url=self.url, timeout=10.0)
+        self.client = httpx.Client(base_url=self.url, timeout=60.0)
 
     def __enter__(self) -> GuiServer:
         self.data_dir.mkdir(parents=True, exist_ok=True)

@@ -1,6 +1,8 @@
 // Past flights: the list (status, duration, mission), one flight's events and plots, CSV download by column.
 import { api, guarded } from "./api.js";
 import { duration } from "./format.js";
+import { fromServer } from "./mission.js";
+import { PlanView } from "./planview.js";
 import { makePlot, PLOT_COLUMNS, PLOT_DEFS } from "./plots.js";
 
 const $ = (id) => document.getElementById(id);
@@ -52,6 +54,8 @@ export class FlightsPanel {
   constructor() {
     this.selected = null;
     this.plots = [];
+    this.track = { mission: null, sample: null, trail: null };
+    this.plan = new PlanView($("flight-plan"), { source: () => ({ ...this.track, activeIndex: -1, tiles: null }) });
     $("btn-flights-refresh").addEventListener("click", (e) => guarded(e.target, () => this.refresh()));
     $("flights-status").addEventListener("change", () => guarded(null, () => this.refresh()));
     $("btn-cols-all").addEventListener("click", () => this.checkAll(true));
@@ -94,7 +98,12 @@ export class FlightsPanel {
     }));
     const header = await csvHeader(id);
     this.renderColumns(header);
-    await this.renderPlots(id, header);
+    await this.renderPlots(id, header, f.mission_id);
+  }
+
+  /** Called on animation frames: the track view draws when it changed. */
+  render() {
+    this.plan.render();
   }
 
   renderColumns(header) {
@@ -129,12 +138,20 @@ export class FlightsPanel {
     link.download = `flight-${this.selected}.csv`;
   }
 
-  async renderPlots(id, header) {
+  /** The flight's plots and its north-east track (with its mission's waylines, as in Fig 4-63). */
+  async renderPlots(id, header, missionId) {
     for (const p of this.plots) p.destroy();
     this.plots = [];
-    const cols = PLOT_COLUMNS.filter((c) => header.includes(c));
+    const wanted = [...PLOT_COLUMNS, "north_m", "east_m", "yaw_deg", "yaw_d_deg"];
+    const cols = [...new Set(wanted)].filter((c) => header.includes(c));
     const res = await fetch(api.flightCsvUrl(id, { columns: cols.join(",") }));
     const { columns } = parseCsv(await res.text());
+    const n = columns.t_s?.length ?? 0;
+    const last = n ? Object.fromEntries(cols.map((c) => [c, columns[c][n - 1]])) : null;
+    let mission = null;
+    if (missionId) mission = fromServer(await api.mission(missionId).catch(() => ({ waypoints: [] })));
+    this.track = { mission, sample: last, trail: { north: columns.north_m ?? [], east: columns.east_m ?? [] } };
+    this.plan.fit();
     const container = $("flight-plots");
     container.replaceChildren();
     const width = Math.max(300, container.clientWidth - 4);

@@ -98,6 +98,7 @@ function frame(now) {
   plots.render(now);
   livePlan.render(fresh);
   editPlan.render(fresh);
+  flights.render();
   if (fresh && now - readoutsAt >= READOUT_PERIOD_MS) {
     readoutsAt = now;
     renderReadouts($("readouts"), state.latest);

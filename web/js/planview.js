@@ -58,10 +58,11 @@ export class PlanView {
     return [this.centre[0] - (y - this.size.h / 2) / this.scale, this.centre[1] + (x - this.size.w / 2) / this.scale];
   }
 
-  /** Zoom and pan so that the waypoints and the airship are all in view. */
+  /** Zoom and pan so that the waypoints, the trail and the airship are all in view. */
   fit() {
-    const { mission, sample } = this.source();
+    const { mission, sample, trail } = this.source(true);
     const pts = (mission?.waypoints ?? []).map((w) => [w[0], w[1]]);
+    trail?.north.forEach((n, i) => { if (n !== null) pts.push([n, trail.east[i]]); });
     if (sample && Number.isFinite(sample.north_m)) pts.push([sample.north_m, sample.east_m]);
     if (!pts.length) pts.push([0, 0]);
     const ns = pts.map((p) => p[0]), es = pts.map((p) => p[1]);
