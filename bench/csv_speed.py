@@ -4,7 +4,8 @@ Prints rows/s and seconds for `CsvLogWriter.write_block` (numpy columns, what th
 produces), for `iter_csv_lines` (database rows as tuples, what the server streams) and for
 `write_row` (one dict per sample), each with random full-precision values in every numeric
 column (the worst case) and with a simulator-like log (smooth signals, constant setpoints,
-blank battery/GPS columns). The first call's numba compile/cache-load time is printed apart.
+blank battery/GPS columns). Best of 3 runs, wall-clock and CPU time; the first call's numba
+compile/cache-load time is printed apart.
 Run: .venv/bin/python bench/csv_speed.py
 """
 
@@ -47,10 +48,15 @@ def sim_like_log(rng: np.random.Generator) -> dict[str, np.ndarray]:
 
 
 def timed(label: str, run) -> None:
-    start = time.perf_counter()
-    size = run()
-    elapsed = time.perf_counter() - start
-    print(f"{label:58s} {elapsed:7.3f} s  {ROWS / elapsed:10,.0f} rows/s  {size / 1e6:5.1f} MB")
+    """Wall-clock and this process's CPU time (the machine may be shared), best of 3."""
+    best_wall = best_cpu = math.inf
+    for _ in range(3):
+        wall, cpu = time.perf_counter(), time.process_time()
+        size = run()
+        best_wall = min(best_wall, time.perf_counter() - wall)
+        best_cpu = min(best_cpu, time.process_time() - cpu)
+    print(f"{label:52s} {best_wall:6.3f} s wall {ROWS / best_wall:9,.0f} rows/s | "
+          f"{best_cpu:6.3f} s CPU {ROWS / best_cpu:9,.0f} rows/s | {size / 1e6:4.1f} MB")
 
 
 def block(cols: dict[str, np.ndarray], modes: list[str]) -> int:

@@ -232,9 +232,12 @@ class _RowFormatter:
         self._cells.append(b"" if value is None else _csv_cell(str(value)))
         return self._table[value]
 
-    def format(self, values: np.ndarray, texts: Sequence[Sequence[str | None]]) -> bytes:
-        """Rows of `values` (n x len(columns), float; text columns' entries ignored) with the
-        text columns' strings in `texts` (one sequence per text column, in column order)."""
+    def chunks(self, values: np.ndarray, texts: Sequence[Sequence[str | None]]
+               ) -> Iterator[np.ndarray]:
+        """CSV rows of `values` (n x len(columns), float; the text columns' entries ignored)
+        with the text columns' strings in `texts` (one sequence per text column, in column
+        order), as byte arrays of up to CHUNK_ROWS rows. Each array is only valid until the
+        next one is requested (one buffer is reused); bad input raises before the first."""
         values = np.ascontiguousarray(values, dtype=np.float64)
         n = values.shape[0]
         if values.ndim != 2 or values.shape[1] != len(self.columns):
@@ -243,18 +246,20 @@ class _RowFormatter:
         if len(texts) != len(self.text_columns):
             raise ValueError(f"expected text for {', '.join(self.text_columns) or 'no columns'}")
         codes = self._codes(texts, n)
-        table = b"".join(self._cells)
+        table = np.frombuffer(b"".join(self._cells) or b"\0", dtype=np.uint8)
         offsets = np.cumsum([0] + [len(c) for c in self._cells], dtype=np.int64)
         longest = max((len(c) for c in self._cells), default=0)
-        chunks = []
-        for start in range(0, n, CHUNK_ROWS):
-            rows = values[start:start + CHUNK_ROWS]
-            out = np.empty(len(rows) * (len(self.columns) * (_CELL_BYTES + longest) + 1),
-                           dtype=np.uint8)
-            size = _format_block(rows, self._kinds, codes[start:start + CHUNK_ROWS],
-                                 np.frombuffer(table or b"\0", dtype=np.uint8), offsets, out)
-            chunks.append(out[:size].tobytes())
-        return b"".join(chunks)
+        rows = min(n, CHUNK_ROWS)
+        out = np.empty(rows * (len(self.columns) * (_CELL_BYTES + longest) + 1), dtype=np.uint8)
+        return self._fill(values, codes, table, offsets, out)
+
+    def _fill(self, values: np.ndarray, codes: np.ndarray, table: np.ndarray,
+              offsets: np.ndarray, out: np.ndarray) -> Iterator[np.ndarray]:
+        for start in range(0, len(values), CHUNK_ROWS):
+            stop = start + CHUNK_ROWS
+            size = _format_block(values[start:stop], self._kinds, codes[start:stop], table,
+                                 offsets, out)
+            yield out[:size]
 
 
 def _number(column: str, value: Any) -> float:
@@ -292,8 +297,7 @@ class CsvLogWriter:
         values = np.array([[math.nan if c in TEXT_COLUMNS else _number(c, sample.get(c))
                             for c in self.columns]])
         texts = [[sample.get(c)] for c in self._formatter.text_columns]
-        self._stream.write(self._formatter.format(values, texts))
-        self.rows_written += 1
+        self._write(values, texts)
 
     def write_block(self, columns: Mapping[str, np.ndarray], modes: Sequence[str]) -> None:
         """Many samples: one 1-D array per numeric column (all of length n) and n modes."""
@@ -326,8 +330,9 @@ class CsvLogWriter:
         """The column order `write_array` expects."""
         return list(self._numeric)
 
-    def _write(self, values: np.ndarray, texts: list[Sequence[str]]) -> None:
-        self._stream.write(self._formatter.format(values, texts))
+    def _write(self, values: np.ndarray, texts: list[Sequence[str | None]]) -> None:
+        for chunk in self._formatter.chunks(values, texts):
+            self._stream.write(chunk)
         self.rows_written += len(values)
 
 
@@ -362,7 +367,8 @@ def _format_rows(formatter: _RowFormatter, rows: list[Sequence[Any]],
         raise ValueError(f"expected rows of {len(formatter.columns)} values")
     texts = [cells[:, j].tolist() for j in text_index]
     cells[:, text_index] = None
-    return formatter.format(cells.astype(np.float64), texts).decode()
+    return "".join(str(chunk, "utf-8") for chunk in formatter.chunks(cells.astype(np.float64),
+                                                                       texts))
 
 
 def read_csv(path: str | Path) -> dict[str, Any]:
