@@ -20,7 +20,7 @@ $(TSTAMP): pyproject.toml $(STAMP)
 	touch $@
 
 run: $(STAMP)
-	$(BIN)/airship-gs demo
+	$(BIN)/airship-gs serve
 
 test: $(TSTAMP)
 	$(BIN)/python -m pytest -q
