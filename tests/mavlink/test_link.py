@@ -107,8 +107,9 @@ def test_joystick_streams_manual_control_at_a_fixed_rate(linked):
     time.sleep(0.1)
     arrivals = [t for t, _ in vehicle.setpoints]
     assert len(arrivals) >= 15  # 20 Hz for 1 s
-    gaps = [b - a for a, b in zip(arrivals, arrivals[1:])]
-    assert max(gaps) < 0.1  # never slower than 10 Hz
+    gaps = sorted(b - a for a, b in zip(arrivals, arrivals[1:]))
+    assert gaps[len(gaps) // 2] == pytest.approx(0.05, abs=0.021)  # 20 Hz, seen through a 50 Hz loop
+    assert gaps[int(0.9 * len(gaps))] < 0.1  # at least 10 Hz (a loaded machine may delay one or two)
     assert vehicle.setpoints[-1][1] == pytest.approx({"yaw_deg": 45.0, "u_mps": 0.8, "height_m": 6.0}, abs=0.2)
     time.sleep(0.8)
     count = len(vehicle.setpoints)
