@@ -21,11 +21,12 @@ from pydantic import ValidationError
 from server.api.schemas import Setpoints
 from server.auth import operator_name, token_matches, websocket_token
 from server.runtime.hub import CLOSE_TOO_SLOW
-from server.sources.base import SourceError
+from server.sources.base import SourceError, one_line
 from telemetry.columns import COLUMNS
 
 router = APIRouter()
 CLOSE_UNAUTHORIZED = 4401
+CLOSE_TIMEOUT_S = 5.0  # a kicked client gets this long to take the close frame after its backlog
 
 
 def _hello(ws: WebSocket) -> str:
@@ -57,7 +58,7 @@ async def telemetry(ws: WebSocket) -> None:
             task.cancel()
         if sub.kick_reason is not None:
             with contextlib.suppress(Exception):
-                await asyncio.wait_for(ws.close(CLOSE_TOO_SLOW, sub.kick_reason[:120]), 1.0)
+                await asyncio.wait_for(ws.close(CLOSE_TOO_SLOW, sub.kick_reason[:120]), CLOSE_TIMEOUT_S)
 
 
 @router.websocket("/ws/control")
@@ -80,9 +81,7 @@ async def _apply_setpoints(ws: WebSocket, text: str, operator: str) -> str | Non
     try:
         values = Setpoints.model_validate_json(text).given()
     except ValidationError as exc:
-        first = exc.errors()[0]
-        where = ".".join(str(p) for p in first["loc"]) or "message"
-        return f"{where}: {first['msg']}"
+        return one_line(exc)
     session = ws.app.state.runtime.current()
     if session is None:
         return "no active session"

@@ -9,6 +9,7 @@ import sys
 from pydantic import ValidationError
 
 from server.settings import Settings
+from server.sources.base import one_line
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -30,8 +31,7 @@ def settings_from(args: argparse.Namespace) -> Settings:
     try:
         settings = Settings(**given)
     except ValidationError as exc:
-        first = exc.errors()[0]
-        _fail(f"{'.'.join(map(str, first['loc']))}: {first['msg']}")
+        _fail(one_line(exc))
     from server.sources import SOURCES
     if settings.source.split(":", 1)[0] not in SOURCES or settings.source == "mavlink":
         _fail(f"source: unknown {settings.source!r} (expected sim or mavlink:URL)")

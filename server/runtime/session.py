@@ -27,6 +27,8 @@ from telemetry.columns import COLUMNS, INTEGER_COLUMNS
 MAX_WARP = 20.0
 MIN_WARP = 0.05
 MAX_CATCH_UP_TICKS = 50  # more than 1 s behind: skip ahead instead of stepping it all (counted)
+STEP_BUDGET_S = 0.012  # per tick, the simulator steps at most this long, so the loop never stalls
+MAX_CREDIT_S = 1.0  # owed simulator time beyond this is dropped (counted): the sim falls behind
 JITTER_WINDOW = 3000  # ticks kept for the jitter statistics (60 s)
 
 
@@ -68,6 +70,7 @@ class Session:
         self.t_s = 0.0
         self.ticks = 0
         self.late_resets = 0
+        self.skipped_steps = 0  # simulator ticks dropped because the machine could not keep up
         self.jitter_s: deque[float] = deque(maxlen=JITTER_WINDOW)
         self.last_sample_at: float | None = None  # monotonic time of the newest sample
         self.last_write: Future | None = None
@@ -170,14 +173,24 @@ class Session:
             else:
                 if not fut.done():
                     fut.set_result(result)
-        steps = 0
         if self.source.steps_in_time and not self.paused:
-            self._credit += ticks_due * self.warp
-            steps = int(self._credit)
-            self._credit -= steps
-        for row in self.source.produce(steps):
+            self._step_paced(ticks_due)
+        for row in self.source.produce(0):
             self.ingest(row)
         self._drain_events(None)
+
+    def _step_paced(self, ticks_due: int) -> None:
+        """Step a paced source through the controller ticks due at this time warp, within the budget."""
+        self._credit += ticks_due * self.warp
+        limit = MAX_CREDIT_S / self.source.dt_s * self.warp
+        if self._credit > limit:
+            self.skipped_steps += int(self._credit - limit)
+            self._credit -= int(self._credit - limit)
+        budget_end = time.perf_counter() + STEP_BUDGET_S
+        while self._credit >= 1.0 and time.perf_counter() < budget_end:
+            self._credit -= 1.0
+            for row in self.source.produce(1):
+                self.ingest(row)
 
     def _drain_events(self, operator: str | None) -> None:
         for evt in self.source.drain_events():
@@ -225,7 +238,7 @@ class Session:
             "started_at": self.started_wall, "running": self.running, "paused": self.paused, "warp": self.warp,
             "t_s": self.t_s, "samples": self.seq,
             "link": {"sample_age_s": age, "healthy": age is not None and age < 1.0, **self.source.link()},
-            "loop": {"ticks": self.ticks, "late_resets": self.late_resets,
+            "loop": {"ticks": self.ticks, "late_resets": self.late_resets, "skipped_steps": self.skipped_steps,
                      "jitter_p50_ms": _ms(percentile(jitter, 0.50)), "jitter_p99_ms": _ms(percentile(jitter, 0.99)),
                      "jitter_max_ms": _ms(max(jitter) if jitter else None)},
             "db": {"rows_written": self.writer.rows_written, "pending_batches": self.writer.pending,

@@ -2,9 +2,10 @@
 
 The session loop calls, once per 50 Hz tick and always on the event-loop thread:
   1. the operator commands queued since the last tick (`set_mode`, `set_setpoints`, ... below),
-  2. `produce(steps)`: a simulator advances `steps` controller ticks (0 when paused, several when
-     time-warped) and returns their rows; a live source returns the rows that arrived since the last
-     call (it may instead push each row at once with `Session.ingest` for lower latency),
+  2. `produce(steps)`: a paced source (the simulator) advances `steps` controller ticks and returns
+     their rows; the loop calls it with 1 per controller tick due at the time warp (0 when paused),
+     within a per-tick time budget, then once with 0. A live source returns the rows that arrived
+     since the last call (or pushes each row at once with `Session.ingest` for lower latency),
   3. `drain_events()`: what the vehicle or its controller reported (mode changes, failsafe, ...).
 Rows are flight-log samples keyed by `telemetry.columns.COLUMNS` (None for unknown values).
 Command methods raise ValueError with a message naming the field for a request they cannot apply;
@@ -17,11 +18,18 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol
 
-from pydantic import BaseModel
+from pydantic import BaseModel, ValidationError
 
 
 class SourceError(ValueError):
     """The source cannot do what was asked (the request itself was well formed)."""
+
+
+def one_line(exc: ValidationError, prefix: str = "") -> str:
+    """The first error of a pydantic ValidationError as "path.to.field: message"."""
+    first = exc.errors()[0]
+    path = ".".join(str(p) for p in (prefix, *first["loc"]) if p != "")
+    return f"{path}: {first['msg']}" if path else first["msg"]
 
 
 class VehicleSource(Protocol):

@@ -6,9 +6,9 @@ import math
 from collections.abc import Sequence
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from server.sources.base import SourceSpec
+from server.sources.base import SourceSpec, one_line
 
 # operator setpoints at the edge (degrees) -> the controller's SI keys
 SETPOINT_KEYS = {"roll_deg": "roll_rad", "pitch_deg": "pitch_rad", "yaw_deg": "yaw_rad", "u_mps": "u_mps",
@@ -109,7 +109,10 @@ class SimSource:
         hlc = update.pop("hlc", None)
         c = self.controller
         new_gains = c.gains.updated(update)
-        new_guidance = c.guidance if hlc is None else c.guidance.updated(_mapping("hlc", hlc))
+        try:
+            new_guidance = c.guidance if hlc is None else c.guidance.updated(_mapping("hlc", hlc))
+        except ValidationError as exc:
+            raise ValueError(one_line(exc, "hlc")) from None
         c.set_gains(new_gains, self.t)
         c.set_guidance(new_guidance, self.t)
         return self.gains()

@@ -1,0 +1,129 @@
+"""The session endpoints against a real server flying the simulator."""
+
+from __future__ import annotations
+
+import csv
+import io
+import time
+
+from telemetry.columns import COLUMNS
+
+from .conftest import wait_for
+
+
+def _events(api, flight_id, kind):
+    return [e for e in api.get(f"/api/flights/{flight_id}").json()["events"] if e["kind"] == kind]
+
+
+def test_start_status_stop_gives_a_completed_flight_with_its_samples(api, sim):
+    assert sim["active"] and sim["source"] == "sim"
+    flight_id = sim["flight_id"]
+    status = wait_for(lambda: (s := api.get("/api/session").json())["samples"] >= 50 and s)
+    assert status["link"]["healthy"] and status["link"]["sample_age_s"] < 0.5
+    assert status["loop"]["ticks"] > 25 and status["loop"]["jitter_p99_ms"] is not None
+    assert api.get(f"/api/flights/{flight_id}").json()["status"] == "active"
+    assert api.post("/api/session", json={"source": "sim"}).status_code == 409  # one at a time
+
+    stopped = api.delete("/api/session").json()
+    assert stopped == {"active": False, "flight_id": flight_id, "status": "completed"}
+    flight = api.get(f"/api/flights/{flight_id}").json()
+    assert flight["status"] == "completed" and flight["ended_at"] is not None
+    assert [e["kind"] for e in flight["events"]][0] == "session_start"
+    assert flight["events"][-1]["kind"] == "session_stop"
+    rows = list(csv.DictReader(io.StringIO(api.get(f"/api/flights/{flight_id}/log.csv").text)))
+    assert len(rows) == flight["sample_count"] >= 50
+    assert list(rows[0]) == list(COLUMNS)
+    times = [float(r["t_s"]) for r in rows]
+    assert all(abs(b - a - 0.02) < 1e-9 for a, b in zip(times, times[1:]))  # every tick, in order
+    assert api.get("/api/session").json() == {"active": False}
+    assert api.delete("/api/session").status_code == 409
+
+
+def test_closed_loop_climbs_to_the_height_setpoint_and_mode_changes_are_events(api, sim, server):
+    r = api.put("/api/session/mode", json={"mode": "closed_loop", "setpoints": {"height_m": 2.0}},
+                headers={"X-Operator": "alice"})
+    assert r.status_code == 200, r.text
+    api.put("/api/session/sim", json={"time_warp": 10})
+    wait_for(lambda: api.get("/api/session").json()["t_s"] > 25, timeout=20)
+    rows = list(csv.DictReader(io.StringIO(api.get(f"/api/flights/{sim['flight_id']}/log.csv",
+                                                   params={"columns": "t_s,mode,height_m,height_d_m"}).text)))
+    last = rows[-1]
+    assert last["mode"] == "closed_loop" and float(last["height_d_m"]) == 2.0
+    assert abs(float(last["height_m"]) - 2.0) < 0.5
+    mode = _events(api, sim["flight_id"], "mode")[-1]
+    assert mode["data"]["from"] == "idle" and mode["data"]["to"] == "closed_loop"
+    assert mode["operator"] == "alice"
+
+
+def test_setpoints_apply_in_closed_loop_and_are_refused_elsewhere(api, sim):
+    r = api.put("/api/session/setpoints", json={"yaw_deg": 30})
+    assert r.status_code == 422 and "closed_loop" in r.json()["detail"]
+    api.put("/api/session/mode", json={"mode": "closed_loop"})
+    assert api.put("/api/session/setpoints", json={"yaw_deg": 30, "height_m": 3}).status_code == 200
+    wait_for(lambda: _events(api, sim["flight_id"], "setpoints"))
+    rows = wait_for(lambda: [r for r in _csv(api, sim["flight_id"], "yaw_d_deg,height_d_m")
+                             if r["yaw_d_deg"] and abs(float(r["yaw_d_deg"]) - 30) < 1e-9])
+    assert float(rows[-1]["height_d_m"]) == 3.0
+
+
+def _csv(api, flight_id, columns):
+    return list(csv.DictReader(io.StringIO(api.get(f"/api/flights/{flight_id}/log.csv",
+                                                   params={"columns": columns}).text)))
+
+
+def test_gains_round_trip_are_atomic_and_logged_with_old_and_new(api, sim):
+    doc = api.get("/api/session/gains").json()
+    assert doc["gains"]["height"] == {"P": 0.7, "I": 0.05, "D": 1.5}
+    assert set(doc["presets"]) >= {"retuned", "as_in_8"} and "hlc" in doc["gains"]
+    r = api.put("/api/session/gains", json={"height": {"P": 0.5}, "hlc": {"kp_chi": 0.2}})
+    assert r.status_code == 200, r.text
+    assert r.json()["gains"]["height"]["P"] == 0.5 and r.json()["gains"]["hlc"]["kp_chi"] == 0.2
+    change = wait_for(lambda: _events(api, sim["flight_id"], "gains"))[-1]
+    assert {"loop": "height", "term": "P", "old": 0.7, "new": 0.5} in change["data"]["changes"]
+    assert change["operator"] == "operator"
+    # one bad value anywhere: nothing of the update applies
+    bad = api.put("/api/session/gains", json={"roll": {"P": 0.03}, "hlc": {"kp_chi": 99}})
+    assert bad.status_code == 422 and "hlc.kp_chi" in bad.json()["detail"]
+    after = api.get("/api/session/gains").json()["gains"]
+    assert after["roll"]["P"] == 0.02 and after["hlc"]["kp_chi"] == 0.2
+
+
+def test_iterms_set_and_reset(api, sim):
+    assert api.post("/api/session/iterms", json={"height": 1.5}).status_code == 200
+    assert api.post("/api/session/iterms", json={"height": 99}).status_code == 422
+    assert api.post("/api/session/iterms", json={"nose": 1}).json()["detail"].startswith("nose:")
+    assert api.post("/api/session/iterms", json={}).status_code == 200
+    events = wait_for(lambda: len(ev := _events(api, sim["flight_id"], "i_terms")) == 2 and ev)
+    assert events[0]["data"]["values"] == {"height": 1.5}
+    assert events[1]["data"]["values"]["height"] == 6.91 / 4
+
+
+def test_pause_resume_and_time_warp(api, sim):
+    assert api.put("/api/session/sim", json={"paused": True}).json()["paused"] is True
+    time.sleep(0.1)
+    t0 = api.get("/api/session").json()["t_s"]
+    time.sleep(0.5)
+    assert api.get("/api/session").json()["t_s"] == t0  # paused: no samples
+    assert api.put("/api/session/sim", json={"paused": False, "time_warp": 5}).status_code == 200
+    s0 = api.get("/api/session").json()
+    w0 = time.monotonic()
+    time.sleep(2.0)
+    s1 = api.get("/api/session").json()
+    rate = (s1["t_s"] - s0["t_s"]) / (time.monotonic() - w0)
+    assert 4.0 < rate < 5.5, rate
+    assert api.put("/api/session/sim", json={"time_warp": 21}).status_code == 422
+    assert api.put("/api/session/sim", json={"wind": {"speed_mps": 2, "from_deg": 90}}).status_code == 200
+    wind = wait_for(lambda: (r := _csv(api, sim["flight_id"], "wind_e_mps")) and r[-1]["wind_e_mps"]
+                    and float(r[-1]["wind_e_mps"]) < -1.9)
+    assert wind
+
+
+def test_read_only_endpoints_need_no_token_and_mutating_ones_do(server, sim):
+    with server.client(token=None) as anon, server.client(token="wrong") as wrong:
+        assert anon.get("/api/session").json()["active"] is True
+        assert anon.get("/api/flights").status_code == 200
+        for client in (anon, wrong):
+            r = client.put("/api/session/mode", json={"mode": "idle"})
+            assert r.status_code == 401 and "token" in r.json()["detail"]
+            assert client.delete("/api/session").status_code == 401
+        assert anon.get("/api/session").json()["active"] is True  # nothing changed
