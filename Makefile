@@ -26,7 +26,8 @@ test: $(TSTAMP)
 	$(BIN)/python -m pytest -q
 
 bench: $(TSTAMP)
-	$(BIN)/python bench/sim_speed.py
+	$(BIN)/python -m bench.sim_speed
+	$(BIN)/python -m bench.mission_speed
 
 validate: $(STAMP)
 	$(BIN)/airship-gs validate --out out/validation
