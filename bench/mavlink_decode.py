@@ -89,20 +89,24 @@ def best_rate(run, data: bytes, chunk: int, repeats: int) -> tuple[float, int]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=120.0, help="simulated seconds of capture")
-    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--repeats", type=int, default=7)
     parser.add_argument("--chunk", type=int, default=1024, help="bytes per read, as from a socket")
     args = parser.parse_args()
     data = record_capture(args.seconds)
-    bare_rates, decode_rates = [], []
-    for _ in range(args.repeats):  # interleaved, so both see the same machine load
-        bare_rates.append(best_rate(bare_parse, data, args.chunk, 1)[0])
-        rate, count = best_rate(decode, data, args.chunk, 1)
-        decode_rates.append(rate)
+    bare_rates, decode_rates, ratios = [], [], []
+    for _ in range(args.repeats):  # back to back, so each pair sees the same machine load
+        bare, count = best_rate(bare_parse, data, args.chunk, 1)
+        decoded, _ = best_rate(decode, data, args.chunk, 1)
+        bare_rates.append(bare)
+        decode_rates.append(decoded)
+        ratios.append(decoded / bare)
     bare, decoded = max(bare_rates), max(decode_rates)
+    ratio = sorted(ratios)[len(ratios) // 2]
     print(f"capture: {count} messages, {len(data)} bytes, {args.seconds:g} s of 50 Hz telemetry")
     print(f"bare pymavlink parse: {bare:,.0f} msg/s")
     print(f"decode into samples:  {decoded:,.0f} msg/s (target >= 10,000)")
-    print(f"ratio decode/bare:    {decoded / bare:.3f} (target >= 0.8)")
+    print(f"ratio decode/bare:    {ratio:.3f}, median of {args.repeats} back-to-back pairs "
+          f"(range {min(ratios):.3f}-{max(ratios):.3f}; target >= 0.8)")
 
 
 if __name__ == "__main__":

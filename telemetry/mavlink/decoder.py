@@ -65,6 +65,7 @@ SERVO_RAW_FIELDS = tuple((f"servo{i}_raw", f"servo{i}_cmd_deg") for i in THRUSTE
 ACTUATOR_COLUMNS: tuple[str, ...] = (
     *(f"thrust{i}_cmd_n" for i in THRUSTERS), *(f"thrust{i}_n" for i in THRUSTERS),
     *(f"servo{i}_deg" for i in THRUSTERS))  # ACTUATOR_OUTPUT_STATUS.actuator[0:12]
+ACTUATOR_MASK = (1 << len(ACTUATOR_COLUMNS)) - 1
 
 
 def body_velocity(roll: float, pitch: float, yaw: float,
@@ -182,7 +183,11 @@ class SampleDecoder:
                 counters.other_system += 1
                 return None
             self.vehicle_system = system
-        self._count_gap(header.srcComponent, header.seq)
+        component, seq = header.srcComponent, header.seq
+        last = self._last_seq.get(component)
+        if last is not None:
+            counters.drops += (seq - last - 1) & 0xFF
+        self._last_seq[component] = seq
         handler = self._handlers.get(msg_id)
         if handler is None:
             counters.ignored += 1
@@ -193,12 +198,6 @@ class SampleDecoder:
             return None
         counters.samples += 1
         return self.sample.copy()
-
-    def _count_gap(self, component: int, seq: int) -> None:
-        last = self._last_seq.get(component)
-        if last is not None:
-            self.counters.drops += (seq - last - 1) & 0xFF
-        self._last_seq[component] = seq
 
     def drain_events(self) -> list[dict[str, Any]]:
         """Events since the last call (mode changes, STATUSTEXT), oldest first."""
@@ -269,6 +268,9 @@ class SampleDecoder:
 
     def _actuator_output(self, msg: Any) -> None:
         s, values, active = self.sample, msg.actuator, msg.active
+        if active & ACTUATOR_MASK == ACTUATOR_MASK:
+            s.update(zip(ACTUATOR_COLUMNS, values))
+            return
         for index, column in enumerate(ACTUATOR_COLUMNS):
             s[column] = values[index] if active >> index & 1 else None
 
