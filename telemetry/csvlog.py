@@ -239,10 +239,10 @@ class _RowFormatter:
         order), as byte arrays of up to CHUNK_ROWS rows. Each array is only valid until the
         next one is requested (one buffer is reused); bad input raises before the first."""
         values = np.ascontiguousarray(values, dtype=np.float64)
-        n = values.shape[0]
         if values.ndim != 2 or values.shape[1] != len(self.columns):
             raise ValueError(f"expected an array of shape (n, {len(self.columns)}), "
                              f"got {values.shape}")
+        n = values.shape[0]
         if len(texts) != len(self.text_columns):
             raise ValueError(f"expected text for {', '.join(self.text_columns) or 'no columns'}")
         codes = self._codes(texts, n)
