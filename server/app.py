@@ -9,7 +9,7 @@ from fastapi import FastAPI
 from fastapi.middleware.cors import CORSMiddleware
 from fastapi.staticfiles import StaticFiles
 
-from server.api import flights, health, session, tlog, ws
+from server.api import flights, health, missions, session, tlog, ws
 from server.api.limits import BodySizeLimit
 from server.auth import load_or_create_token
 from server.db.engine import make_engine, make_sessionmaker
@@ -65,7 +65,7 @@ def create_app(settings: Settings | None = None, *, sources: dict[str, SourceSpe
     app.add_middleware(CORSMiddleware, allow_origins=[settings.own_origin(port), *settings.cors_origins],
                        allow_methods=["*"], allow_headers=["*"])
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_upload_bytes)
-    for module in (health, session, flights, tlog, ws):
+    for module in (health, session, missions, flights, tlog, ws):
         app.include_router(module.router)
     if settings.web_dir.is_dir():
         app.mount("/", StaticFiles(directory=settings.web_dir, html=True), name="web")

@@ -154,7 +154,7 @@ def _mapping(field: str, value: Any) -> dict[str, Any]:
 
 def _guidance_update(guidance: dict[str, Any]) -> dict[str, Any]:
     """A stored mission's guidance settings as a GuidanceConfig update (`guidance` names the law)."""
-    update = {k: v for k, v in guidance.items() if k != "guidance"}
+    update = {k: v for k, v in guidance.items() if k != "guidance" and v is not None}
     if "guidance" in guidance:
         update["law"] = guidance["guidance"]
     return update

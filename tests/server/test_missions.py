@@ -1,0 +1,115 @@
+"""Missions over REST: own JSON, QGroundControl .plan and QGC WPL 110 uploads, exports, flying one."""
+
+from __future__ import annotations
+
+import json
+import time
+
+import pymap3d
+import pytest
+
+from .conftest import wait_for
+
+HOME = (43.7735, -79.5019, 200.0)  # lat, lon, alt AMSL of the GPS base antenna
+ORIGIN = {"origin_lat_deg": HOME[0], "origin_lon_deg": HOME[1], "origin_alt_m": HOME[2]}
+SQUARE = [[0.0, 0.0, -4.0], [30.0, 0.0, -4.0], [30.0, 30.0, -5.0], [0.0, 30.0, -4.0]]
+
+
+def _plan(items: list[dict]) -> str:
+    """A .plan as QGroundControl writes one (fileType Plan, version 1, mission with SimpleItems)."""
+    return json.dumps({
+        "fileType": "Plan", "version": 1, "groundStation": "QGroundControl",
+        "geoFence": {"circles": [], "polygons": [], "version": 2}, "rallyPoints": {"points": [], "version": 2},
+        "mission": {"version": 2, "firmwareType": 12, "vehicleType": 7, "cruiseSpeed": 1, "hoverSpeed": 1,
+                    "plannedHomePosition": list(HOME), "items": items}})
+
+
+def _waypoint(seq: int, north: float, east: float, height: float, command: int = 16) -> dict:
+    lat, lon, _ = pymap3d.ned2geodetic(north, east, 0.0, *HOME)
+    return {"type": "SimpleItem", "autoContinue": True, "command": command, "doJumpId": seq + 1, "frame": 3,
+            "params": [0, 0, 0, None, lat, lon, height]}
+
+
+def _count(api) -> int:
+    return len(api.get("/api/missions").json())
+
+
+def test_own_json_create_get_list_replace_delete(api):
+    r = api.post("/api/missions", json={"name": "square", "waypoints": SQUARE, "guidance": "ghost", "u_d_mps": 0.8})
+    assert r.status_code == 201, r.text
+    mission_id = r.json()["id"]
+    doc = api.get(f"/api/missions/{mission_id}").json()
+    assert doc["waypoints"] == SQUARE and doc["guidance"] == "ghost" and doc["u_d_mps"] == 0.8
+    assert any(m["id"] == mission_id and m["waypoints"] == 4 for m in api.get("/api/missions").json())
+    r = api.put(f"/api/missions/{mission_id}", json={"name": "line", "waypoints": SQUARE[:2]})
+    assert r.status_code == 200 and api.get(f"/api/missions/{mission_id}").json()["name"] == "line"
+    assert api.delete(f"/api/missions/{mission_id}").status_code == 204
+    assert api.get(f"/api/missions/{mission_id}").status_code == 404
+
+
+def test_plan_upload_converts_about_the_origin_and_round_trips_to_a_centimetre(api):
+    plan = _plan([_waypoint(i, n, e, -d) for i, (n, e, d) in enumerate(SQUARE)])
+    r = api.post("/api/missions", params=ORIGIN, files={"file": ("field-day.plan", plan, "application/json")})
+    assert r.status_code == 201, r.text
+    doc = api.get(f"/api/missions/{r.json()['id']}").json()
+    assert doc["name"] == "field-day"
+    for got, want in zip(doc["waypoints"], SQUARE, strict=True):
+        assert got == pytest.approx(want, abs=0.01)
+    exported = api.get(f"/api/missions/{r.json()['id']}", params={"format": "plan"})
+    assert exported.headers["content-disposition"].endswith('.plan"')
+    assert json.loads(exported.text)["mission"]["vehicleType"] == 7
+    again = api.post("/api/missions", files={"file": ("again.plan", exported.text, "application/json")})
+    for got, want in zip(api.get(f"/api/missions/{again.json()['id']}").json()["waypoints"], SQUARE, strict=True):
+        assert got == pytest.approx(want, abs=0.01)
+
+
+def test_wpl_export_and_import_as_a_plain_body(api):
+    mission_id = api.post("/api/missions", json={"name": "w", "waypoints": SQUARE, "origin": {
+        "lat_deg": HOME[0], "lon_deg": HOME[1], "alt_m": HOME[2]}}).json()["id"]
+    wpl = api.get(f"/api/missions/{mission_id}", params={"format": "wpl"}).text
+    assert wpl.startswith("QGC WPL 110")
+    r = api.post("/api/missions", content=wpl, headers={"Content-Type": "text/plain"})
+    assert r.status_code == 201, r.text
+    got = api.get(f"/api/missions/{r.json()['id']}").json()["waypoints"]
+    assert [c for w in got for c in w] == pytest.approx([c for w in SQUARE for c in w], abs=0.01)
+
+
+def test_export_without_any_origin_names_the_origin(api):
+    mission_id = api.post("/api/missions", json={"name": "local", "waypoints": SQUARE}).json()["id"]
+    r = api.get(f"/api/missions/{mission_id}", params={"format": "plan"})
+    assert r.status_code == 422 and r.json()["detail"].startswith("origin")
+
+
+def test_a_plan_with_items_the_airship_cannot_fly_is_reported_and_nothing_is_stored(api):
+    before = _count(api)
+    items = [_waypoint(0, 0, 0, 4), _waypoint(1, 10, 0, 4, command=22), _waypoint(2, 20, 0, 4),
+             _waypoint(3, 20, 0, 0, command=21)]  # NAV_TAKEOFF and NAV_LAND
+    r = api.post("/api/missions", files={"file": ("bad.plan", _plan(items), "application/json")})
+    assert r.status_code == 422
+    detail = r.json()["detail"]
+    assert "TAKEOFF" in detail and "LAND" in detail
+    assert _count(api) == before
+
+
+def test_100000_waypoints_are_refused_quickly_and_nothing_is_stored(api):
+    before = _count(api)
+    body = {"name": "huge", "waypoints": [[float(i), 0.0, -4.0] for i in range(100_000)]}
+    started = time.monotonic()
+    r = api.post("/api/missions", json=body)
+    assert r.status_code == 422 and "100000 waypoints" in r.json()["detail"]
+    assert time.monotonic() - started < 5.0
+    assert _count(api) == before
+
+
+def test_flying_a_stored_mission_switches_to_waypoint_mode(api, sim):
+    mission_id = api.post("/api/missions", json={"name": "hop", "waypoints": [[0, 0, -2], [20, 0, -2]]}).json()["id"]
+    assert api.post("/api/session/mission", json={"mission_id": 99999}).status_code == 404
+    r = api.post("/api/session/mission", json={"mission_id": mission_id})
+    assert r.status_code == 200, r.text
+    events = wait_for(lambda: [e["kind"] for e in api.get(f"/api/flights/{sim['flight_id']}").json()["events"]
+                               if e["kind"] in ("mission", "mode")])
+    assert "mission" in events and "mode" in events
+    rows = wait_for(lambda: [ln for ln in api.get(f"/api/flights/{sim['flight_id']}/log.csv",
+                                                  params={"columns": "mode,wp_index"}).text.splitlines()
+                             if ln.startswith("waypoint,")])
+    assert rows[-1] == "waypoint,1"
