@@ -14,6 +14,7 @@ COMMANDS = {
     "serve": "server.commands.serve",
     "db": "server.commands.db",
     "sitl": "server.commands.sitl",
+    "validate": "server.commands.validate",
 }
 
 

@@ -1,0 +1,111 @@
+"""`airship-gs validate [--out DIR] [--cases V2,V4]`: fly the validation cases of
+shared/spec/validation-cases.md and write DIR/report.md (case, thesis figure, simulated figure,
+pass or fail) with one PNG per case in the style of the thesis' figures. Exit status 1 when a
+case fails, 2 on bad input."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from server.commands.simulate import UsageError
+from server.validation_cases import CASES, Case, Outcome, run_case
+
+DEFAULT_OUT = Path("out/validation")
+
+
+def selected_cases(spec: str | None) -> list[str]:
+    """The case ids of a --cases value ("V2,V4"; case-insensitive), all of them when None."""
+    if spec is None:
+        return list(CASES)
+    known = {case_id.lower(): case_id for case_id in CASES}
+    chosen: list[str] = []
+    for item in (part.strip() for part in spec.split(",")):
+        if item.lower() not in known:
+            raise UsageError(f"--cases: unknown case {item!r} (known: {', '.join(CASES)})")
+        if known[item.lower()] not in chosen:
+            chosen.append(known[item.lower()])
+    return chosen
+
+
+def output_folder(path: Path) -> Path:
+    """Create the output folder (and its parents); UsageError when that is not possible."""
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except (FileExistsError, NotADirectoryError):
+        raise UsageError(f"--out: {path} is not a folder") from None
+    except OSError as exc:
+        raise UsageError(f"--out: {path}: {exc.strerror}") from None
+    return path
+
+
+def plot_name(case: Case) -> str | None:
+    return f"{case.id}.png" if case.panels else None
+
+
+def write_plot(case: Case, outcome: Outcome, folder: Path) -> None:
+    from telemetry.plots import thesis_figure
+    name = plot_name(case)
+    if name is not None:
+        thesis_figure({label: log.columns for label, log in outcome.logs.items()}, case.panels,
+                      f"{case.id}: {case.title} (sec {case.section})", folder / name,
+                      outcome.waypoints)
+
+
+def _cell(text: str) -> str:
+    return text.replace("|", "\\|")
+
+
+def report(results: list[tuple[Case, Outcome]]) -> str:
+    """report.md: the summary table, then each case's checks, notes and plot."""
+    passed = sum(outcome.passed for _, outcome in results)
+    lines = ["# Validation against the thesis", "",
+             f"`airship-gs validate`: {passed} of {len(results)} cases pass "
+             "(cases: shared/spec/validation-cases.md; thesis: shared/seed/finless-airship-thesis.md).",
+             "", "| case | thesis section | thesis figure | simulated figure | result |",
+             "|---|---|---|---|---|"]
+    for case, outcome in results:
+        lines.append(f"| {case.id} {_cell(case.title)} | {_cell(case.section)} | {_cell(case.thesis)} "
+                     f"| {_cell(outcome.simulated)} | {'pass' if outcome.passed else '**FAIL**'} |")
+    for case, outcome in results:
+        lines += ["", f"## {case.id}: {case.title} (sec {case.section})", "",
+                  f"Thesis: {case.thesis}.", "", "Checks:"]
+        lines += [f"- {check.describe()}" for check in outcome.checks]
+        if outcome.notes:
+            lines += ["", "Notes:"] + [f"- {note}" for note in outcome.notes]
+        if plot_name(case):
+            lines += ["", f"![{case.id}]({plot_name(case)})"]
+    return "\n".join(lines) + "\n"
+
+
+def command(args: argparse.Namespace) -> int:
+    try:
+        ids = selected_cases(args.cases)
+        folder = output_folder(args.out)
+    except UsageError as exc:
+        sys.stderr.write(f"airship-gs validate: {exc}\n")
+        return 2
+    results = []
+    for case_id in ids:
+        start = time.perf_counter()
+        case, outcome = CASES[case_id], run_case(case_id)
+        write_plot(case, outcome, folder)
+        results.append((case, outcome))
+        print(f"{case.id:8} {'pass' if outcome.passed else 'FAIL'}  {outcome.simulated}  "
+              f"({time.perf_counter() - start:.1f} s)", flush=True)
+        for failure in outcome.failures():
+            print(f"{'':8} {failure}")
+    (folder / "report.md").write_text(report(results))
+    print(f"{sum(o.passed for _, o in results)} of {len(results)} cases pass; report: "
+          f"{folder / 'report.md'}")
+    return 0 if all(outcome.passed for _, outcome in results) else 1
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    parser = sub.add_parser("validate", help="fly the thesis' validation cases; write report.md and plots")
+    parser.add_argument("--out", type=Path, default=DEFAULT_OUT,
+                        help=f"folder for report.md and the PNG plots (default {DEFAULT_OUT})")
+    parser.add_argument("--cases", help=f"comma-separated subset of {','.join(CASES)} (default: all)")
+    parser.set_defaults(func=command)

@@ -1,0 +1,129 @@
+"""Validation cases flown closed loop (validation-cases.md V2-V10 and the LLC step of sec 3.2.1).
+
+Each test flies its case's scenario(s) through the scenario runner and reads the figure out of
+the simulated log with the case's own reading (server.validation_cases, the same definition
+`airship-gs validate` reports); every check of the case must land in its band.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from server.validation_cases import (
+    TABLE_3_2, FlightLog, distance_from_path, munk_moment_eq_4_12, run_case, step_response,
+    turn_overshoots,
+)
+
+
+def assert_checks(case_id: str):
+    """Fly a case and assert each of its checks; the failures name figure and band."""
+    outcome = run_case(case_id)
+    assert outcome.checks, f"{case_id} has no checks"
+    if not outcome.passed:
+        pytest.fail(f"{case_id}: " + "; ".join(outcome.failures()), pytrace=False)
+    return outcome
+
+
+def test_v2_hover_thrust_gives_heaviness_and_cg():
+    """V2 (sec 4.2.2): total up-thrust 6.9 +- 0.4 N averaged 10-25 s; eq 4.4 x_cg within 5 mm."""
+    outcome = assert_checks("V2")
+    log = outcome.logs["hover"]
+    assert abs(log.mean("height_m", 10, 25) - 4.0) < 0.1  # it really hovered at 4 m
+
+
+def test_v3_drop_from_12_m_terminal_rate():
+    """V3 (sec 4.2.3): hover at 12 m, thrusters off: 1.75-1.86 m/s +- 0.1 read early in the fall."""
+    outcome = assert_checks("V3")
+    log = outcome.logs["drop"]
+    assert log.mean("height_m", 40, 50) == pytest.approx(12.0, abs=0.2)
+    assert np.all(log["thrust1_n"][log.t > 52] < 0.1)  # the thrusters are really off
+
+
+def test_v4_frozen_z_thrust_yaws_clockwise_at_12_to_14_dps():
+    """V4 (sec 4.2.7): hover at 5 m, frozen z-thrust with servos at 0: r > 0 settles at 12-14."""
+    outcome = assert_checks("V4")
+    log = outcome.logs["frozen"]
+    frozen = log.modes == "frozen"
+    assert frozen.any()
+    assert np.allclose(log["servo1_cmd_deg"][frozen], 0.0)
+
+
+def test_v5_damping_slope_equals_k_omega():
+    """V5 (sec 4.2.5): the M_z against r^2 slope through 0 is k_omega within 10 %."""
+    outcome = assert_checks("V5")
+    log = outcome.logs["yaw-rate steps"]
+    for j, rate in enumerate((40, 60, 80, 120)):  # the yaw-rate loop really tracked each rate
+        assert log.mean("r_dps", 20 + 30 * j + 20, 20 + 30 * j + 29) == pytest.approx(rate, rel=0.02)
+
+
+def test_v6_frozen_at_1_mps_goes_unstable_and_munk_moment_matches_eq_4_12():
+    """V6 (sec 4.2.8): unstable in yaw and pitch within 30 s of freezing at 1 m/s; the Munk moment
+    computed from the logged u, v, w with eq 4.12 equals the model's term."""
+    assert_checks("V6")
+
+
+def test_v7_guidance_without_wind():
+    """V7 (sec 3.3.2.5 case 1): dynamic guidance overshoots the turns by under 3 m; both laws
+    complete the Table 3-2 mission."""
+    assert_checks("V7")
+
+
+def test_v8_guidance_in_a_north_wind():
+    """V8 (sec 3.3.2.5 case 2): heading about 55 / -55 deg on waylines 1 / 3, cross-track almost
+    nullified; the ghost law is pushed off course."""
+    outcome = assert_checks("V8")
+    dynamic = outcome.logs["dynamic"]
+    assert np.allclose(dynamic["wind_n_mps"], -0.83)  # from the north: the air moves south
+
+
+def test_v9_gyroscopic_moments_change_attitude_negligibly():
+    """V9 (sec 2.4 region A): pitch and yaw steps at zero speed with and without gyroscopic
+    moments: attitudes differ by under 0.5 deg."""
+    outcome = assert_checks("V9")
+    a, b = outcome.logs.values()
+    assert a.params.gyroscopic == 1.0 and b.params.gyroscopic == 0.0
+    assert np.max(np.abs(a["mz_thrust_nm"] - b["mz_thrust_nm"])) > 0.0  # the term is really on
+
+
+def test_v10_controller_cancels_the_reaction_torque():
+    """V10 (sec 2.4 region D): in hover the differential-thrust yaw moment, -0.2 to -0.3 N m,
+    cancels k_Q sum(T)."""
+    assert_checks("V10")
+
+
+def test_llc_pitch_step_settles_within_10_s():
+    """Sec 3.2.1: a pitch step settles in under 10 s with little overshoot and no steady-state
+    error."""
+    assert_checks("LLC")
+
+
+# ----- the readings themselves, on hand-made logs ----------------------------------------------
+def test_step_response_reading():
+    t = np.arange(0, 30, 0.02)
+    y = np.where(t < 5, 0.0, 10.0 * (1 - np.exp(-(t - 5) / 1.0)))  # first order, tau 1 s
+    step = step_response(t, y, 5.0, 0.0, 10.0, 25.0)
+    assert step.settling_s == pytest.approx(-math.log(0.05), abs=0.03)  # 3 tau into 5 %
+    assert step.overshoot == 0.0
+    assert abs(step.final_error) < 1e-6
+
+
+def test_distance_from_path_and_turn_overshoot_reading():
+    square = [[0, 0, -4], [0, 40, -4], [40, 40, -4]]
+    north, east = np.array([0.0, 20.0, 5.0, 42.0]), np.array([10.0, 43.0, 38.0, 40.0])
+    assert np.allclose(distance_from_path(north, east, square), [0.0, 3.0, 2.0, 2.0])
+    # a log flying wayline 2 (target 2) 10 m past the turn, 2.5 m outside it
+    n = 5
+    log = FlightLog({"north_m": np.full(n, 10.0), "east_m": np.full(n, 42.5),
+                     "wp_index": np.full(n, 2.0), "xtrack_m": np.full(n, 2.5),
+                     "t_s": np.arange(n) * 0.02}, ["waypoint"] * n)
+    assert turn_overshoots(log, square) == [2.5]
+    assert np.isnan(turn_overshoots(log, TABLE_3_2)).tolist() == [False, True, True]
+
+
+def test_munk_moment_eq_4_12_signs():
+    """Nose-up pitch while flying forward (w > 0) gives a nose-up (destabilising) Munk moment."""
+    m = munk_moment_eq_4_12(0.646, 4.672, np.array([1.0]), np.array([0.1]), np.array([0.1]))
+    assert m[0, 0] == 0.0
+    assert m[0, 1] == pytest.approx(4.026 * 0.1)
+    assert m[0, 2] == pytest.approx(-4.026 * 0.1)
