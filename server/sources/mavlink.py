@@ -30,9 +30,9 @@ from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 from typing import Any, Callable, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, SecretStr, field_validator
+from pydantic import BaseModel, ConfigDict, Field, SecretStr, ValidationError, field_validator
 
-from server.sources.base import SourceError, SourceSpec
+from server.sources.base import SourceError, SourceSpec, one_line
 from server.sources.sim import _guidance_update
 from telemetry.mavlink.dialect import FROZEN_AVERAGE_S, mode_number
 from telemetry.mavlink.link import LinkError, MavlinkLink, signing_key
@@ -68,6 +68,14 @@ class MavlinkSessionRequest(BaseModel):
         if not host or not port.isdigit() or not 0 < int(port) < 65536:
             raise ValueError(f"expected HOST:PORT after the scheme, got {url!r}")
         return url
+
+
+def _checked_guidance(config: Any, update: dict[str, Any], field: str) -> None:
+    """ValueError naming the first bad guidance setting of `update` (one line)."""
+    try:
+        config().updated(update)
+    except ValidationError as exc:
+        raise ValueError(one_line(exc, field)) from None
 
 
 def _gain_dict(params: dict[str, float]) -> dict[str, Any]:
@@ -219,7 +227,7 @@ class MavlinkSource:
 
         checked_waypoints(waypoints)
         update = _guidance_update(guidance)
-        GuidanceConfig().updated(update)  # validate before anything is sent
+        _checked_guidance(GuidanceConfig, update, "guidance")  # before anything is sent
         params = updates_as_params({"guidance": update}) if update else {}
         items = waypoint_items([list(map(float, w)) for w in waypoints], self.origin)
 
@@ -245,7 +253,7 @@ class MavlinkSource:
         if hlc is not None:
             if not isinstance(hlc, dict):
                 raise ValueError(f"hlc: must be an object, got {hlc!r}")
-            GuidanceConfig().updated(hlc)
+            _checked_guidance(GuidanceConfig, hlc, "hlc")
             update["guidance"] = hlc
         params = updates_as_params(update)
 
