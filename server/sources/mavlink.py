@@ -187,7 +187,15 @@ class MavlinkSource:
                 return fn()
             except (LinkError, MissionError) as exc:
                 raise SourceError(str(exc)) from None
-        return self._worker.submit(guarded)
+        future = self._worker.submit(guarded)
+        future.add_done_callback(self._report_failure)
+        return future
+
+    def _report_failure(self, future: Future) -> None:
+        """Every refused or failed exchange is also an event (some callers do not wait for it)."""
+        if not future.cancelled() and future.exception() is not None:
+            self._events.append({"kind": "command_failed", "level": "warning",
+                                 "message": str(future.exception())})
 
     def set_mode(self, mode: str, options: dict[str, Any]) -> Future:
         mode_number(mode)  # ValueError naming an unknown mode
