@@ -38,15 +38,24 @@ def test_every_view_loads_without_console_errors(operator):
     assert operator.errors == []
 
 
-def test_readouts_and_plots_follow_the_simulator(operator):
+def test_readouts_and_plots_follow_the_simulator(operator, server):
     page = operator.page
     wait_for_link(page)
+    height = latest(page, "height_m")
+    server.call("PUT", "/api/session/mode", json={"mode": "closed_loop", "setpoints": {"height_m": height + 2}}
+                ).raise_for_status()
+    page.wait_for_function("window.airshipGs.state.latest?.mode === 'closed_loop'")
+    h0 = page.text_content("td[data-r=height_m]")
     t0 = page.text_content("td[data-r=t_s]")
     frames0 = page.evaluate("window.airshipGs.plots.frames")
     page.wait_for_timeout(1500)
     t1 = page.text_content("td[data-r=t_s]")
     assert t0 != t1, "the time readout did not move"
     assert float(t1.split()[0]) > float(t0.split()[0])
+    page.wait_for_function(f"window.airshipGs.state.latest.height_m > {height + 0.05}", timeout=20000)
+    page.wait_for_timeout(300)
+    assert page.text_content("td[data-r=height_m]") != h0, "the height readout did not follow the climb"
+    assert page.text_content("td[data-r=height_d_m]").startswith(f"{height + 2:.2f}")
     frames = page.evaluate("window.airshipGs.plots.frames") - frames0
     assert frames >= 20, f"only {frames} plot redraws in 1.5 s"
     # the plots hold the stream at the full 50 Hz: about 75 new points in 1.5 s
@@ -66,7 +75,9 @@ def test_adding_and_dragging_waypoints_changes_the_stored_mission(operator, serv
     page.click("#btn-mission-new")
     canvas = page.locator("#plan-edit")
     box = canvas.bounding_box()
-    clicks = [(box["width"] / 2 + dx, box["height"] / 2 + dy) for dx, dy in ((-120, 80), (0, -120), (150, 40))]
+    # Playwright's click positions are in the canvas' padding box, as is the plan view's geometry
+    width, height, border = page.evaluate("[...['clientWidth', 'clientHeight', 'clientLeft'].map((k) => document.getElementById('plan-edit')[k])]")
+    clicks = [(width / 2 + dx, height / 2 + dy) for dx, dy in ((-120, 80), (0, -120), (150, 40))]
     for x, y in clicks:
         canvas.click(position={"x": x, "y": y})
     assert page.locator("#wp-table tbody tr").count() == 3
@@ -78,14 +89,14 @@ def test_adding_and_dragging_waypoints_changes_the_stored_mission(operator, serv
     stored = server.call("GET", f"/api/missions/{mission_id}").json()
     scale = page.evaluate("window.airshipGs.editPlan.scale")
     centre = page.evaluate("window.airshipGs.editPlan.centre")
-    expected = [(centre[0] - (y - box["height"] / 2) / scale, centre[1] + (x - box["width"] / 2) / scale) for x, y in clicks]
+    expected = [(centre[0] - (y - height / 2) / scale, centre[1] + (x - width / 2) / scale) for x, y in clicks]
     waypoints = stored.get("mission", stored)["waypoints"]
     assert len(waypoints) == 3
     for wp, (n, e) in zip(waypoints, expected):
         assert wp[0] == pytest.approx(n, abs=0.06) and wp[1] == pytest.approx(e, abs=0.06)
 
     # drag the second waypoint 80 px east and 40 px south
-    x, y = box["x"] + clicks[1][0], box["y"] + clicks[1][1]
+    x, y = box["x"] + border + clicks[1][0], box["y"] + border + clicks[1][1]
     page.mouse.move(x, y)
     page.mouse.down()
     page.mouse.move(x + 40, y + 20, steps=4)

@@ -213,7 +213,7 @@ export class MissionEditor {
     const tbody = document.querySelector("#missions-table tbody");
     tbody.replaceChildren(...items.map((it) => {
       const tr = document.createElement("tr");
-      const count = it.waypoint_count ?? it.n_waypoints ?? it.waypoints?.length ?? "";
+      const count = typeof it.waypoints === "number" ? it.waypoints : it.waypoints?.length ?? "";
       for (const text of [it.id, it.name, count, (it.updated_at ?? it.updated ?? "").replace("T", " ").slice(0, 19)]) {
         const td = document.createElement("td");
         td.textContent = text ?? "";

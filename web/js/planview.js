@@ -84,9 +84,10 @@ export class PlanView {
     return best;
   }
 
+  /** Pointer position in the canvas' content box (inside its border), CSS px. */
   localXY(e) {
     const r = this.canvas.getBoundingClientRect();
-    return [e.clientX - r.left, e.clientY - r.top];
+    return [e.clientX - r.left - this.canvas.clientLeft, e.clientY - r.top - this.canvas.clientTop];
   }
 
   pointerDown(e) {
