@@ -6,10 +6,12 @@ import sys
 from contextlib import asynccontextmanager
 
 from fastapi import FastAPI
+from fastapi.exceptions import RequestValidationError
 from fastapi.middleware.cors import CORSMiddleware
 from fastapi.staticfiles import StaticFiles
 
 from server.api import flights, health, missions, session, tlog, ws
+from server.api.errors import validation_error
 from server.api.limits import BodySizeLimit
 from server.auth import load_or_create_token
 from server.db.engine import make_engine, make_sessionmaker
@@ -65,6 +67,7 @@ def create_app(settings: Settings | None = None, *, sources: dict[str, SourceSpe
     app.add_middleware(CORSMiddleware, allow_origins=[settings.own_origin(port), *settings.cors_origins],
                        allow_methods=["*"], allow_headers=["*"])
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_upload_bytes)
+    app.add_exception_handler(RequestValidationError, validation_error)
     for module in (health, session, missions, flights, tlog, ws):
         app.include_router(module.router)
     if settings.web_dir.is_dir():
