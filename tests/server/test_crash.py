@@ -1,0 +1,74 @@
+"""kill -9 during a flight: after a restart the flight is `interrupted` and its log holds every sample
+up to at most one second before the kill (a real uvicorn process, a real SQLite file)."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from contextlib import contextmanager
+
+import httpx
+import pytest
+from websockets.sync.client import connect
+
+from .conftest import AUTH, TOKEN
+
+
+@contextmanager
+def serve(data_dir):
+    """`airship-gs serve --port 0` as a child process; yields (process, base URL)."""
+    env = {**os.environ, "AIRSHIP_GS_TOKEN": TOKEN}
+    proc = subprocess.Popen([sys.executable, "-m", "server.cli", "serve", "--port", "0", "--data-dir", str(data_dir)],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
+    try:
+        line = proc.stdout.readline()
+        assert "ground station at http://127.0.0.1:" in line, line
+        url = line.split(" at ")[1].split("/ ")[0].rstrip("/")
+        deadline = time.monotonic() + 60
+        while True:
+            try:
+                if httpx.get(f"{url}/api/health", timeout=2).status_code == 200:
+                    break
+            except httpx.TransportError:
+                pass
+            assert time.monotonic() < deadline and proc.poll() is None, "the server did not come up"
+            time.sleep(0.1)
+        yield proc, url
+    finally:
+        if proc.poll() is None:
+            proc.terminate()
+            proc.wait(30)
+
+
+@pytest.mark.slow
+def test_kill_9_mid_flight_loses_at_most_the_last_second(tmp_path):
+    with serve(tmp_path) as (proc, url):
+        api = httpx.Client(base_url=url, headers=AUTH, timeout=30)
+        flight_id = api.post("/api/session", json={"source": "sim"}).json()["flight_id"]
+        api.put("/api/session/mode", json={"mode": "closed_loop", "setpoints": {"height_m": 2.0}})
+        with connect(url.replace("http", "ws") + "/ws/telemetry") as ws:
+            last_seen, started = None, time.monotonic()
+            while time.monotonic() - started < 3.0:
+                msg = json.loads(ws.recv(timeout=5))
+                if msg["type"] == "sample":
+                    last_seen = msg["t_s"]
+            os.kill(proc.pid, signal.SIGKILL)  # right after a sample: nothing gets to shut down
+        proc.wait(10)
+    assert last_seen is not None and last_seen > 2.0
+
+    with serve(tmp_path) as (_, url):
+        api = httpx.Client(base_url=url, headers=AUTH, timeout=30)
+        flight = api.get(f"/api/flights/{flight_id}").json()
+        assert flight["status"] == "interrupted" and flight["ended_at"] is not None
+        assert api.get("/api/flights", params={"status": "interrupted"}).json()[0]["id"] == flight_id
+        rows = list(csv.DictReader(io.StringIO(api.get(f"/api/flights/{flight_id}/log.csv").text)))
+    times = [float(r["t_s"]) for r in rows]
+    assert times[0] == 0.0 and all(abs(b - a - 0.02) < 1e-9 for a, b in zip(times, times[1:]))  # no gaps
+    assert times[-1] >= last_seen - 1.0, (times[-1], last_seen)
+    assert flight["sample_count"] == len(rows) and rows[-1]["mode"] == "closed_loop"
