@@ -22,7 +22,7 @@ from sim.forces import munk_moment
 from sim.params import Params, load_params
 from sim.trim import hover_trim, thrust_fields
 from telemetry.columns import NUMERIC_COLUMNS
-from telemetry.scenario import Scenario, parse_scenario
+from telemetry.scenario import parse_scenario
 
 THRUSTERS = (1, 2, 3, 4)
 TABLE_3_2 = [[0, 0, -4], [0, 40, -6], [40, 40, -3], [40, 0, -5], [0, 0, -4]]
@@ -34,11 +34,11 @@ class FlightLog:
     """A simulated flight log: each numeric flight-log column as an array, the modes, the params."""
 
     def __init__(self, columns: Mapping[str, np.ndarray], modes: Sequence[str],
-                 params: Params | None = None, scenario: Scenario | None = None) -> None:
+                 params: Params | None = None, document: Mapping[str, Any] | None = None) -> None:
         self.columns = dict(columns)
         self.modes = np.asarray(modes)
         self.params = params
-        self.scenario = scenario
+        self.document = document  # the scenario document flown
 
     def __getitem__(self, name: str) -> np.ndarray:
         return self.columns[name]
@@ -57,10 +57,9 @@ class FlightLog:
 
 def fly(document: Mapping[str, Any]) -> FlightLog:
     """Fly a scenario document headless (as `airship-gs simulate` does) and return its log."""
-    scenario = parse_scenario(document)
-    values, modes, flight = run(scenario)
+    values, modes, flight = run(parse_scenario(document))
     return FlightLog({name: values[:, j] for j, name in enumerate(NUMERIC_COLUMNS)}, modes,
-                     flight.params, scenario)
+                     flight.params, document)
 
 
 # ----- scenario building blocks -----------------------------------------------------------------
@@ -438,19 +437,21 @@ def v4_open_loop_scenario(params: Params, seconds: float = 90.0) -> dict[str, An
                         "servo_deg": [0] * 4}]}
 
 
-def open_loop_yaw_rate(seconds: float = 90.0) -> tuple[float, float]:
-    """(steady yaw rate over the last 10 s, the reaction-torque balance rate) [deg/s], open loop."""
+def open_loop_yaw_rate(seconds: float = 90.0) -> tuple[float, float, FlightLog]:
+    """(steady yaw rate over the last 10 s, the reaction-torque balance rate [deg/s], the log),
+    open loop."""
     params = load_params()
     log = fly(v4_open_loop_scenario(params, seconds))
     return (log.mean("r_dps", seconds - 10.0, seconds),
-            reaction_balance_rate_dps(params, hover_trim(params)[:4]))
+            reaction_balance_rate_dps(params, hover_trim(params)[:4]), log)
 
 
 def v4_open() -> Outcome:
-    steady, expected = open_loop_yaw_rate()
+    steady, expected, log = open_loop_yaw_rate()
     return Outcome(f"r = {steady:.2f} deg/s (balance {expected:.2f} deg/s)",
                    [Check("steady yaw rate, last 10 s", steady, *V4_BAND, "deg/s"),
-                    Check("relative to the balance rate", steady / expected - 1.0, -0.02, 0.02)], {})
+                    Check("relative to the balance rate", steady / expected - 1.0, -0.02, 0.02)],
+                   {"open-loop trim": log})
 
 
 # ----- V5 rotational damping -------------------------------------------------------------------------
@@ -481,16 +482,19 @@ def v5() -> Outcome:
     slope_diff = damping_slope(np.array(r), np.array(m_diff))
     slope_sum = damping_slope(np.array(r), np.array(m_diff) + np.array(m_react))
     table = "; ".join(f"{math.degrees(x):.2f} deg/s: {m:.3f} N m" for x, m in zip(r, m_total))
+    band = (0.9 * p.k_omega, 1.1 * p.k_omega)
     notes = [f"M_z,thruster (mz_thrust_nm, averaged over the last {V5_AVERAGE_S:g} s of each "
              f"step) at the measured r: {table} (thesis Table 4-6: 1.95, 2.86, 4.30, 8.08 N m)",
              "mz_thrust_nm is the thrusters' total yaw moment including the reaction torque, which"
              " is what balances k_omega r^2 in a steady turn (eq 2.41)",
-             f"the differential-thrust moment alone (eq 2.40) gives {slope_diff:.3f}; adding "
-             f"k_Q sum(T cos alpha) back gives {slope_sum:.3f} N m/(rad/s)^2",
+             f"the differential-thrust moment alone (eq 2.40) gives a slope of {slope_diff:.3f} "
+             "N m/(rad/s)^2: it leaves out the reaction torque that helps the turn",
              "thesis flight test: k_omega about 2.0 (theory 4.42) N m/(rad/s)^2"]
     return Outcome(f"k_omega = {slope:.3f} N m/(rad/s)^2 (configured {p.k_omega:g})",
-                   [Check("slope of M_z against r^2 relative to k_omega", slope / p.k_omega - 1.0,
-                          -0.10, 0.10)], {"yaw-rate steps": log}, notes)
+                   [Check("slope of M_z,thruster against r^2 (eq 2.41)", slope, *band, "N m/(rad/s)^2"),
+                    Check("slope of eq 2.40 + k_Q sum(T cos alpha) (from the thrusts)", slope_sum,
+                          *band, "N m/(rad/s)^2")],
+                   {"yaw-rate steps": log}, notes)
 
 
 # ----- V6 Munk moment -----------------------------------------------------------------------------
@@ -558,7 +562,11 @@ def v7() -> Outcome:
     dynamic = turn_overshoots(logs["dynamic"], TABLE_3_2)
     ghost = turn_overshoots(logs["ghost"], TABLE_3_2)
     per_turn = ", ".join(f"{d:.2f}/{g:.2f}" for d, g in zip(dynamic, ghost))
+    flying = logs["dynamic"].modes == "waypoint"
     notes = [f"overshoot at the turns (waypoints 2, 3, 4), dynamic/ghost: {per_turn} m",
+             "both laws turn at the 15 deg/s psi_d rate limit; the finless hull side-slips through "
+             f"the turns (|v| up to {np.abs(logs['dynamic']['v_mps'][flying]).max():.2f} m/s with "
+             "the dynamic law)",
              f"ghost guidance (sec 3.3.1.1): largest overshoot {max(ghost):.2f} m beside the "
              "thesis' about 6 m (not tuned)"]
     return Outcome(f"dynamic {max(dynamic):.2f} m, ghost {max(ghost):.2f} m at the turns",

@@ -1,11 +1,13 @@
 """`airship-gs validate [--out DIR] [--cases V2,V4]`: fly the validation cases of
 shared/spec/validation-cases.md and write DIR/report.md (case, thesis figure, simulated figure,
-pass or fail) with one PNG per case in the style of the thesis' figures. Exit status 1 when a
-case fails, 2 on bad input."""
+pass or fail) with one PNG per case in the style of the thesis' figures and the scenario
+documents flown. Exit status 1 when a case fails, 2 on bad input."""
 
 from __future__ import annotations
 
 import argparse
+import json
+import re
 import sys
 import time
 from pathlib import Path
@@ -45,6 +47,18 @@ def plot_name(case: Case) -> str | None:
     return f"{case.id}.png" if case.panels else None
 
 
+def scenario_names(case: Case, outcome: Outcome) -> dict[str, str]:
+    """File name of each flown scenario document, by run label: V7-dynamic.json, ..."""
+    return {label: f"{case.id}-{re.sub(r'[^A-Za-z0-9]+', '-', label).strip('-')}.json"
+            for label in outcome.logs}
+
+
+def write_scenarios(case: Case, outcome: Outcome, folder: Path) -> None:
+    """The scenario documents, so that `airship-gs simulate FILE` re-flies any run."""
+    for label, name in scenario_names(case, outcome).items():
+        (folder / name).write_text(json.dumps(outcome.logs[label].document, indent=2) + "\n")
+
+
 def write_plot(case: Case, outcome: Outcome, folder: Path) -> None:
     from telemetry.plots import thesis_figure
     name = plot_name(case)
@@ -75,6 +89,10 @@ def report(results: list[tuple[Case, Outcome]]) -> str:
         lines += [f"- {check.describe()}" for check in outcome.checks]
         if outcome.notes:
             lines += ["", "Notes:"] + [f"- {note}" for note in outcome.notes]
+        files = scenario_names(case, outcome)
+        if files:
+            lines += ["", "Scenarios (`airship-gs simulate FILE --csv OUT.csv` flies one again): "
+                      + ", ".join(f"[{name}]({name})" for name in files.values())]
         if plot_name(case):
             lines += ["", f"![{case.id}]({plot_name(case)})"]
     return "\n".join(lines) + "\n"
@@ -91,6 +109,7 @@ def command(args: argparse.Namespace) -> int:
     for case_id in ids:
         start = time.perf_counter()
         case, outcome = CASES[case_id], run_case(case_id)
+        write_scenarios(case, outcome, folder)
         write_plot(case, outcome, folder)
         results.append((case, outcome))
         print(f"{case.id:8} {'pass' if outcome.passed else 'FAIL'}  {outcome.simulated}  "

@@ -35,6 +35,6 @@ def test_v3_drop_test_terminal_descent_rate():
 
 def test_v4_reaction_torque_open_loop_yaw_rate():
     """V4 open loop: hover thrusts trimmed by hand, servos at 0: steady clockwise yaw 12-14 deg/s."""
-    steady, expected = open_loop_yaw_rate()
+    steady, expected, _ = open_loop_yaw_rate()
     assert 12.0 <= steady <= 14.0
     assert steady == pytest.approx(expected, rel=0.02)

@@ -1,10 +1,12 @@
 """`airship-gs validate`: the report and plots of a subset of cases, through the real CLI."""
 
+import json
 import subprocess
 import sys
 
 import pytest
 
+from server.cli import main
 from server.commands.validate import report, selected_cases
 from server.validation_cases import CASES, Check, Outcome
 
@@ -27,24 +29,27 @@ def test_subset_writes_report_table_and_thesis_style_plots(tmp_path):
         assert (out / f"{case_id}.png").read_bytes()[:8] == PNG_SIGNATURE
         assert f"![{case_id}]({case_id}.png)" in report_md
     assert "6.91 N" in report_md  # the thesis' figure beside the simulated one
+    scenario = json.loads((out / "V2-hover.json").read_text())
+    assert scenario["preset"] == "flight-2012-04-15" and "[V2-hover.json](V2-hover.json)" in report_md
     all_pass = all(row.rstrip().endswith("| pass |") for row in rows)
     assert proc.returncode == (0 if all_pass else 1), proc.stdout + proc.stderr
     assert "of 2 cases pass" in proc.stdout
 
 
-def test_unknown_case_is_rejected_with_one_line_and_exit_2(tmp_path):
-    proc = validate("--out", str(tmp_path / "v"), "--cases", "V2,V99")
-    assert proc.returncode == 2
-    assert proc.stderr.count("\n") == 1 and "V99" in proc.stderr and "known: V1" in proc.stderr
-    assert not (tmp_path / "v").exists()
+def test_unknown_case_is_rejected_with_one_line_and_exit_2(tmp_path, capsys):
+    assert main(["validate", "--out", str(tmp_path / "v"), "--cases", "V2,V99"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "V99" in err and "known: V1" in err
+    assert not (tmp_path / "v").exists()  # nothing was flown or written
 
 
-def test_out_that_is_a_file_is_rejected(tmp_path):
+def test_out_that_is_a_file_is_rejected(tmp_path, capsys):
     target = tmp_path / "report"
     target.write_text("not a folder")
-    proc = validate("--out", str(target), "--cases", "V10")
-    assert proc.returncode == 2
-    assert proc.stderr.startswith("airship-gs validate: --out:") and proc.stderr.count("\n") == 1
+    assert main(["validate", "--out", str(target), "--cases", "V10"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("airship-gs validate: --out:") and err.count("\n") == 1
+    assert target.read_text() == "not a folder"
 
 
 def test_selected_cases_defaults_to_every_case_and_keeps_order():
