@@ -156,12 +156,16 @@ class StepResponse:
 def step_response(t: np.ndarray, y: np.ndarray, t_step: float, y0: float, y1: float,
                   hold_s: float, band: float = 0.05) -> StepResponse:
     """The response to a setpoint step y0 -> y1 at t_step, held for hold_s; the final error is
-    the mean error over the last third of the hold."""
+    the mean error over the last third of the hold, the settling time NaN if still outside the
+    band at the end."""
     after = (t >= t_step) & (t <= t_step + hold_s)
     tt, error = t[after], y[after] - y1
     size = y1 - y0
     outside = np.abs(error) > band * abs(size)
-    settling = float(tt[np.nonzero(outside)[0][-1] + 1] - t_step) if outside.any() else 0.0
+    if outside[-1]:  # not settled by the end of the hold
+        settling = math.nan
+    else:
+        settling = float(tt[np.nonzero(outside)[0][-1] + 1] - t_step) if outside.any() else 0.0
     overshoot = max(float(np.max(error * np.sign(size))), 0.0) / abs(size)
     final = float(np.mean(error[tt >= t_step + hold_s * 2 / 3]))
     return StepResponse(settling, overshoot, final)
@@ -244,9 +248,9 @@ class Check:
 
     def describe(self) -> str:
         if math.isinf(self.lo):
-            band = f"< {self.hi:g}"
+            band = f"<= {self.hi:g}"
         elif math.isinf(self.hi):
-            band = f"> {self.lo:g}"
+            band = f">= {self.lo:g}"
         else:
             band = f"{self.lo:g} .. {self.hi:g}"
         unit = f" {self.unit}" if self.unit else ""

@@ -106,6 +106,9 @@ def test_step_response_reading():
     assert step.settling_s == pytest.approx(-math.log(0.05), abs=0.03)  # 3 tau into 5 %
     assert step.overshoot == 0.0
     assert abs(step.final_error) < 1e-6
+    ringing = np.where(t < 5, 0.0, 10.0 + 3.0 * np.sin(t))  # never settles, overshoots 30 %
+    late = step_response(t, ringing, 5.0, 0.0, 10.0, 24.9)
+    assert math.isnan(late.settling_s) and late.overshoot == pytest.approx(0.3, abs=1e-3)
 
 
 def test_distance_from_path_and_turn_overshoot_reading():
