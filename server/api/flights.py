@@ -11,7 +11,7 @@ from fastapi.responses import StreamingResponse
 from sqlalchemy.orm import Session as DBSession, selectinload
 
 from server.api import deps
-from server.api.schemas import FlightDetail, FlightOut
+from server.api.schemas import FlightDetail, FlightOut, RowId
 from server.auth import require_operator
 from server.csv_export import iter_flight_csv, parse_columns
 from server.db.models import Flight
@@ -45,13 +45,13 @@ def list_flights(db: DB, status: Literal["active", "completed", "interrupted"] |
 
 
 @router.get("/{flight_id}", summary="A flight's metadata and events")
-def get_flight(flight_id: int, db: DB) -> FlightDetail:
+def get_flight(flight_id: RowId, db: DB) -> FlightDetail:
     return FlightDetail.model_validate(_flight(db, flight_id), from_attributes=True)
 
 
 @router.get("/{flight_id}/log.csv", summary="The flight log as CSV (flight-log columns), streamed",
             response_class=StreamingResponse, responses={200: {"content": {"text/csv": {}}}})
-def flight_csv(flight_id: int, request: Request, db: DB,
+def flight_csv(flight_id: RowId, request: Request, db: DB,
                columns: Annotated[str | None, Query(description="comma-separated selection, in order")] = None,
                t_from: Annotated[float | None, Query(allow_inf_nan=False, description="from t_s >= this")] = None,
                t_to: Annotated[float | None, Query(allow_inf_nan=False, description="to t_s <= this")] = None,
@@ -67,7 +67,7 @@ def flight_csv(flight_id: int, request: Request, db: DB,
 
 
 @router.delete("/{flight_id}", status_code=204, summary="Delete a flight, its samples and events")
-def delete_flight(flight_id: int, db: DB, request: Request,
+def delete_flight(flight_id: RowId, db: DB, request: Request,
                   operator: Annotated[str, Depends(require_operator)]) -> Response:
     flight = _flight(db, flight_id)
     if flight_id in request.app.state.runtime.flight_ids():

@@ -15,6 +15,7 @@ from sqlalchemy.orm import Session as DBSession
 from starlette.datastructures import UploadFile
 
 from server.api import deps
+from server.api.schemas import RowId
 from server.auth import require_operator
 from server.db.models import Mission as MissionRow
 from telemetry.missions import GeodeticOrigin, Mission, MissionError, export_mission, import_mission
@@ -25,8 +26,21 @@ Operator = Annotated[str, Depends(require_operator)]
 MEDIA = {"json": "application/json", "plan": "application/json", "wpl": "text/plain"}
 SUFFIX = {"json": "json", "plan": "plan", "wpl": "waypoints"}
 
+def _inlined(schema: dict[str, Any]) -> dict[str, Any]:
+    """A JSON schema with its `$defs` references written in place (OpenAPI resolves refs elsewhere)."""
+    defs = schema.pop("$defs", {})
+
+    def walk(node: Any) -> Any:
+        if isinstance(node, dict):
+            if "$ref" in node:
+                return walk(defs[node["$ref"].rsplit("/", 1)[-1]])
+            return {k: walk(v) for k, v in node.items()}
+        return [walk(v) for v in node] if isinstance(node, list) else node
+    return walk(schema)
+
+
 _UPLOAD_BODY = {"requestBody": {"required": True, "content": {
-    "application/json": {"schema": Mission.model_json_schema()},
+    "application/json": {"schema": _inlined(Mission.model_json_schema())},
     "multipart/form-data": {"schema": {"type": "object", "required": ["file"],
                                        "properties": {"file": {"type": "string", "format": "binary"}}}},
     "text/plain": {"schema": {"type": "string", "description": "a QGC WPL 110 file"}},
@@ -122,7 +136,7 @@ def list_missions(db: DB) -> list[MissionSummary]:
 
 @router.get("/{mission_id}", summary="A mission as own JSON, QGroundControl .plan or QGC WPL 110",
             responses={200: {"content": {"application/json": {}, "text/plain": {}}}})
-def get_mission(mission_id: int, request: Request, db: DB, origin_q: Annotated[OriginQuery, Query()],
+def get_mission(mission_id: RowId, request: Request, db: DB, origin_q: Annotated[OriginQuery, Query()],
                 format: Literal["json", "plan", "wpl"] = "json") -> Response:
     row = _row(db, mission_id)
     mission = _document(row)
@@ -141,7 +155,7 @@ def get_mission(mission_id: int, request: Request, db: DB, origin_q: Annotated[O
 
 @router.put("/{mission_id}", summary="Replace a mission (own JSON, or a .plan / WPL upload)",
             openapi_extra=_UPLOAD_BODY)
-async def replace_mission(mission_id: int, request: Request, db: DB, operator: Operator,
+async def replace_mission(mission_id: RowId, request: Request, db: DB, operator: Operator,
                           origin_q: Annotated[OriginQuery, Query()]) -> dict[str, Any]:
     row = _row(db, mission_id)
     mission = await _read_mission(request, _origin(request, origin_q))
@@ -152,7 +166,7 @@ async def replace_mission(mission_id: int, request: Request, db: DB, operator: O
 
 
 @router.delete("/{mission_id}", status_code=204, summary="Delete a mission (flights keep its name)")
-def delete_mission(mission_id: int, db: DB, operator: Operator) -> Response:
+def delete_mission(mission_id: RowId, db: DB, operator: Operator) -> Response:
     db.delete(_row(db, mission_id))
     db.commit()
     return Response(status_code=204)

@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 from datetime import datetime
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
+from fastapi import Path
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-MODES = ("idle", "manual", "closed_loop", "frozen", "waypoint")
+MAX_ID = 2**31 - 1  # row ids fit a 32-bit INTEGER (PostgreSQL); larger ones cannot exist
+RowId = Annotated[int, Path(ge=1, le=MAX_ID)]
 
 
 class Strict(BaseModel):
@@ -62,7 +64,7 @@ class ModeRequest(Strict):
 
 
 class FlyMission(Strict):
-    mission_id: int = Field(ge=1)
+    mission_id: int = Field(ge=1, le=MAX_ID)
 
 
 class SimWind(Strict):

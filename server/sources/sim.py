@@ -38,7 +38,7 @@ class SimSessionRequest(_Strict):
     sensors: Literal["ideal", "sgps", "dgps"] = "ideal"
     seed: int = Field(0, ge=0, le=2**31 - 1)
     initial: dict[str, float] = Field(default_factory=dict, description="flight-log state fields, e.g. height_m")
-    mission_id: int | None = Field(None, description="load this stored mission (fly it with mode waypoint)")
+    mission_id: int | None = Field(None, ge=1, le=2**31 - 1, description="load this stored mission (fly it with mode waypoint)")
 
 
 class SimSource:
