@@ -17,9 +17,12 @@ from .conftest import TOKEN, LiveServer
 def test_no_server_errors_for_generated_requests(tmp_path):
     cli = shutil.which("schemathesis") or str(Path(sys.executable).with_name("schemathesis"))
     with LiveServer(tmp_path) as live:
+        with live.client() as api:  # the first session waits for the simulator's numba warm-up: not here
+            assert api.post("/api/session", json={"source": "sim"}, timeout=120).status_code == 201
+            assert api.delete("/api/session").status_code == 200
         out = subprocess.run(
             [cli, "run", f"{live.url}/openapi.json", "--checks", "not_a_server_error", "--max-examples", "3",
-             "--generation-deterministic", "--workers", "1", "--request-timeout", "20", "--no-color",
+             "--generation-deterministic", "--workers", "1", "--request-timeout", "60", "--no-color",
              "-H", f"Authorization: Bearer {TOKEN}"],
             capture_output=True, text=True, timeout=240)
     summary = out.stdout[-3000:]
