@@ -24,7 +24,7 @@ def test_no_server_errors_for_generated_requests(tmp_path):
             [cli, "run", f"{live.url}/openapi.json", "--checks", "not_a_server_error", "--max-examples", "3",
              "--generation-deterministic", "--workers", "1", "--request-timeout", "60", "--no-color",
              "-H", f"Authorization: Bearer {TOKEN}"],
-            capture_output=True, text=True, timeout=240)
+            capture_output=True, text=True, timeout=240, cwd=tmp_path)  # its example database goes there
     summary = out.stdout[-3000:]
     assert out.returncode == 0, summary
     assert "Server error" not in out.stdout and " passed" in summary
