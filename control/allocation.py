@@ -16,8 +16,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from control.jit import kernel
 from control.layout import L_HEIGHT, L_PITCH, L_ROLL, L_SPEED, L_YAW, L_YAW_RATE, N_LOOPS
 
 # LOOP_SIGN[loop, i]: sign of the loop's output on thruster i+1; LOOP_AXIS[loop]: 0 forward, 1 up.
@@ -32,7 +32,7 @@ LOOP_AXIS = np.zeros(N_LOOPS, dtype=np.int64)
 LOOP_AXIS[L_ROLL] = LOOP_AXIS[L_PITCH] = LOOP_AXIS[L_HEIGHT] = 1
 
 
-@njit(cache=True)
+@kernel
 def forward_demand(i: int, speed_out: float, yaw_out: float) -> float:
     """T_ix,u + T_ix,psi [N]: thruster i's forward (body x) demand, eq 3.1 plus its speed analogue.
 
@@ -41,7 +41,7 @@ def forward_demand(i: int, speed_out: float, yaw_out: float) -> float:
     return speed_out * LOOP_SIGN[L_SPEED, i] + yaw_out * LOOP_SIGN[L_YAW, i]
 
 
-@njit(cache=True)
+@kernel
 def up_demand(i: int, height_out: float, roll_out: float, pitch_out: float) -> float:
     """T_iz,h + T_iz,phi + T_iz,theta [N], counted positive UP: eq 3.2 plus its roll and pitch
     analogues (eq 3.2 and 3.4 mix 'up' and 'body z'; here z-demands are up-thrust)."""
@@ -49,7 +49,7 @@ def up_demand(i: int, height_out: float, roll_out: float, pitch_out: float) -> f
             + pitch_out * LOOP_SIGN[L_PITCH, i])
 
 
-@njit(cache=True)
+@kernel
 def allocate(forward: float, up: float, thrust_max: float) -> tuple[float, float, float, float]:
     """Thrust T [N] and servo angle alpha [rad] for a demand (forward, up), eq 3.3-3.4 with the
     signs fixed: alpha = atan2(forward, up), T = hypot(forward, up); returns (T, alpha,
@@ -61,9 +61,12 @@ def allocate(forward: float, up: float, thrust_max: float) -> tuple[float, float
     """
     if up >= 0.0:
         alpha = math.atan2(forward, up + 0.0)  # + 0.0 turns -0.0 into 0.0 (atan2 -> pi)
-        thrust = math.hypot(forward, up)
+        thrust = math.sqrt(forward * forward + up * up)  # hypot, without its slow overflow guard
     else:
         alpha = math.pi / 2.0 if forward >= 0.0 else -math.pi / 2.0
         thrust = abs(forward)
-    thrust = min(thrust, thrust_max)
-    return thrust, alpha, thrust * math.sin(alpha), thrust * math.cos(alpha)
+        up = 0.0
+    if thrust <= thrust_max:
+        return thrust, alpha, forward, up
+    scale = thrust_max / thrust
+    return thrust_max, alpha, forward * scale, up * scale

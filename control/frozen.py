@@ -14,13 +14,13 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
 from control.allocation import allocate
+from control.jit import kernel
 from control.layout import C_SERVO, C_THRUST, CMD_SIZE, N_THRUSTERS
 
 
-@njit(cache=True)
+@kernel
 def frozen_command(history: np.ndarray, servo_override: np.ndarray, cmd_out: np.ndarray) -> None:
     """The frozen command from the commands of the window (k >= 1 rows)."""
     k = history.shape[0]

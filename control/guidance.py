@@ -22,20 +22,20 @@ import math
 from typing import Literal
 
 import numpy as np
-from numba import njit
 from pydantic import BaseModel, ConfigDict, Field
 
 from control.guidance_laws import (
     course_angles, ghost_setpoints, height_setpoint_rate, pitch_setpoint_rate, rate_limited,
-    to_track_frame, wayline_angles, yaw_setpoint_rate,
+    to_track_frame, track_rotation, wayline_angles, yaw_setpoint_rate,
 )
+from control.jit import kernel
 from control.kinematics import wrap_angle
 from control.layout import (
     G_A, G_B, G_CHI_MAX, G_ETA_MAX, G_KP_CHI, G_KP_ETA, G_KP_H, G_LAW, G_LOOKAHEAD,
     G_MIN_GROUND_SPEED, G_PHI_D, G_PSI_RATE_MAX, G_SWITCH_RADIUS, G_THETA_MAX,
-    G_THETA_RATE_MAX, G_U_D, GCFG_SIZE, GS_DONE, GS_FRESH, GS_H_D, GS_PSI_D, GS_TARGET,
-    GS_THETA_D, GS_XT, GS_YT, GS_ZT, GSTATE_SIZE, LAW_DYNAMIC, LAW_GHOST, M_DOWN, M_EAST,
-    M_NORTH, M_PITCH, M_VD, M_VE, M_VN, M_YAW, S_HEIGHT, S_PITCH, S_ROLL, S_U, S_YAW,
+    G_THETA_RATE_MAX, G_U_D, GCFG_SIZE, GS_CHI_T, GS_DONE, GS_ETA_T, GS_FRESH, GS_H_D,
+    GS_DIR, GS_LENGTH, GS_LINE, GS_PSI_D, GS_ROT, GS_W0, GS_TARGET, GS_THETA_D, GS_XT, GS_YT, GS_ZT,
+    GSTATE_SIZE, LAW_DYNAMIC, LAW_GHOST, M_DOWN, M_EAST, M_NORTH, M_PITCH, M_VD, M_VE, M_VN, M_YAW, S_HEIGHT, S_PITCH, S_ROLL, S_U, S_YAW,
     S_YAW_RATE,
 )
 
@@ -96,10 +96,12 @@ def checked_waypoints(waypoints) -> np.ndarray:
     return arr
 
 
-@njit(cache=True)
+@kernel
 def guidance_reset(gstate: np.ndarray) -> None:
-    """Reset `gstate` in place: the next tick starts at wayline 0 -> 1 from the measured state."""
+    """Reset `gstate` in place: the next tick starts at wayline 0 -> 1 from the measured state.
+    Call it whenever the waypoints change (the wayline geometry is cached by index)."""
     gstate[:] = math.nan
+    gstate[GS_LINE] = -1.0
     gstate[GS_FRESH] = 1.0
     gstate[GS_TARGET] = 1.0
     gstate[GS_DONE] = 0.0
@@ -112,47 +114,82 @@ def guidance_initial_state() -> np.ndarray:
     return gstate
 
 
-@njit(cache=True)
+@kernel
+def _wayline(gstate: np.ndarray, waypoints: np.ndarray, target: int) -> None:
+    """Cache the geometry of the wayline ending at `target` (Fig 3-14, eq 3.10) in gstate."""
+    dn = waypoints[target, 0] - waypoints[target - 1, 0]
+    de = waypoints[target, 1] - waypoints[target - 1, 1]
+    dd = waypoints[target, 2] - waypoints[target - 1, 2]
+    chi_t, eta_t, length = wayline_angles(dn, de, dd)
+    gstate[GS_CHI_T], gstate[GS_ETA_T], gstate[GS_LENGTH] = chi_t, eta_t, length
+    cc, sc, ce, se = track_rotation(chi_t, eta_t)
+    gstate[GS_ROT], gstate[GS_ROT + 1], gstate[GS_ROT + 2], gstate[GS_ROT + 3] = cc, sc, ce, se
+    scale = 1.0 / length if length > 0.0 else 0.0
+    for k in range(3):
+        gstate[GS_W0 + k] = waypoints[target - 1, k]
+    gstate[GS_DIR], gstate[GS_DIR + 1], gstate[GS_DIR + 2] = dn * scale, de * scale, dd * scale
+    gstate[GS_LINE] = target
+
+
+@kernel
+def _track_position(gstate: np.ndarray, meas: np.ndarray) -> tuple[float, float, float]:
+    """The airship in the active wayline's track frame, r_t = R (r_a - W_prev) (eq 3.11 fixed)."""
+    return to_track_frame(gstate[GS_ROT], gstate[GS_ROT + 1], gstate[GS_ROT + 2],
+                          gstate[GS_ROT + 3], meas[M_NORTH] - gstate[GS_W0],
+                          meas[M_EAST] - gstate[GS_W0 + 1], meas[M_DOWN] - gstate[GS_W0 + 2])
+
+
+@kernel
+def _switch_due(cfg: np.ndarray, gstate: np.ndarray, waypoints: np.ndarray, meas: np.ndarray,
+                target: int) -> bool:
+    """True when the cached wayline to `target` is done: within the switch radius of the
+    target, past it along the track, or of zero length."""
+    x_t, _, _ = _track_position(gstate, meas)
+    dn = meas[M_NORTH] - waypoints[target, 0]
+    de = meas[M_EAST] - waypoints[target, 1]
+    dd = meas[M_DOWN] - waypoints[target, 2]
+    radius, length = cfg[G_SWITCH_RADIUS], gstate[GS_LENGTH]
+    return length <= 1e-9 or dn * dn + de * de + dd * dd <= radius * radius or x_t >= length
+
+
+@kernel
 def _advance(cfg: np.ndarray, gstate: np.ndarray, waypoints: np.ndarray, meas: np.ndarray) -> None:
     """Move the target past reached (or passed, or zero-length) waylines; set GS_DONE at the end."""
     n = waypoints.shape[0]
     target = int(gstate[GS_TARGET])
-    while target < n:
-        w0, w1 = waypoints[target - 1], waypoints[target]
-        chi_t, eta_t, length = wayline_angles(w1[0] - w0[0], w1[1] - w0[1], w1[2] - w0[2])
-        x_t, _, _ = to_track_frame(chi_t, eta_t, meas[M_NORTH] - w0[0], meas[M_EAST] - w0[1],
-                                   meas[M_DOWN] - w0[2])
-        distance = math.sqrt((meas[M_NORTH] - w1[0]) ** 2 + (meas[M_EAST] - w1[1]) ** 2
-                             + (meas[M_DOWN] - w1[2]) ** 2)
-        if length > 1e-9 and distance > cfg[G_SWITCH_RADIUS] and x_t < length:
-            break
-        target += 1
     if target >= n:
-        gstate[GS_DONE] = 1.0
-        target = n - 1
+        gstate[GS_DONE], gstate[GS_TARGET] = 1.0, n - 1
+        return
+    if gstate[GS_LINE] != target:
+        _wayline(gstate, waypoints, target)
+    while _switch_due(cfg, gstate, waypoints, meas, target):
+        target += 1
+        if target >= n:
+            gstate[GS_DONE], gstate[GS_TARGET] = 1.0, n - 1
+            return
+        _wayline(gstate, waypoints, target)
     gstate[GS_TARGET] = target
 
 
-@njit(cache=True)
-def _hover(cfg: np.ndarray, gstate: np.ndarray, waypoints: np.ndarray, dt: float) -> None:
+@kernel
+def _hover(cfg: np.ndarray, gstate: np.ndarray, h_wp: float, dt: float) -> None:
     """After the last waypoint: heading held, pitch to level, h_d to the last waypoint's height."""
-    h_wp = -waypoints[waypoints.shape[0] - 1, 2]
     theta_d = gstate[GS_THETA_D]
     gstate[GS_THETA_D] = rate_limited(theta_d, -theta_d / dt, cfg[G_THETA_RATE_MAX], dt)
     gstate[GS_H_D] += height_setpoint_rate(h_wp, 0.0, gstate[GS_H_D], cfg[G_KP_H]) * dt
     gstate[GS_XT] = gstate[GS_YT] = gstate[GS_ZT] = math.nan
 
 
-@njit(cache=True)
-def _ghost(cfg: np.ndarray, gstate: np.ndarray, w0: np.ndarray, w1: np.ndarray,
-           meas: np.ndarray, dt: float, length: float) -> None:
+@kernel
+def _ghost(cfg: np.ndarray, gstate: np.ndarray, meas: np.ndarray, dt: float) -> None:
     """Sec 3.3.1: chase a target point `lookahead` ahead of the closest point on the wayline
     (held at the target waypoint), with the same rate limits as the dynamic law."""
-    along = min(min(max(gstate[GS_XT], 0.0), length) + cfg[G_LOOKAHEAD], length) / length
+    length = gstate[GS_LENGTH]
+    along = min(min(max(gstate[GS_XT], 0.0), length) + cfg[G_LOOKAHEAD], length)
     psi_t, theta_t, h_t = ghost_setpoints(
-        w0[0] + along * (w1[0] - w0[0]), w0[1] + along * (w1[1] - w0[1]),
-        w0[2] + along * (w1[2] - w0[2]), meas[M_NORTH], meas[M_EAST], meas[M_DOWN],
-        gstate[GS_PSI_D])
+        gstate[GS_W0] + along * gstate[GS_DIR], gstate[GS_W0 + 1] + along * gstate[GS_DIR + 1],
+        gstate[GS_W0 + 2] + along * gstate[GS_DIR + 2], meas[M_NORTH], meas[M_EAST],
+        meas[M_DOWN], gstate[GS_PSI_D])
     psi_d = gstate[GS_PSI_D]
     gstate[GS_PSI_D] = rate_limited(psi_d, wrap_angle(psi_t - psi_d) / dt, cfg[G_PSI_RATE_MAX], dt)
     theta_d = rate_limited(gstate[GS_THETA_D], (theta_t - gstate[GS_THETA_D]) / dt,
@@ -161,14 +198,15 @@ def _ghost(cfg: np.ndarray, gstate: np.ndarray, w0: np.ndarray, w1: np.ndarray,
     gstate[GS_H_D] = h_t
 
 
-@njit(cache=True)
-def _dynamic(cfg: np.ndarray, gstate: np.ndarray, w0: np.ndarray, meas: np.ndarray, dt: float,
-             chi_t: float, eta_t: float, length: float) -> None:
+@kernel
+def _dynamic(cfg: np.ndarray, gstate: np.ndarray, meas: np.ndarray, dt: float) -> None:
     """Sec 3.3.2: integrate the psi_d, theta_d and h_d rates of eq 3.20, 3.23 and 3.26."""
     vn, ve, vd = meas[M_VN], meas[M_VE], meas[M_VD]
+    eta_t, length = gstate[GS_ETA_T], gstate[GS_LENGTH]
     chi, eta = course_angles(vn, ve, vd, meas[M_YAW], meas[M_PITCH], cfg[G_MIN_GROUND_SPEED])
-    chi_tilde, eta_hat = wrap_angle(chi - chi_t), wrap_angle(eta - eta_t)
-    dx_dt, dy_dt, dz_dt = to_track_frame(chi_t, eta_t, vn, ve, vd)
+    chi_tilde, eta_hat = wrap_angle(chi - gstate[GS_CHI_T]), wrap_angle(eta - eta_t)
+    dx_dt, dy_dt, dz_dt = to_track_frame(gstate[GS_ROT], gstate[GS_ROT + 1], gstate[GS_ROT + 2],
+                                         gstate[GS_ROT + 3], vn, ve, vd)
     x_t, y_t, z_t = gstate[GS_XT], gstate[GS_YT], gstate[GS_ZT]
     psi_rate = yaw_setpoint_rate(y_t, dy_dt, chi_tilde, cfg[G_KP_CHI], cfg[G_CHI_MAX], cfg[G_A])
     gstate[GS_PSI_D] = rate_limited(gstate[GS_PSI_D], psi_rate, cfg[G_PSI_RATE_MAX], dt)
@@ -176,12 +214,13 @@ def _dynamic(cfg: np.ndarray, gstate: np.ndarray, w0: np.ndarray, meas: np.ndarr
     theta_d = rate_limited(gstate[GS_THETA_D], theta_rate, cfg[G_THETA_RATE_MAX], dt)
     gstate[GS_THETA_D] = min(max(theta_d, -cfg[G_THETA_MAX]), cfg[G_THETA_MAX])
     on_segment = 0.0 < x_t < length
-    h_line = -w0[2] + min(max(x_t, 0.0), length) * math.sin(eta_t)
-    h_line_rate = math.sin(eta_t) * dx_dt if on_segment else 0.0
+    sin_eta_t = gstate[GS_ROT + 3]
+    h_line = -gstate[GS_W0 + 2] + min(max(x_t, 0.0), length) * sin_eta_t
+    h_line_rate = sin_eta_t * dx_dt if on_segment else 0.0
     gstate[GS_H_D] += height_setpoint_rate(h_line, h_line_rate, gstate[GS_H_D], cfg[G_KP_H]) * dt
 
 
-@njit(cache=True)
+@kernel
 def guidance_step(cfg: np.ndarray, gstate: np.ndarray, waypoints: np.ndarray, meas: np.ndarray,
                   dt: float, setp_out: np.ndarray) -> None:
     """One guidance tick: the LLC setpoints for this measurement into setp_out."""
@@ -193,18 +232,13 @@ def guidance_step(cfg: np.ndarray, gstate: np.ndarray, waypoints: np.ndarray, me
     if gstate[GS_DONE] == 0.0:
         _advance(cfg, gstate, waypoints, meas)
     if gstate[GS_DONE] != 0.0:
-        _hover(cfg, gstate, waypoints, dt)
+        _hover(cfg, gstate, -waypoints[waypoints.shape[0] - 1, 2], dt)
     else:
-        target = int(gstate[GS_TARGET])
-        w0, w1 = waypoints[target - 1], waypoints[target]
-        chi_t, eta_t, length = wayline_angles(w1[0] - w0[0], w1[1] - w0[1], w1[2] - w0[2])
-        x_t, y_t, z_t = to_track_frame(chi_t, eta_t, meas[M_NORTH] - w0[0],
-                                       meas[M_EAST] - w0[1], meas[M_DOWN] - w0[2])
-        gstate[GS_XT], gstate[GS_YT], gstate[GS_ZT] = x_t, y_t, z_t
+        gstate[GS_XT], gstate[GS_YT], gstate[GS_ZT] = _track_position(gstate, meas)
         if cfg[G_LAW] == LAW_GHOST:
-            _ghost(cfg, gstate, w0, w1, meas, dt, length)
+            _ghost(cfg, gstate, meas, dt)
         else:
-            _dynamic(cfg, gstate, w0, meas, dt, chi_t, eta_t, length)
+            _dynamic(cfg, gstate, meas, dt)
     setp_out[S_ROLL] = cfg[G_PHI_D]
     setp_out[S_PITCH] = gstate[GS_THETA_D]
     setp_out[S_YAW] = gstate[GS_PSI_D]

@@ -7,12 +7,11 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
-
+from control.jit import kernel
 from control.kinematics import wrap_angle
 
 
-@njit(cache=True)
+@kernel
 def ghost_setpoints(target_n: float, target_e: float, target_d: float, n: float, e: float,
                     d: float, psi_hold: float) -> tuple[float, float, float]:
     """Ghost-vehicle guidance, eq 3.5-3.7: (psi_d, theta_d, h_d) toward the target point.
@@ -22,12 +21,12 @@ def ghost_setpoints(target_n: float, target_e: float, target_d: float, n: float,
     is undefined and `psi_hold` is returned.
     """
     dn, de, dd = target_n - n, target_e - e, target_d - d
-    horizontal = math.hypot(dn, de)
+    horizontal = math.sqrt(dn * dn + de * de)
     psi = math.atan2(de, dn) if horizontal > 1e-9 else psi_hold
     return psi, math.atan2(-dd, horizontal), -target_d
 
 
-@njit(cache=True)
+@kernel
 def course_angles(vn: float, ve: float, vd: float, yaw: float, pitch: float,
                   min_speed: float) -> tuple[float, float]:
     """Horizontal and vertical course angles (chi, eta) from the ground velocity, eq 3.8-3.9.
@@ -36,63 +35,79 @@ def course_angles(vn: float, ve: float, vd: float, yaw: float, pitch: float,
     below `min_speed` of horizontal ground speed chi falls back to the yaw, and below
     `min_speed` of total ground speed eta falls back to the pitch.
     """
-    horizontal = math.hypot(vn, ve)
-    chi = math.atan2(ve, vn) if horizontal >= min_speed else yaw
-    eta = math.atan2(-vd, horizontal) if math.hypot(horizontal, vd) >= min_speed else pitch
+    horizontal_sq = vn * vn + ve * ve
+    min_sq = min_speed * min_speed
+    chi = math.atan2(ve, vn) if horizontal_sq >= min_sq else yaw
+    eta = math.atan2(-vd, math.sqrt(horizontal_sq)) if horizontal_sq + vd * vd >= min_sq else pitch
     return chi, eta
 
 
-@njit(cache=True)
+@kernel
 def wayline_angles(dn: float, de: float, dd: float) -> tuple[float, float, float]:
     """Heading chi_t, climb angle eta_t and length of a wayline from its NED extent (Fig 3-14)."""
     horizontal = math.hypot(dn, de)
     return math.atan2(de, dn), math.atan2(-dd, horizontal), math.hypot(horizontal, dd)
 
 
-@njit(cache=True)
-def to_track_frame(chi_t: float, eta_t: float, vn: float, ve: float,
+@kernel
+def track_rotation(chi_t: float, eta_t: float) -> tuple[float, float, float, float]:
+    """The sines and cosines that make up R_i->tr of eq 3.10: (cos chi_t, sin chi_t,
+    cos eta_t, sin eta_t)."""
+    return math.cos(chi_t), math.sin(chi_t), math.cos(eta_t), math.sin(eta_t)
+
+
+@kernel
+def to_track_frame(cc: float, sc: float, ce: float, se: float, vn: float, ve: float,
                    vd: float) -> tuple[float, float, float]:
-    """R_i->tr of eq 3.10 applied to an NED vector.
+    """R_i->tr of eq 3.10 (given by `track_rotation`) applied to an NED vector.
 
     For a position, pass r_a - W_prev: eq 3.11 as printed (R r_a - W_prev) subtracts the
     wayline's start after rotating; the track-frame position is r_t = R (r_a - W_prev).
     """
-    cc, sc, ce, se = math.cos(chi_t), math.sin(chi_t), math.cos(eta_t), math.sin(eta_t)
     along_horizontal = cc * vn + sc * ve
     return (ce * along_horizontal - se * vd, -sc * vn + cc * ve, se * along_horizontal + ce * vd)
 
 
-@njit(cache=True)
+@kernel
+def _decay(x: float, k: float) -> float:
+    """exp(-k*|x|/2): the exponential of eq 3.13/3.14, evaluated where it cannot overflow
+    (both laws are odd and their slopes even in x)."""
+    return math.exp(-0.5 * k * abs(x))
+
+
+@kernel
 def sigma(y_t: float, chi_max: float, a: float) -> float:
     """Commanded course relative to the wayline, eq 3.13:
-    chi_max*(exp(-a*y/2) - 1)/(exp(-a*y/2) + 1) = -chi_max*tanh(a*y/4): y_t > 0 (right of the
-    line) commands a course to the left, back toward it."""
-    return -chi_max * math.tanh(0.25 * a * y_t)
+    chi_max*(exp(-a*y/2) - 1)/(exp(-a*y/2) + 1): y_t > 0 (right of the line) commands a course
+    to the left, back toward it; |sigma| -> chi_max far from the line."""
+    e = _decay(y_t, a)
+    return -math.copysign(chi_max * (1.0 - e) / (1.0 + e), y_t)
 
 
-@njit(cache=True)
+@kernel
 def sigma_slope(y_t: float, chi_max: float, a: float) -> float:
     """d sigma / d y_t, eq 3.18: -a*chi_max*exp(-a*y/2)/(exp(-a*y/2) + 1)^2."""
-    c = math.cosh(0.25 * a * y_t)
-    return -0.25 * a * chi_max / (c * c)
+    e = _decay(y_t, a)
+    return -a * chi_max * e / ((e + 1.0) * (e + 1.0))
 
 
-@njit(cache=True)
+@kernel
 def mu(z_t: float, eta_max: float, b: float) -> float:
     """Commanded climb relative to the wayline, eq 3.14:
-    -eta_max*(exp(-b*z/2) - 1)/(exp(-b*z/2) + 1) = eta_max*tanh(b*z/4): z_t > 0 (below the
-    line, z down) commands a climb."""
-    return eta_max * math.tanh(0.25 * b * z_t)
+    -eta_max*(exp(-b*z/2) - 1)/(exp(-b*z/2) + 1): z_t > 0 (below the line, z down) commands
+    a climb."""
+    e = _decay(z_t, b)
+    return math.copysign(eta_max * (1.0 - e) / (1.0 + e), z_t)
 
 
-@njit(cache=True)
+@kernel
 def mu_slope(z_t: float, eta_max: float, b: float) -> float:
     """d mu / d z_t, the braces of eq 3.23: b*eta_max*exp(-b*z/2)/(exp(-b*z/2) + 1)^2."""
-    c = math.cosh(0.25 * b * z_t)
-    return 0.25 * b * eta_max / (c * c)
+    e = _decay(z_t, b)
+    return b * eta_max * e / ((e + 1.0) * (e + 1.0))
 
 
-@njit(cache=True)
+@kernel
 def yaw_setpoint_rate(y_t: float, dy_dt: float, chi_tilde: float, kp_chi: float,
                       chi_max: float, a: float) -> float:
     """psi_d rate [rad/s], eq 3.20: (d sigma/d y_t)*dy_t/dt + K_P_chi*(sigma(y_t) - chi_tilde).
@@ -103,7 +118,7 @@ def yaw_setpoint_rate(y_t: float, dy_dt: float, chi_tilde: float, kp_chi: float,
             + kp_chi * wrap_angle(sigma(y_t, chi_max, a) - chi_tilde))
 
 
-@njit(cache=True)
+@kernel
 def pitch_setpoint_rate(z_t: float, dz_dt: float, eta_hat: float, kp_eta: float,
                         eta_max: float, b: float) -> float:
     """theta_d rate [rad/s], eq 3.23: (d mu/d z_t)*dz_t/dt + K_P_eta*(mu(z_t) - eta_hat).
@@ -113,7 +128,7 @@ def pitch_setpoint_rate(z_t: float, dz_dt: float, eta_hat: float, kp_eta: float,
     return mu_slope(z_t, eta_max, b) * dz_dt + kp_eta * (mu(z_t, eta_max, b) - eta_hat)
 
 
-@njit(cache=True)
+@kernel
 def height_setpoint_rate(h_line: float, h_line_rate: float, h_d: float, kp_h: float) -> float:
     """h_d rate [m/s], eq 3.26 with its signs fixed: K_P_h*(h_line - h_d) + dh_line/dt.
 
@@ -123,7 +138,7 @@ def height_setpoint_rate(h_line: float, h_line_rate: float, h_d: float, kp_h: fl
     return kp_h * (h_line - h_d) + h_line_rate
 
 
-@njit(cache=True)
+@kernel
 def rate_limited(value: float, rate: float, max_rate: float, dt: float) -> float:
     """Integrate `value` by `rate` over dt with |rate| <= max_rate (eq 3.21, 3.24 with limits)."""
     return value + min(max(rate, -max_rate), max_rate) * dt

@@ -40,6 +40,7 @@ LLC state  float64[LLC_STATE_SIZE]  (built by `control.llc.llc_initial_state`)
     X_FRESH                      1 until the first tick: filters start from the measurement
     X_YAW_RATE_ON                1 when the yaw-rate loop drove the x channel last tick
     X_EXCESS + 2*i (+0 x, +1 z)  demanded minus delivered force of thruster i+1 [N] (anti-windup)
+    X_LP_DT, X_LP_CUTOFF + f, X_LP_GAIN + f   cache of the filter blend factors for dt, cut-offs
 
 Guidance config  float64[GCFG_SIZE]  (built by `control.guidance.GuidanceConfig.to_array`)
     G_* entries, SI (rad, rad/s, 1/m, 1/s, m, m/s); G_LAW is LAW_DYNAMIC or LAW_GHOST.
@@ -50,6 +51,9 @@ Guidance state  float64[GSTATE_SIZE]  (built by `control.guidance.guidance_initi
     GS_DONE        1 after the last waypoint: hover there
     GS_PSI_D, GS_THETA_D, GS_H_D   the integrated setpoints [rad, rad, m]
     GS_XT, GS_YT, GS_ZT            airship position in the track frame [m] (NaN when done)
+    GS_LINE        target index whose wayline geometry is cached in GS_CHI_T, GS_ETA_T,
+                   GS_LENGTH [rad, rad, m], GS_ROT + 0..3 (cos/sin chi_t, cos/sin eta_t),
+                   GS_W0 + 0..2 (its start, NED m) and GS_DIR + 0..2 (unit vector along it)
 """
 
 # measurement
@@ -92,7 +96,10 @@ X_R_PREV = X_U_PREV + 1
 X_FRESH = X_R_PREV + 1
 X_YAW_RATE_ON = X_FRESH + 1
 X_EXCESS = X_YAW_RATE_ON + 1
-LLC_STATE_SIZE = X_EXCESS + 2 * N_THRUSTERS
+X_LP_DT = X_EXCESS + 2 * N_THRUSTERS
+X_LP_CUTOFF = X_LP_DT + 1
+X_LP_GAIN = X_LP_CUTOFF + N_FILTERS
+LLC_STATE_SIZE = X_LP_GAIN + N_FILTERS
 
 # guidance config
 (G_LAW, G_KP_CHI, G_KP_ETA, G_KP_H, G_CHI_MAX, G_A, G_ETA_MAX, G_B, G_PSI_RATE_MAX,
@@ -103,5 +110,9 @@ LAW_DYNAMIC = 0.0
 LAW_GHOST = 1.0
 
 # guidance state
-GS_FRESH, GS_TARGET, GS_DONE, GS_PSI_D, GS_THETA_D, GS_H_D, GS_XT, GS_YT, GS_ZT = range(9)
-GSTATE_SIZE = 9
+(GS_FRESH, GS_TARGET, GS_DONE, GS_PSI_D, GS_THETA_D, GS_H_D, GS_XT, GS_YT, GS_ZT, GS_LINE,
+ GS_CHI_T, GS_ETA_T, GS_LENGTH) = range(13)
+GS_ROT = GS_LENGTH + 1
+GS_W0 = GS_ROT + 4
+GS_DIR = GS_W0 + 3
+GSTATE_SIZE = GS_DIR + 3

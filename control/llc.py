@@ -29,16 +29,16 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
 from control.allocation import LOOP_AXIS, LOOP_SIGN, allocate, forward_demand, up_demand
+from control.jit import kernel
 from control.kinematics import body_forward_speed, euler_rates, lowpass_gain, wrap_angle
 from control.layout import (
     C_SERVO, C_THRUST, F_ATTITUDE, F_HEADING, F_HEIGHT, F_VELOCITY, L_HEIGHT, L_PITCH, L_ROLL,
     L_SPEED, L_YAW, L_YAW_RATE, LLC_STATE_SIZE, M_DOWN, M_P, M_PITCH, M_Q, M_R, M_ROLL, M_VD,
-    M_VE, M_VN, M_YAW, N_LOOPS, N_THRUSTERS, P_CUTOFF, P_GAIN, P_HOVER_TRIM, P_THRUST_MAX,
+    M_VE, M_VN, M_YAW, N_FILTERS, N_LOOPS, N_THRUSTERS, P_CUTOFF, P_GAIN, P_HOVER_TRIM, P_THRUST_MAX,
     S_HEIGHT, S_PITCH, S_ROLL, S_U, S_YAW, S_YAW_RATE, T_D, T_I, T_P, X_ERR, X_EXCESS, X_FILT,
-    X_FRESH, X_ITERM, X_OUT, X_R_PREV, X_U_PREV, X_YAW_RATE_ON,
+    X_FRESH, X_ITERM, X_LP_CUTOFF, X_LP_DT, X_LP_GAIN, X_OUT, X_R_PREV, X_U_PREV, X_YAW_RATE_ON,
 )
 
 LOOP_FILTER = np.zeros(N_LOOPS, dtype=np.int64)
@@ -49,12 +49,12 @@ LOOP_FILTER[L_HEIGHT] = F_HEIGHT
 _EXCESS_TOL = 1e-9  # N; below this a thruster delivers its demand
 
 
-@njit(cache=True)
+@kernel
 def _gain(params: np.ndarray, loop: int, term: int) -> float:
     return params[P_GAIN + 3 * loop + term]
 
 
-@njit(cache=True)
+@kernel
 def llc_reset(params: np.ndarray, state: np.ndarray) -> None:
     """Reset `state` in place: integrators 0 except the height trim, filters restart."""
     state[:] = 0.0
@@ -71,16 +71,18 @@ def llc_initial_state(params: np.ndarray) -> np.ndarray:
     return state
 
 
-@njit(cache=True)
+@kernel
 def _measured(meas: np.ndarray) -> tuple[float, float, float, float, float, float]:
     """(phi_dot, theta_dot, psi_dot, h_dot, u, r) from a measurement."""
-    phi_dot, theta_dot, psi_dot = euler_rates(meas[M_ROLL], meas[M_PITCH], meas[M_P], meas[M_Q],
-                                              meas[M_R])
-    u = body_forward_speed(meas[M_VN], meas[M_VE], meas[M_VD], meas[M_PITCH], meas[M_YAW])
+    sr, cr = math.sin(meas[M_ROLL]), math.cos(meas[M_ROLL])
+    sp, cp = math.sin(meas[M_PITCH]), math.cos(meas[M_PITCH])
+    phi_dot, theta_dot, psi_dot = euler_rates(sr, cr, sp, cp, meas[M_P], meas[M_Q], meas[M_R])
+    u = body_forward_speed(meas[M_VN], meas[M_VE], meas[M_VD], sp, cp, math.sin(meas[M_YAW]),
+                           math.cos(meas[M_YAW]))
     return phi_dot, theta_dot, psi_dot, -meas[M_VD], u, meas[M_R]
 
 
-@njit(cache=True)
+@kernel
 def _start_filters(state: np.ndarray, meas: np.ndarray, yaw_rate_on: bool) -> None:
     """Start the derivative filters at the measured rates (differenced signals at 0)."""
     phi_dot, theta_dot, psi_dot, h_dot, u, r = _measured(meas)
@@ -96,14 +98,26 @@ def _start_filters(state: np.ndarray, meas: np.ndarray, yaw_rate_on: bool) -> No
     state[X_FRESH] = 0.0
 
 
-@njit(cache=True)
-def _filtered(params: np.ndarray, state: np.ndarray, loop: int, raw: float, dt: float) -> float:
-    k = lowpass_gain(params[P_CUTOFF + LOOP_FILTER[loop]], dt)
-    state[X_FILT + loop] += k * (raw - state[X_FILT + loop])
-    return state[X_FILT + loop]
+@kernel
+def _update_lowpass_gains(params: np.ndarray, state: np.ndarray, dt: float) -> None:
+    """Recompute the filters' blend factors when dt or a cut-off changed (exp is costly)."""
+    same = state[X_LP_DT] == dt
+    for f in range(N_FILTERS):
+        same = same and state[X_LP_CUTOFF + f] == params[P_CUTOFF + f]
+    if not same:
+        state[X_LP_DT] = dt
+        for f in range(N_FILTERS):
+            state[X_LP_CUTOFF + f] = params[P_CUTOFF + f]
+            state[X_LP_GAIN + f] = lowpass_gain(params[P_CUTOFF + f], dt)
 
 
-@njit(cache=True)
+@kernel
+def _filtered(state: np.ndarray, loop: int, raw: float) -> None:
+    """One step of the loop's first-order derivative filter (gains from _update_lowpass_gains)."""
+    state[X_FILT + loop] += state[X_LP_GAIN + LOOP_FILTER[loop]] * (raw - state[X_FILT + loop])
+
+
+@kernel
 def _errors(meas: np.ndarray, setp: np.ndarray,
             u: float) -> tuple[float, float, float, float, float, float]:
     """Errors (roll, pitch, yaw wrapped to +-pi, speed, height, yaw rate or 0 when off)."""
@@ -113,13 +127,13 @@ def _errors(meas: np.ndarray, setp: np.ndarray,
             yaw_rate_error)
 
 
-@njit(cache=True)
+@kernel
 def _pd_part(params: np.ndarray, state: np.ndarray, loop: int, error: float) -> float:
     """kP*e - kD*d(meas)/dt of a loop, with its current filtered derivative."""
     return _gain(params, loop, T_P) * error - _gain(params, loop, T_D) * state[X_FILT + loop]
 
 
-@njit(cache=True)
+@kernel
 def _output(params: np.ndarray, state: np.ndarray, loop: int, error: float) -> float:
     """Loop output kP*e + i - kD*d(meas)/dt [N per thruster]; stores error and output."""
     out = _pd_part(params, state, loop, error) + state[X_ITERM + loop]
@@ -128,13 +142,13 @@ def _output(params: np.ndarray, state: np.ndarray, loop: int, error: float) -> f
     return out
 
 
-@njit(cache=True)
+@kernel
 def _set_iterm(params: np.ndarray, state: np.ndarray, loop: int, value: float) -> None:
     limit = params[P_THRUST_MAX]
     state[X_ITERM + loop] = min(max(value, -limit), limit)
 
 
-@njit(cache=True)
+@kernel
 def _winds_up(state: np.ndarray, loop: int, delta: float) -> bool:
     """True when adding `delta` to the loop's output pushes a saturated thruster further."""
     axis = LOOP_AXIS[loop]
@@ -145,7 +159,7 @@ def _winds_up(state: np.ndarray, loop: int, delta: float) -> bool:
     return False
 
 
-@njit(cache=True)
+@kernel
 def _integrate(params: np.ndarray, state: np.ndarray, loop: int, dt: float) -> None:
     """One conditional-integration step of a loop's i-term (anti-windup)."""
     delta = _gain(params, loop, T_I) * state[X_ERR + loop] * dt
@@ -153,7 +167,7 @@ def _integrate(params: np.ndarray, state: np.ndarray, loop: int, dt: float) -> N
         _set_iterm(params, state, loop, state[X_ITERM + loop] + delta)
 
 
-@njit(cache=True)
+@kernel
 def llc_step(params: np.ndarray, state: np.ndarray, meas: np.ndarray, setp: np.ndarray,
              dt: float, cmd_out: np.ndarray) -> None:
     """One LLC tick: measurement and setpoints in, thrust and servo commands out (cmd_out)."""
@@ -165,12 +179,13 @@ def llc_step(params: np.ndarray, state: np.ndarray, meas: np.ndarray, setp: np.n
     r_dot = (r - state[X_R_PREV]) / dt
     state[X_U_PREV] = u
     state[X_R_PREV] = r
-    _filtered(params, state, L_ROLL, phi_dot, dt)
-    _filtered(params, state, L_PITCH, theta_dot, dt)
-    _filtered(params, state, L_YAW, psi_dot, dt)
-    _filtered(params, state, L_SPEED, u_dot, dt)
-    _filtered(params, state, L_HEIGHT, h_dot, dt)
-    _filtered(params, state, L_YAW_RATE, r_dot, dt)
+    _update_lowpass_gains(params, state, dt)
+    _filtered(state, L_ROLL, phi_dot)
+    _filtered(state, L_PITCH, theta_dot)
+    _filtered(state, L_YAW, psi_dot)
+    _filtered(state, L_SPEED, u_dot)
+    _filtered(state, L_HEIGHT, h_dot)
+    _filtered(state, L_YAW_RATE, r_dot)
 
     e_roll, e_pitch, e_yaw, e_speed, e_height, e_rate = _errors(meas, setp, u)
     yaw_loop = L_YAW_RATE if yaw_rate_on else L_YAW
@@ -206,7 +221,7 @@ def llc_step(params: np.ndarray, state: np.ndarray, meas: np.ndarray, setp: np.n
     _integrate(params, state, L_HEIGHT, dt)
 
 
-@njit(cache=True)
+@kernel
 def _command_share(cmd: np.ndarray, loop: int) -> float:
     """The part of a command that lies along a loop's thruster pattern [N per thruster]
     (least squares: the patterns of eq 3.1, 3.2 and analogues are orthogonal)."""
@@ -218,7 +233,7 @@ def _command_share(cmd: np.ndarray, loop: int) -> float:
     return share / N_THRUSTERS
 
 
-@njit(cache=True)
+@kernel
 def llc_engage(params: np.ndarray, state: np.ndarray, meas: np.ndarray, setp: np.ndarray,
                prev_cmd: np.ndarray) -> None:
     """Bumpless hand-over to closed loop, before the first llc_step with the same measurement.
@@ -245,7 +260,7 @@ def llc_engage(params: np.ndarray, state: np.ndarray, meas: np.ndarray, setp: np
             _set_iterm(params, state, loop, share + _gain(params, loop, T_D) * state[X_FILT + loop])
 
 
-@njit(cache=True)
+@kernel
 def llc_retune(old_params: np.ndarray, new_params: np.ndarray, state: np.ndarray) -> None:
     """Bumpless gain change: shift each loop's i-term so that, at the last tick's error and
     filtered derivative, the new gains give the same output as the old ones."""

@@ -13,7 +13,7 @@ from control.guidance import (
 )
 from control.guidance_laws import (
     course_angles, ghost_setpoints, mu, mu_slope, sigma, sigma_slope, to_track_frame,
-    wayline_angles,
+    track_rotation, wayline_angles,
 )
 from control.layout import (
     G_CHI_MAX, G_LAW, G_U_D, GS_DONE, GS_TARGET, GS_XT, GS_YT, GS_ZT, LAW_DYNAMIC, LAW_GHOST,
@@ -81,7 +81,7 @@ def test_sigma_slope_is_its_derivative(y):
 ])
 def test_track_frame_hand_cases(start, end, point, expected):
     chi_t, eta_t, _ = wayline_angles(*(np.subtract(end, start)))
-    got = to_track_frame(chi_t, eta_t, *(np.subtract(point, start)))
+    got = to_track_frame(*track_rotation(chi_t, eta_t), *(np.subtract(point, start)))
     assert got == pytest.approx(expected, abs=1e-12)
 
 
