@@ -87,7 +87,7 @@ def test_plan_grid_steps_and_plot_ranges(run):
 
 def test_csv_parsing_of_a_flight_log(run):
     out = run("""
-        const { parseCsv } = await import('/js/flights.js');
+        const { parseCsv } = await import('/js/csv.js');
         return parseCsv('t_s,mode,height_m,wp_index\\r\\n0,idle,0.5,\\r\\n0.02,closed_loop,0.51,1\\r\\n');
     """)
     assert out["header"] == ["t_s", "mode", "height_m", "wp_index"]

@@ -1,26 +1,12 @@
 // Past flights: the list (status, duration, mission), one flight's events and plots, CSV download by column.
 import { api, guarded } from "./api.js";
 import { duration } from "./format.js";
+import { parseCsv } from "./csv.js";
 import { fromServer } from "./mission.js";
 import { PlanView } from "./planview.js";
 import { makePlot, PLOT_COLUMNS, PLOT_DEFS } from "./plots.js";
 
 const $ = (id) => document.getElementById(id);
-
-/** Parse CSV text with a header row into {header, columns: {name: [numbers or null]}} (no quoted commas). */
-export function parseCsv(text) {
-  const lines = text.split(/\r?\n/).filter((l) => l.length);
-  const header = (lines.shift() ?? "").split(",");
-  const columns = Object.fromEntries(header.map((h) => [h, new Array(lines.length)]));
-  lines.forEach((line, r) => {
-    const cells = line.split(",");
-    header.forEach((h, c) => {
-      const v = cells[c];
-      columns[h][r] = v === "" || v === undefined ? null : Number.isNaN(Number(v)) ? v : Number(v);
-    });
-  });
-  return { header, columns };
-}
 
 /** The header row of a flight's CSV, read from the first chunk of the stream only. */
 async function csvHeader(id) {

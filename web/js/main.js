@@ -5,6 +5,7 @@ import { FlightsPanel } from "./flights.js";
 import { GainsPanel } from "./gains.js";
 import { Joystick } from "./joystick.js";
 import { api } from "./api.js";
+import { parseCsv, rowsOf } from "./csv.js";
 import { fromServer, MissionEditor } from "./mission.js";
 import { PlanView } from "./planview.js";
 import { LivePlots, PLOT_COLUMNS } from "./plots.js";
@@ -60,9 +61,21 @@ async function showFlownMission(missionId) {
   livePlan.dirty = true;
   editPlan.dirty = true;
 }
+/** Fill the plot window with the flight's recent past from its log, so the plots are full at once. */
+async function backfill(flightId) {
+  const session = await api.session();
+  if (!session.active || session.flight_id !== flightId) return;
+  const from = Math.max(0, session.t_s - WINDOW_CAPACITY / 50);
+  const res = await fetch(api.flightCsvUrl(flightId, { columns: samples.columns.join(","), t_from: from.toFixed(2) }));
+  if (!res.ok) return;
+  const firstLive = samples.length ? samples.data.t_s[samples.start] : Infinity;
+  samples.prepend(rowsOf(parseCsv(await res.text())).filter((s) => s.t_s < firstLive));
+}
+
 on("event", (ev) => {
   if (ev.type === "hello" && ev.flight_id) {
     api.flight(ev.flight_id).then((f) => showFlownMission(f.mission_id)).catch(() => {});
+    backfill(ev.flight_id).catch(() => {});
   } else if (ev.type === "event" && ev.kind === "mission" && ev.data?.mission_id) {
     showFlownMission(ev.data.mission_id).catch(() => {});
   }

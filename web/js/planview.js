@@ -69,7 +69,7 @@ export class PlanView {
     const [n0, n1, e0, e1] = [Math.min(...ns), Math.max(...ns), Math.min(...es), Math.max(...es)];
     this.centre = [(n0 + n1) / 2, (e0 + e1) / 2];
     const spanPx = Math.min(this.size.w, this.size.h) * 0.8 || 400;
-    this.scale = Math.min(40, Math.max(0.5, spanPx / Math.max(10, n1 - n0, e1 - e0)));
+    this.scale = Math.min(40, Math.max(0.5, spanPx / Math.max(40, n1 - n0, e1 - e0)));   // at least a 40 m field
     this.dirty = true;
   }
 

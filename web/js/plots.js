@@ -75,13 +75,12 @@ export class LivePlots {
   }
 
   /**
-   * Shortest time between redraws, ms: the time the trace takes to scroll half a pixel (a 60 s window
-   * 500 px wide scrolls 8 px/s, so redrawing more often than ~17 Hz would not change a pixel).
+   * Shortest time between redraws, ms: the time the trace takes to scroll by one pixel. The x axis
+   * always spans the whole window (a strip chart), so a 60 s window 520 px wide scrolls 8.7 px/s and
+   * redraws about 9 times a second, while a 10 s window redraws on about every frame.
    */
   redrawPeriodMs() {
-    const w = this.window;
-    const span = w.length ? Math.min(this.seconds, w.last("t_s") - w.data.t_s[w.start]) : 0;
-    return this.width > 0 ? (500 * span) / this.width : Infinity;
+    return this.width > 0 ? (1000 * this.seconds) / this.width : Infinity;
   }
 
   /** Zoom every plot to the time range selected on `source`, and pause so the view holds still. */
@@ -109,7 +108,7 @@ export class LivePlots {
   }
 
   /** Called on each animation frame: redraw when new samples came, the plots are visible and the
-   * trace would move by half a pixel or more. */
+   * trace would move by a pixel or more. */
   render(now) {
     if (this.paused || this.window.version === this.drawnVersion || this.width <= 0) return;
     if (this.drawnVersion !== -1 && now - this.drawnAt < this.redrawPeriodMs()) return;
@@ -117,7 +116,13 @@ export class LivePlots {
     this.drawnAt = now;
     const [t, ...cols] = this.window.tail(PLOT_COLUMNS, this.seconds);
     const byName = Object.fromEntries(PLOT_COLUMNS.slice(1).map((c, i) => [c, cols[i]]));
-    for (const { def, plot } of this.plots) plot.setData([t, ...def.series.map((s) => byName[s[0]])]);
+    const newest = t.length ? t[t.length - 1] : 0;
+    const min = Math.max(0, newest - this.seconds);
+    const range = { min, max: min + this.seconds };   // from t = 0 the trace fills the window, then scrolls
+    for (const { def, plot } of this.plots) {
+      plot.setData([t, ...def.series.map((s) => byName[s[0]])], false);
+      plot.setScale("x", range);   // y re-ranges to the data in view
+    }
     this.frames++;
   }
 }

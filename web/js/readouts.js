@@ -68,12 +68,12 @@ export function drawThrusters(canvas, sample, thrustMax = 10) {
     }
     // labels outward: above the front thrusters, below the rear ones
     const out = THRUSTER_XY[i][0] > 0 ? -1 : 1;
-    const y0 = py + out * (r + 10) + (out > 0 ? 4 : -28);
+    const y0 = py + out * (r + 10) + (out > 0 ? 4 : -38);
     g.textAlign = "center";
     g.fillStyle = "#17202a"; g.font = "600 12px system-ui";
     g.fillText(`T${i} ${fmt(thrust, 2)} N`, px, y0);
+    g.fillText(`\u03b1 ${fmt(servo, 0)}\u00b0`, px, y0 + 13);
     g.font = "11px system-ui"; g.fillStyle = "#5d6d7e";
-    g.fillText(`cmd ${fmt(cmd, 2)} N`, px, y0 + 12);
-    g.fillText(`\u03b1 ${fmt(servo, 0)}\u00b0 cmd ${fmt(servoCmd, 0)}\u00b0`, px, y0 + 24);
+    g.fillText(`cmd ${fmt(cmd, 2)} N ${fmt(servoCmd, 0)}\u00b0`, px, y0 + 26);
   }
 }

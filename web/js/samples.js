@@ -23,6 +23,15 @@ export class SampleWindow {
     this.version++;
   }
 
+  /** Put older samples (oldest first) in front of the ones held, e.g. the recent past read from the log. */
+  prepend(older) {
+    const held = Array.from({ length: this.length }, (_, i) =>
+      Object.fromEntries(this.columns.map((c) => [c, this.data[c][this.start + i]])));
+    this.clear();
+    for (const s of older.slice(-this.capacity)) this.push(s);
+    for (const s of held) this.push(s);
+  }
+
   /** Append one sample (an object with flight-log field names); blanks are stored as null. */
   push(sample) {
     if (this.end === 2 * this.capacity) {
