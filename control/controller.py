@@ -115,7 +115,6 @@ class FlightController:
         self._cmd = np.zeros(CMD_SIZE)
         self._held = np.zeros(CMD_SIZE)  # manual or frozen command
         self._t: float | None = None
-        self._meas: np.ndarray | None = None
         self._stream_t: float | None = None
         self._failsafe = False
         self._events: list[dict[str, Any]] = []
@@ -281,7 +280,7 @@ class FlightController:
         if self._t is not None and t < self._t:
             raise ValueError(f"t: {t:g} s is before the previous tick at {self._t:g} s")
         dt = self._dt_s if self._t is None else min(max(t - self._t, 1e-3), _MAX_DT_S)
-        self._t, self._meas = t, meas
+        self._t = t
         cmd = np.zeros(CMD_SIZE)
         if self._mode in _CLOSED:
             self._closed_tick(meas, t, dt, cmd)

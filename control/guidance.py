@@ -183,7 +183,7 @@ def _hover(cfg: np.ndarray, gstate: np.ndarray, h_wp: float, dt: float) -> None:
 @kernel
 def _ghost(cfg: np.ndarray, gstate: np.ndarray, meas: np.ndarray, dt: float) -> None:
     """Sec 3.3.1: chase a target point `lookahead` ahead of the closest point on the wayline
-    (held at the target waypoint), with the same rate limits as the dynamic law."""
+    (held at the target waypoint), with the dynamic law's rate limits and pitch limit."""
     length = gstate[GS_LENGTH]
     along = min(min(max(gstate[GS_XT], 0.0), length) + cfg[G_LOOKAHEAD], length)
     psi_t, theta_t, h_t = ghost_setpoints(
