@@ -84,20 +84,28 @@ def _accumulate(acc, meas, setp, cmd, gstate, waypoint_mode, t, dt):
 
 
 @njit(cache=True, parallel=True)
-def fly_ticks(n_ticks, t0, dt, sub, winds, xs, acts, cmds, works, wrenches, sc, inv_mass, j_a, positions,
-              llc_params, llcs, setps, gcfg, gstates, waypoints, waypoint_mode, accs, log):
+def fly_ticks(n_ticks, t0, dt, sub, winds, x, act, cmds, cmd_cols, work, wrench, sc, inv_mass, j_a,
+              positions, llc_params, llcs, setps, gcfg, gstates, waypoints, waypoint_mode, accs, meas, log):
     """Fly every airship n_ticks closed-loop controller ticks (guidance in the waypoint mode,
-    LLC, plant), accumulating metrics and, when `log` has rows, logging LOG_FIELDS per tick."""
-    for i in prange(xs.shape[0]):
-        meas = np.empty(12)
-        for k in range(n_ticks):
-            measure_truth(xs[i], meas)
+    LLC, plant), accumulating metrics and, when `log` has rows, logging LOG_FIELDS per tick.
+
+    Plant arrays hold one airship per column (sim.dynamics); controller arrays one per row:
+    `cmds` (N x 8) is copied to `cmd_cols` (8 x N) for the plant, `meas` (N x 12) is scratch.
+    """
+    n = x.shape[1]
+    for k in range(n_ticks):
+        t = t0 + k * dt
+        for i in prange(n):
+            m = meas[i]
+            measure_truth(x[:, i], m)
             if waypoint_mode:
-                guidance_step(gcfg, gstates[i], waypoints, meas, dt, setps[i])
-            llc_step(llc_params, llcs[i], meas, setps[i], dt, cmds[i])
-            _accumulate(accs[i], meas, setps[i], cmds[i], gstates[i], waypoint_mode, t0 + k * dt, dt)
+                guidance_step(gcfg, gstates[i], waypoints, m, dt, setps[i])
+            llc_step(llc_params, llcs[i], m, setps[i], dt, cmds[i])
+            for j in range(8):
+                cmd_cols[j, i] = cmds[i, j]
+            _accumulate(accs[i], m, setps[i], cmds[i], gstates[i], waypoint_mode, t, dt)
             if log.shape[1]:
-                log_row(log[i, k], t0 + k * dt, xs[i], acts[i], wrenches[i], winds[i, k * sub], meas,
+                log_row(log[i, k], t, x[:, i], act[:, i], wrench[:, i], winds[k * sub, :, i], m,
                         setps[i], cmds[i], gstates[i], waypoint_mode)
-            advance(xs[i], acts[i], cmds[i], dt / sub, sub, winds[i, k * sub:(k + 1) * sub + 1],
-                    sc, inv_mass, j_a, positions, works[i], wrenches[i])
+        advance(x, act, cmd_cols, dt / sub, sub, winds[k * sub:(k + 1) * sub + 1], sc, inv_mass, j_a,
+                positions, work, wrench)

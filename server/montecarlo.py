@@ -86,21 +86,22 @@ def fly_montecarlo(scenario: Scenario, draws: WindDraws,
             apply_phase(fc, phase, t)
         cmds = np.empty((runs, 8))
         for i, fc in enumerate(controllers):  # the phase's first tick: mode entry, in Python
-            measure_truth(batch.x[i], meas)
+            measure_truth(batch.X[:, i], meas)
             cmds[i] = fc.tick(meas, t)
         batch.advance(cmds, dt)
         states = [fc.kernel_state() for fc in controllers]
         closed = phase.mode in ("closed_loop", "waypoint")
         llcs, setps = np.stack([s.llc for s in states]), np.stack([s.setp for s in states])
         gstates = np.stack([s.gstate for s in states])
+        cmd_cols, scratch = np.empty((8, runs)), np.empty((runs, 12))
         k, end = starts[index] + 1, starts[index + 1]
         while k < end:
             n = min(end - k, int(CHUNK_S / dt))
             if closed:
-                fly_ticks(n, k * dt, dt, sub, wind.block(n * sub), batch.x, batch.act, cmds, batch.work,
-                          batch.wrench, m.scalars, m.inv_mass, m.j_a, m.positions, states[0].params,
-                          llcs, setps, states[0].gcfg, gstates, states[0].waypoints,
-                          states[0].waypoint_mode, acc, NO_LOG)
+                fly_ticks(n, k * dt, dt, sub, wind.block(n * sub), batch.X, batch.A, cmds, cmd_cols,
+                          batch.work, batch.wrench, m.scalars, m.inv_mass, m.j_a, m.positions,
+                          states[0].params, llcs, setps, states[0].gcfg, gstates, states[0].waypoints,
+                          states[0].waypoint_mode, acc, scratch, NO_LOG)
             else:
                 for _ in range(n):
                     batch.advance(cmds, dt)

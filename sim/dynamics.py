@@ -1,8 +1,10 @@
-"""Equations of motion (eq 2.10) and their fixed-step RK4 integration, for one or many airships.
+"""Equations of motion (eq 2.10) and their fixed-step RK4 integration, for N airships at once.
 
-State x (13): north, east, down [m]; attitude quaternion body->NED (w, x, y, z); body velocity
-over ground u, v, w [m/s]; body rates p, q, r [rad/s]. Actuators a (8): thrust 1..4 [N], servo
-angle 1..4 [rad]. Commands c (8): thrust and servo commands, same units.
+Arrays hold one airship per column (structure of arrays), so the compiled loops over airships
+run on SIMD lanes. State x (13 x N): north, east, down [m]; attitude quaternion body->NED
+(w, x, y, z); body velocity over ground u, v, w [m/s]; body rates p, q, r [rad/s]. Actuators
+(8 x N): thrust 1..4 [N], servo angle 1..4 [rad]. Commands (8 x N): the same, commanded.
+One airship is N = 1.
 
 Within one physics step the thrusters' force and moment are held at their values at the middle
 of the step (their lag and rate limit are integrated exactly), the gyroscopic moment follows the
@@ -15,8 +17,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import llvmlite.binding as llvm
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from sim.forces import (
     gravity_buoyancy,
@@ -35,16 +38,25 @@ from sim.thrusters import (
     propeller_speed,
     reaction_torque,
     reaction_torque_body,
+    servo_cos_sin,
     servo_step,
     thrust_lag,
     thruster_force,
 )
 
 N_STATE, N_ACT = 13, 8
-X_POS, X_QUAT, X_VEL, X_RATE = slice(0, 3), slice(3, 7), slice(7, 10), slice(10, 13)
-WORK_SIZE = 4 * N_STATE + N_STATE + 16  # RK4 stages, stage state, per-thruster gyro data
-_STAGE = 4 * N_STATE  # offset of the stage state in the work array
-_GYRO = 5 * N_STATE  # offset of the gyro data in the work array
+# Rows of the per-step drive: the thrusters' held wrench, per-thruster gyro data
+# (I_t omega_prop, cos alpha, sin alpha, alpha rate), the stage's wind and its acceleration (NED).
+D_WRENCH, D_GYRO, D_WIND, D_WIND_ACC, N_DRIVE = 0, 6, 22, 25, 28
+# Rows of the work array: four RK4 stage derivatives, the stage state, the drive.
+W_STAGE, W_DRIVE = 4 * N_STATE, 5 * N_STATE
+WORK_ROWS = W_DRIVE + N_DRIVE
+
+# The loops over airships read many rows of few arrays: let LLVM's vectoriser check that many
+# address ranges for overlap (its default gives up, and the loops stay scalar).
+for _option in ("-runtime-memory-check-threshold=100000", "-memory-check-merge-threshold=100000",
+                "-vectorize-memory-check-threshold=100000"):
+    llvm.set_option("", _option)
 
 # Indices into the packed scalar vector of a Model.
 (P_M, P_MD, P_G, P_A11, P_A22, P_RX, P_RY, P_RZ, P_KN, P_KA, P_XP, P_KOMEGA,
@@ -96,174 +108,205 @@ def build_model(params: Params) -> Model:
 
 
 def kinetic_energy(params: Params, x: np.ndarray) -> float:
-    """1/2 nu^T M_bar_a nu: the kinetic energy of the body and its added mass (case V1)."""
+    """1/2 nu^T M_bar_a nu: the kinetic energy of the body and its added mass (case V1), for one
+    airship's state vector."""
     nu = np.asarray(x)[7:13]
     return 0.5 * float(nu @ apparent_mass_matrix(params) @ nu)
 
 
-@njit(cache=True, fastmath=True)
-def derivative(x, x0, wrench, gyro, g0_, wn0, wn1, wn2, wa0, wa1, wa2, sc, inv_mass, j_a, out, o0):
-    """dx/dt: kinematics and eq 2.10 for the state x[x0:x0+13], written to out[o0:o0+13].
+@njit(cache=True, fastmath=True, inline="always")
+def _gyroscopic_sum(drive, i, p, q, r):
+    """n_M of airship i: the four thrusters' gyroscopic moments, eq 2.31 (written out: the
+    vectoriser wants no inner loop)."""
+    a0, a1, a2 = gyroscopic_moment(drive[D_GYRO, i], drive[D_GYRO + 1, i], drive[D_GYRO + 2, i],
+                                   drive[D_GYRO + 3, i], p, q, r)
+    b0, b1, b2 = gyroscopic_moment(drive[D_GYRO + 4, i], drive[D_GYRO + 5, i], drive[D_GYRO + 6, i],
+                                   drive[D_GYRO + 7, i], p, q, r)
+    c0, c1, c2 = gyroscopic_moment(drive[D_GYRO + 8, i], drive[D_GYRO + 9, i], drive[D_GYRO + 10, i],
+                                   drive[D_GYRO + 11, i], p, q, r)
+    d0, d1, d2 = gyroscopic_moment(drive[D_GYRO + 12, i], drive[D_GYRO + 13, i], drive[D_GYRO + 14, i],
+                                   drive[D_GYRO + 15, i], p, q, r)
+    return a0 + b0 + c0 + d0, a1 + b1 + c1 + d1, a2 + b2 + c2 + d2
 
-    `wrench` is the thrusters' force and moment held over the step (f_T and n_T + n_Q),
-    gyro[g0_:g0_+16] the per-thruster (I_t omega_prop, cos alpha, sin alpha, alpha_rate) for
-    n_M (eq 2.31), (wn*) the wind and (wa*) its acceleration in NED.
+
+@njit(cache=True, fastmath=True)
+def derivative(x, drive, sc, inv_mass, j_a, out):
+    """dx/dt of every airship (column) of x: kinematics and eq 2.10, written to `out`.
+
+    `drive` holds each airship's thruster wrench over the step (f_T and n_T + n_Q), its gyro
+    data for n_M (eq 2.31) and the stage's wind and wind acceleration in NED.
     """
-    q0, q1, q2, q3 = x[x0 + 3], x[x0 + 4], x[x0 + 5], x[x0 + 6]
-    u, v, w = x[x0 + 7], x[x0 + 8], x[x0 + 9]
-    p, q, r = x[x0 + 10], x[x0 + 11], x[x0 + 12]
-    r00, r01, r02, r10, r11, r12, r20, r21, r22 = body_to_ned_matrix(q0, q1, q2, q3)
-    wu = r00 * wn0 + r10 * wn1 + r20 * wn2
-    wv = r01 * wn0 + r11 * wn1 + r21 * wn2
-    ww = r02 * wn0 + r12 * wn1 + r22 * wn2
-    au = r00 * wa0 + r10 * wa1 + r20 * wa2
-    av = r01 * wa0 + r11 * wa1 + r21 * wa2
-    aw = r02 * wa0 + r12 * wa1 + r22 * wa2
-    ur, vr, wr = u - wu, v - wv, w - ww
     m, m_d, m11, m22 = sc[P_M], sc[P_MD], sc[P_A11], sc[P_A22]
-    rx, ry, rz = sc[P_RX], sc[P_RY], sc[P_RZ]
+    rx, ry, rz, g = sc[P_RX], sc[P_RY], sc[P_RZ], sc[P_G]
+    k_n, k_a, x_p, k_omega = sc[P_KN], sc[P_KA], sc[P_XP], sc[P_KOMEGA]
+    ja = (j_a[0], j_a[1], j_a[2], j_a[3], j_a[4], j_a[5], j_a[6], j_a[7], j_a[8])
+    # M_bar_a^-1 in locals: loop invariants the vectoriser can keep in registers
+    i00, i01, i02, i03, i04, i05 = inv_mass[0, 0], inv_mass[0, 1], inv_mass[0, 2], inv_mass[0, 3], inv_mass[0, 4], inv_mass[0, 5]
+    i10, i11, i12, i13, i14, i15 = inv_mass[1, 0], inv_mass[1, 1], inv_mass[1, 2], inv_mass[1, 3], inv_mass[1, 4], inv_mass[1, 5]
+    i20, i21, i22, i23, i24, i25 = inv_mass[2, 0], inv_mass[2, 1], inv_mass[2, 2], inv_mass[2, 3], inv_mass[2, 4], inv_mass[2, 5]
+    i30, i31, i32, i33, i34, i35 = inv_mass[3, 0], inv_mass[3, 1], inv_mass[3, 2], inv_mass[3, 3], inv_mass[3, 4], inv_mass[3, 5]
+    i40, i41, i42, i43, i44, i45 = inv_mass[4, 0], inv_mass[4, 1], inv_mass[4, 2], inv_mass[4, 3], inv_mass[4, 4], inv_mass[4, 5]
+    i50, i51, i52, i53, i54, i55 = inv_mass[5, 0], inv_mass[5, 1], inv_mass[5, 2], inv_mass[5, 3], inv_mass[5, 4], inv_mass[5, 5]
+    for i in range(x.shape[1]):
+        q0, q1, q2, q3 = x[3, i], x[4, i], x[5, i], x[6, i]
+        u, v, w, p, q, r = x[7, i], x[8, i], x[9, i], x[10, i], x[11, i], x[12, i]
+        r00, r01, r02, r10, r11, r12, r20, r21, r22 = body_to_ned_matrix(q0, q1, q2, q3)
+        wn0, wn1, wn2 = drive[D_WIND, i], drive[D_WIND + 1, i], drive[D_WIND + 2, i]
+        wa0, wa1, wa2 = drive[D_WIND_ACC, i], drive[D_WIND_ACC + 1, i], drive[D_WIND_ACC + 2, i]
+        wu = r00 * wn0 + r10 * wn1 + r20 * wn2
+        wv = r01 * wn0 + r11 * wn1 + r21 * wn2
+        ww = r02 * wn0 + r12 * wn1 + r22 * wn2
+        au = r00 * wa0 + r10 * wa1 + r20 * wa2
+        av = r01 * wa0 + r11 * wa1 + r21 * wa2
+        aw = r02 * wa0 + r12 * wa1 + r22 * wa2
+        ur, vr, wr = u - wu, v - wv, w - ww
 
-    f0, f1, f2 = translational_inertial_force(m, m11, m22, rx, ry, rz, u, v, w, p, q, r)
-    c0, c1, c2 = wind_coupling_force(m_d, m11, m22, wu, wv, ww, au, av, aw, p, q, r)
-    gf0, gf1, gf2, gn0, gn1, gn2 = gravity_buoyancy(m, m_d, sc[P_G], rx, ry, rz, r20, r21, r22)
-    vf0, vf1, vf2, vn0, vn1, vn2 = hull_viscous(sc[P_KN], sc[P_KA], sc[P_XP], ur, vr, wr, p, q, r)
-    n0, n1, n2 = rotational_inertial_moment(m, rx, ry, rz, j_a, u, v, w, p, q, r)
-    k0, k1, k2 = munk_moment(m_d, m11, m22, ur, vr, wr)
-    d0, d1, d2 = rotational_damping(sc[P_KOMEGA], q, r)
-    g0 = g1 = g2 = 0.0
-    for i in range(4):
-        j = g0_ + 4 * i
-        a, b, c = gyroscopic_moment(gyro[j], gyro[j + 1], gyro[j + 2], gyro[j + 3], p, q, r)
-        g0 += a
-        g1 += b
-        g2 += c
+        f0, f1, f2 = translational_inertial_force(m, m11, m22, rx, ry, rz, u, v, w, p, q, r)
+        c0, c1, c2 = wind_coupling_force(m_d, m11, m22, wu, wv, ww, au, av, aw, p, q, r)
+        gf0, gf1, gf2, gn0, gn1, gn2 = gravity_buoyancy(m, m_d, g, rx, ry, rz, r20, r21, r22)
+        vf0, vf1, vf2, vn0, vn1, vn2 = hull_viscous(k_n, k_a, x_p, ur, vr, wr, p, q, r)
+        n0, n1, n2 = rotational_inertial_moment(m, rx, ry, rz, ja, u, v, w, p, q, r)
+        k0, k1, k2 = munk_moment(m_d, m11, m22, ur, vr, wr)
+        d0, d1, d2 = rotational_damping(k_omega, q, r)
+        g0, g1, g2 = _gyroscopic_sum(drive, i, p, q, r)
 
-    rhs0 = f0 + c0 + gf0 + vf0 + wrench[0]
-    rhs1 = f1 + c1 + gf1 + vf1 + wrench[1]
-    rhs2 = f2 + c2 + gf2 + vf2 + wrench[2]
-    rhs3 = n0 + k0 + gn0 + vn0 + d0 + g0 + wrench[3]
-    rhs4 = n1 + k1 + gn1 + vn1 + d1 + g1 + wrench[4]
-    rhs5 = n2 + k2 + gn2 + vn2 + d2 + g2 + wrench[5]
+        rhs0 = f0 + c0 + gf0 + vf0 + drive[D_WRENCH, i]
+        rhs1 = f1 + c1 + gf1 + vf1 + drive[D_WRENCH + 1, i]
+        rhs2 = f2 + c2 + gf2 + vf2 + drive[D_WRENCH + 2, i]
+        rhs3 = n0 + k0 + gn0 + vn0 + d0 + g0 + drive[D_WRENCH + 3, i]
+        rhs4 = n1 + k1 + gn1 + vn1 + d1 + g1 + drive[D_WRENCH + 4, i]
+        rhs5 = n2 + k2 + gn2 + vn2 + d2 + g2 + drive[D_WRENCH + 5, i]
 
-    out[o0] = r00 * u + r01 * v + r02 * w
-    out[o0 + 1] = r10 * u + r11 * v + r12 * w
-    out[o0 + 2] = r20 * u + r21 * v + r22 * w
-    out[o0 + 3], out[o0 + 4], out[o0 + 5], out[o0 + 6] = quaternion_rate(q0, q1, q2, q3, p, q, r)
-    for i in range(6):
-        out[o0 + 7 + i] = (inv_mass[i, 0] * rhs0 + inv_mass[i, 1] * rhs1 + inv_mass[i, 2] * rhs2
-                      + inv_mass[i, 3] * rhs3 + inv_mass[i, 4] * rhs4 + inv_mass[i, 5] * rhs5)
+        out[0, i] = r00 * u + r01 * v + r02 * w
+        out[1, i] = r10 * u + r11 * v + r12 * w
+        out[2, i] = r20 * u + r21 * v + r22 * w
+        out[3, i], out[4, i], out[5, i], out[6, i] = quaternion_rate(q0, q1, q2, q3, p, q, r)
+        out[7, i] = i00 * rhs0 + i01 * rhs1 + i02 * rhs2 + i03 * rhs3 + i04 * rhs4 + i05 * rhs5
+        out[8, i] = i10 * rhs0 + i11 * rhs1 + i12 * rhs2 + i13 * rhs3 + i14 * rhs4 + i15 * rhs5
+        out[9, i] = i20 * rhs0 + i21 * rhs1 + i22 * rhs2 + i23 * rhs3 + i24 * rhs4 + i25 * rhs5
+        out[10, i] = i30 * rhs0 + i31 * rhs1 + i32 * rhs2 + i33 * rhs3 + i34 * rhs4 + i35 * rhs5
+        out[11, i] = i40 * rhs0 + i41 * rhs1 + i42 * rhs2 + i43 * rhs3 + i44 * rhs4 + i45 * rhs5
+        out[12, i] = i50 * rhs0 + i51 * rhs1 + i52 * rhs2 + i53 * rhs3 + i54 * rhs4 + i55 * rhs5
 
 
 @njit(cache=True, fastmath=True)
-def actuate(act, cmd, h, decay, sc, positions, wrench, gyro, g0):
+def actuate(act, cmd, h, decay, sc, positions, drive):
     """Advance thrusters and servos by one step h; set the step's thruster wrench and gyro data.
 
     Thrust follows a first-order lag to its command saturated to [0, thrust_max]; servos move
-    toward their command within +-servo_max at most servo_rate. The reaction torque's inertial
-    part uses the change of omega_prop over the step (eq 2.35). `decay` = exp(-h / tau_thrust);
-    the gyro data go to gyro[g0:g0+16].
+    toward their command within +-servo_max at most servo_rate. The force and moment held over
+    the step are those at its middle; the reaction torque's inertial part uses the change of
+    omega_prop over the step (eq 2.35). `decay` = exp(-h / tau_thrust).
     """
+    n = act.shape[1]
+    t_max, s_max, s_rate, k_t, k_q = sc[P_TMAX], sc[P_SMAX], sc[P_SRATE], sc[P_KT], sc[P_KQ]
+    i_t, react, gyro = sc[P_IT], sc[P_REACT], sc[P_GYRO] * sc[P_IT]
     for j in range(6):
-        wrench[j] = 0.0
-    for i in range(4):
-        t_old, a_old = act[i], act[4 + i]
-        t_new = thrust_lag(t_old, min(sc[P_TMAX], max(0.0, cmd[i])), decay)
-        a_new = servo_step(a_old, cmd[4 + i], sc[P_SMAX], sc[P_SRATE], h)
-        act[i], act[4 + i] = t_new, a_new
-        t_mid, a_mid = 0.5 * (t_old + t_new), 0.5 * (a_old + a_new)
-        c, s = math.cos(a_mid), math.sin(a_mid)
-        fx, fy, fz = thruster_force(t_mid, c, s)
-        rx, ry, rz = positions[i, 0], positions[i, 1], positions[i, 2]
-        spin_rate = (propeller_speed(t_new, sc[P_KT]) - propeller_speed(t_old, sc[P_KT])) / h
-        torque = sc[P_REACT] * reaction_torque(t_mid, spin_rate, sc[P_KQ], sc[P_IT])
-        q0, q1, q2 = reaction_torque_body(torque, c, s)
-        wrench[0] += fx
-        wrench[1] += fy
-        wrench[2] += fz
-        wrench[3] += ry * fz - rz * fy + q0
-        wrench[4] += rz * fx - rx * fz + q1
-        wrench[5] += rx * fy - ry * fx + q2
-        j = g0 + 4 * i
-        gyro[j] = sc[P_GYRO] * sc[P_IT] * propeller_speed(t_mid, sc[P_KT])
-        gyro[j + 1] = c
-        gyro[j + 2] = s
-        gyro[j + 3] = (a_new - a_old) / h
+        for i in range(n):
+            drive[D_WRENCH + j, i] = 0.0
+    for t in range(4):
+        rx, ry, rz = positions[t, 0], positions[t, 1], positions[t, 2]
+        g = D_GYRO + 4 * t
+        for i in range(n):
+            t_old, a_old = act[t, i], act[4 + t, i]
+            t_new = thrust_lag(t_old, min(t_max, max(0.0, cmd[t, i])), decay)
+            a_new = servo_step(a_old, cmd[4 + t, i], s_max, s_rate, h)
+            act[t, i], act[4 + t, i] = t_new, a_new
+            t_mid = 0.5 * (t_old + t_new)
+            c, s = servo_cos_sin(0.5 * (a_old + a_new))
+            fx, fy, fz = thruster_force(t_mid, c, s)
+            spin_rate = (propeller_speed(t_new, k_t) - propeller_speed(t_old, k_t)) / h
+            torque = react * reaction_torque(t_mid, spin_rate, k_q, i_t)
+            q0, q1, q2 = reaction_torque_body(torque, c, s)
+            drive[D_WRENCH, i] += fx
+            drive[D_WRENCH + 1, i] += fy
+            drive[D_WRENCH + 2, i] += fz
+            drive[D_WRENCH + 3, i] += ry * fz - rz * fy + q0
+            drive[D_WRENCH + 4, i] += rz * fx - rx * fz + q1
+            drive[D_WRENCH + 5, i] += rx * fy - ry * fx + q2
+            drive[g, i] = gyro * propeller_speed(t_mid, k_t)
+            drive[g + 1, i] = c
+            drive[g + 2, i] = s
+            drive[g + 3, i] = (a_new - a_old) / h
 
 
 @njit(cache=True, fastmath=True)
 def ground_contact(x):
-    """The ground is at height 0: the airship cannot go below it; touching it zeroes the
+    """The ground is at height 0: an airship cannot go below it; touching it zeroes the
     downward velocity (scenario-format.md)."""
-    if x[2] < 0.0:
-        return
-    x[2] = 0.0
-    r00, r01, r02, r10, r11, r12, r20, r21, r22 = body_to_ned_matrix(x[3], x[4], x[5], x[6])
-    u, v, w = x[7], x[8], x[9]
-    vd = r20 * u + r21 * v + r22 * w
-    if vd > 0.0:
-        x[7] -= r20 * vd
-        x[8] -= r21 * vd
-        x[9] -= r22 * vd
+    for i in range(x.shape[1]):
+        if x[2, i] < 0.0:
+            continue
+        x[2, i] = 0.0
+        r00, r01, r02, r10, r11, r12, r20, r21, r22 = body_to_ned_matrix(x[3, i], x[4, i], x[5, i], x[6, i])
+        vd = r20 * x[7, i] + r21 * x[8, i] + r22 * x[9, i]
+        if vd > 0.0:
+            x[7, i] -= r20 * vd
+            x[8, i] -= r21 * vd
+            x[9, i] -= r22 * vd
 
 
 @njit(cache=True, fastmath=True)
-def rk4_step(x, h, wrench, wind0, wind1, sc, inv_mass, j_a, work):
-    """One classical RK4 step of length h with the wind moving from wind0 to wind1.
+def _set_stage_wind(drive, wind0, wind1, c, h):
+    """The drive's wind at the stage time t0 + c h (linear over the step) and its acceleration."""
+    for j in range(3):
+        for i in range(drive.shape[1]):
+            acc = (wind1[j, i] - wind0[j, i]) / h
+            drive[D_WIND + j, i] = wind0[j, i] + c * h * acc
+            drive[D_WIND_ACC + j, i] = acc
 
-    `work` holds the four stage derivatives, the stage state and the step's gyro data.
+
+@njit(cache=True, fastmath=True)
+def rk4_step(x, h, wind0, wind1, sc, inv_mass, j_a, work):
+    """One classical RK4 step of length h for every airship, the wind moving from wind0 to wind1.
+
+    `work` holds the four stage derivatives, the stage state and the drive (WORK_ROWS rows).
     """
-    a0, a1, a2 = (wind1[0] - wind0[0]) / h, (wind1[1] - wind0[1]) / h, (wind1[2] - wind0[2]) / h
-    derivative(x, 0, wrench, work, _GYRO, wind0[0], wind0[1], wind0[2], a0, a1, a2,
-               sc, inv_mass, j_a, work, 0)
+    drive = work[W_DRIVE:]
+    xs = work[W_STAGE:W_DRIVE]
+    _set_stage_wind(drive, wind0, wind1, 0.0, h)
+    derivative(x, drive, sc, inv_mass, j_a, work[0:N_STATE])
     for stage in range(1, 4):
         c = 1.0 if stage == 3 else 0.5
-        prev = (stage - 1) * N_STATE
+        prev = work[(stage - 1) * N_STATE:stage * N_STATE]
         for j in range(N_STATE):
-            work[_STAGE + j] = x[j] + c * h * work[prev + j]
-        derivative(work, _STAGE, wrench, work, _GYRO,
-                   wind0[0] + c * h * a0, wind0[1] + c * h * a1, wind0[2] + c * h * a2,
-                   a0, a1, a2, sc, inv_mass, j_a, work, stage * N_STATE)
+            for i in range(x.shape[1]):
+                xs[j, i] = x[j, i] + c * h * prev[j, i]
+        _set_stage_wind(drive, wind0, wind1, c, h)
+        derivative(xs, drive, sc, inv_mass, j_a, work[stage * N_STATE:(stage + 1) * N_STATE])
     for j in range(N_STATE):
-        x[j] += h / 6.0 * (work[j] + 2.0 * work[N_STATE + j] + 2.0 * work[2 * N_STATE + j]
-                           + work[3 * N_STATE + j])
-    norm = math.sqrt(x[3] ** 2 + x[4] ** 2 + x[5] ** 2 + x[6] ** 2)
-    for j in range(3, 7):
-        x[j] /= norm
+        for i in range(x.shape[1]):
+            x[j, i] += h / 6.0 * (work[j, i] + 2.0 * work[N_STATE + j, i] + 2.0 * work[2 * N_STATE + j, i]
+                                  + work[3 * N_STATE + j, i])
+    for i in range(x.shape[1]):
+        norm = math.sqrt(x[3, i] ** 2 + x[4, i] ** 2 + x[5, i] ** 2 + x[6, i] ** 2)
+        for j in range(3, 7):
+            x[j, i] /= norm
 
 
 @njit(cache=True, fastmath=True)
-def thruster_moment_now(x, wrench, work, out):
-    """The thrusters' total force and moment at the state x (f_T; n_T + n_Q + n_M, eq 2.7)."""
-    for j in range(6):
-        out[j] = wrench[j]
-    for i in range(4):
-        g = _GYRO + 4 * i
-        a, b, c = gyroscopic_moment(work[g], work[g + 1], work[g + 2], work[g + 3], x[10], x[11], x[12])
-        out[3] += a
-        out[4] += b
-        out[5] += c
+def thruster_wrench_now(x, drive, out):
+    """Every airship's thruster force and moment at the state x (f_T; n_T + n_Q + n_M, eq 2.7)."""
+    for i in range(x.shape[1]):
+        g0, g1, g2 = _gyroscopic_sum(drive, i, x[10, i], x[11, i], x[12, i])
+        for j in range(6):
+            out[j, i] = drive[D_WRENCH + j, i]
+        out[3, i] += g0
+        out[4, i] += g1
+        out[5, i] += g2
 
 
 @njit(cache=True, fastmath=True)
-def advance(x, act, cmd, h, n_steps, winds, sc, inv_mass, j_a, positions, work, wrench_out):
-    """Advance one airship by n_steps physics steps of length h under the command `cmd`.
+def advance(x, act, cmd, h, n_steps, winds, sc, inv_mass, j_a, positions, work, wrench):
+    """Advance every airship by n_steps physics steps of length h under the commands `cmd`.
 
-    `winds` holds the NED wind at the n_steps + 1 step boundaries. `wrench_out` (12) receives
-    the thrusters' force and moment held over the last step, then the same with the gyroscopic
-    moment at the final state: [fx, fy, fz, mx, my, mz] twice.
+    `winds` (n_steps + 1 x 3 x N) holds the NED wind at the step boundaries; `wrench` (6 x N)
+    receives the thrusters' force and moment at the end, gyroscopic moment included.
     """
     decay = math.exp(-h / sc[P_TAU])
-    wrench = wrench_out[:6]
+    drive = work[W_DRIVE:]
     for s in range(n_steps):
-        actuate(act, cmd, h, decay, sc, positions, wrench, work, _GYRO)
-        rk4_step(x, h, wrench, winds[s], winds[s + 1], sc, inv_mass, j_a, work)
+        actuate(act, cmd, h, decay, sc, positions, drive)
+        rk4_step(x, h, winds[s], winds[s + 1], sc, inv_mass, j_a, work)
         ground_contact(x)
-    thruster_moment_now(x, wrench, work, wrench_out[6:12])
-
-
-@njit(cache=True, fastmath=True, parallel=True)
-def advance_batch(xs, acts, cmds, h, n_steps, winds, sc, inv_mass, j_a, positions, works, wrenches):
-    """`advance` for N independent airships at once (rows of xs, acts, cmds; winds is N x steps+1 x 3)."""
-    for i in prange(xs.shape[0]):
-        advance(xs[i], acts[i], cmds[i], h, n_steps, winds[i], sc, inv_mass, j_a, positions,
-                works[i], wrenches[i])
+    thruster_wrench_now(x, drive, wrench)

@@ -12,7 +12,7 @@ from typing import Mapping
 import numpy as np
 from numba import njit
 
-from sim.dynamics import N_ACT, N_STATE, WORK_SIZE, Model, advance, advance_batch, build_model
+from sim.dynamics import N_ACT, N_STATE, WORK_ROWS, Model, advance, build_model
 from sim.frames import body_to_ned_matrix, euler_to_quaternion, quaternion_to_euler
 from sim.params import Params
 from sim.wind import Wind
@@ -86,8 +86,8 @@ def plant_sample(x, act, wrench, wind, truth, out) -> None:
     for i in range(4):
         out[16 + i] = act[i]
         out[20 + i] = act[4 + i] * to_deg
-    out[24], out[25] = wrench[6], wrench[8]
-    out[26], out[27], out[28] = wrench[9], wrench[10], wrench[11]
+    out[24], out[25] = wrench[0], wrench[2]
+    out[26], out[27], out[28] = wrench[3], wrench[4], wrench[5]
     out[29], out[30], out[31] = wind[0], wind[1], wind[2]
     an = truth[3] - wind[0]
     ae = truth[4] - wind[1]
@@ -96,7 +96,10 @@ def plant_sample(x, act, wrench, wind, truth, out) -> None:
 
 
 class Airship:
-    """One simulated airship: its state, actuators and wind, advanced one controller tick at a time."""
+    """One simulated airship: its state, actuators and wind, advanced one controller tick at a time.
+
+    `x` and `act` are the state and actuator vectors (views of the N = 1 integrator columns).
+    """
 
     def __init__(self, params: Params, wind: Wind | None = None,
                  initial: Mapping[str, float] | None = None) -> None:
@@ -105,15 +108,17 @@ class Airship:
         self.wind = wind or Wind(step_s=PHYSICS_STEP_S)
         if self.wind.n != 1:
             raise ValueError("Airship: the wind must be for one airship (n=1)")
-        self.x, self.act = initial_state(initial)
-        self.work = np.zeros(WORK_SIZE)
-        self.wrench = np.zeros(12)
+        x, act = initial_state(initial)
+        self.X, self.A = x[:, None].copy(), act[:, None].copy()
+        self.x, self.act = self.X[:, 0], self.A[:, 0]
+        self.work = np.zeros((WORK_ROWS, 1))
+        self.wrench = np.zeros((6, 1))
 
     def advance(self, cmd: np.ndarray, dt: float) -> None:
         """Advance by dt under the actuator command (thrust 1..4 in N, servo 1..4 in rad)."""
         n = substeps(dt)
         m = self.model
-        advance(self.x, self.act, np.asarray(cmd, dtype=float), dt / n, n, self.wind.block(n)[0],
+        advance(self.X, self.A, np.asarray(cmd, dtype=float).reshape(N_ACT, 1), dt / n, n, self.wind.block(n),
                 m.scalars, m.inv_mass, m.j_a, m.positions, self.work, self.wrench)
 
     def truth(self) -> np.ndarray:
@@ -125,13 +130,16 @@ class Airship:
     def fields(self, truth: np.ndarray | None = None) -> dict[str, float]:
         """Plant fields of a flight-log sample (true state, actuators, thruster wrench, wind)."""
         out = np.empty(len(PLANT_FIELDS))
-        plant_sample(self.x, self.act, self.wrench, self.wind.current[0],
+        plant_sample(self.x, self.act, self.wrench[:, 0], self.wind.current[:, 0],
                      self.truth() if truth is None else truth, out)
         return dict(zip(PLANT_FIELDS, out.tolist()))
 
 
 class AirshipBatch:
-    """N independent airships with one parameter set, advanced together (for Monte Carlo runs)."""
+    """N independent airships with one parameter set, advanced together (for Monte Carlo runs).
+
+    `X` (13 x N) and `A` (8 x N) hold one airship per column.
+    """
 
     def __init__(self, params: Params, wind: Wind, initial: Mapping[str, float] | None = None) -> None:
         self.params = params
@@ -139,18 +147,17 @@ class AirshipBatch:
         self.wind = wind
         n = wind.n
         x0, a0 = initial_state(initial)
-        self.x = np.tile(x0, (n, 1))
-        self.act = np.tile(a0, (n, 1))
-        self.work = np.zeros((n, WORK_SIZE))
-        self.wrench = np.zeros((n, 12))
+        self.X = np.tile(x0[:, None], (1, n))
+        self.A = np.tile(a0[:, None], (1, n))
+        self.work = np.zeros((WORK_ROWS, n))
+        self.wrench = np.zeros((6, n))
 
     def __len__(self) -> int:
-        return self.x.shape[0]
+        return self.X.shape[1]
 
     def advance(self, cmds: np.ndarray, dt: float) -> None:
         """Advance every airship by dt under its row of `cmds` (N x 8)."""
         n = substeps(dt)
-        winds = self.wind.block(n)
         m = self.model
-        advance_batch(self.x, self.act, np.ascontiguousarray(cmds, dtype=float), dt / n, n, winds,
-                      m.scalars, m.inv_mass, m.j_a, m.positions, self.work, self.wrench)
+        advance(self.X, self.A, np.ascontiguousarray(np.asarray(cmds, dtype=float).T), dt / n, n,
+                self.wind.block(n), m.scalars, m.inv_mass, m.j_a, m.positions, self.work, self.wrench)

@@ -12,7 +12,7 @@ import math
 from numba import njit
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True, fastmath=True, inline="always")
 def thrust_lag(thrust: float, command: float, decay: float) -> float:
     """First-order thrust response T/T_cmd = 1/(tau s + 1) (App. A), exact over one step.
 
@@ -21,7 +21,7 @@ def thrust_lag(thrust: float, command: float, decay: float) -> float:
     return command + (thrust - command) * decay
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True, fastmath=True, inline="always")
 def servo_step(alpha: float, command: float, alpha_max: float, rate_max: float, h: float) -> float:
     """Servo angle after one step: command limited to +-alpha_max, slew limited to rate_max (sec 3.2)."""
     target = min(alpha_max, max(-alpha_max, command))
@@ -29,25 +29,45 @@ def servo_step(alpha: float, command: float, alpha_max: float, rate_max: float, 
     return alpha + step
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True, fastmath=True, inline="always")
 def propeller_speed(thrust: float, k_t: float) -> float:
     """omega_prop = sqrt(T / k_T) = 224 sqrt(T) rad/s, eq 2.23-2.24."""
     return math.sqrt(max(thrust, 0.0) / k_t)
 
 
-@njit(cache=True, fastmath=True)
+# Taylor coefficients of sin and cos: on the servo range |alpha| <= pi/2 these polynomials are
+# exact to double precision (the first omitted terms are below 3e-16).
+_SIN = tuple((-1) ** k / math.factorial(2 * k + 1) for k in range(10))
+_COS = tuple((-1) ** k / math.factorial(2 * k) for k in range(11))
+
+
+@njit(cache=True, fastmath=True, inline="always")
+def servo_cos_sin(alpha: float) -> tuple[float, float]:
+    """(cos, sin) of a servo angle within +-pi/2, by polynomials: unlike libm calls they run on
+    SIMD lanes in the loops over airships."""
+    a2 = alpha * alpha
+    s = _SIN[9]
+    for k in range(8, -1, -1):
+        s = s * a2 + _SIN[k]
+    c = _COS[10]
+    for k in range(9, -1, -1):
+        c = c * a2 + _COS[k]
+    return c, alpha * s
+
+
+@njit(cache=True, fastmath=True, inline="always")
 def thruster_force(thrust: float, c: float, s: float):
     """Body-frame force T [sin(alpha), 0, -cos(alpha)]: the x_t axis of eq 2.2 ((c, s) = cos, sin of alpha)."""
     return thrust * s, 0.0, -thrust * c
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True, fastmath=True, inline="always")
 def reaction_torque(thrust: float, omega_prop_rate: float, k_q: float, i_t: float) -> float:
     """Q = k_Q T + I_t d(omega_prop)/dt, eq 2.36 (aerodynamic eq 2.33 plus inertial eq 2.34)."""
     return k_q * thrust + i_t * omega_prop_rate
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True, fastmath=True, inline="always")
 def reaction_torque_body(torque: float, c: float, s: float):
     """(R_t->b)_i [-Q, 0, 0]: one thruster's reaction torque in the body frame, eq 2.37.
 
@@ -57,7 +77,7 @@ def reaction_torque_body(torque: float, c: float, s: float):
     return -torque * s, 0.0, torque * c
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True, fastmath=True, inline="always")
 def gyroscopic_moment(spin_momentum: float, c: float, s: float, alpha_rate: float,
                       p: float, q: float, r: float):
     """One thruster's gyroscopic moment in the body frame, eq 2.30.

@@ -70,7 +70,7 @@ class Wind:
         self.rng = np.random.default_rng(seed)
         self.state = np.zeros((n, 5))
         self.set(speed_mps, from_deg, sigma_mps)
-        self.current = self.mean.copy()
+        self.current = self.mean.T.copy()  # 3 x N
 
     def set(self, speed_mps, from_deg, sigma_mps) -> None:
         """Change the steady wind and the gust intensity (the gust state carries on)."""
@@ -92,13 +92,13 @@ class Wind:
         self.gusty = bool(np.any(self.sigma > 0.0))
 
     def block(self, n_steps: int) -> np.ndarray:
-        """NED wind (N x n_steps+1 x 3) at the boundaries of the next n_steps physics steps."""
-        out = np.empty((self.n, n_steps + 1, 3))
-        out[:, 0] = self.current
-        out[:, 1:] = self.mean[:, None, :]
+        """NED wind (n_steps+1 x 3 x N) at the boundaries of the next n_steps physics steps."""
+        out = np.empty((n_steps + 1, 3, self.n))
+        out[0] = self.current
+        out[1:] = self.mean.T[None, :, :]
         if self.gusty:
             gusts = np.empty((self.n, n_steps, 3))
             _filter_block(self.state, self.rng.standard_normal((self.n, n_steps, 3)), self.a, self.gains, gusts)
-            out[:, 1:] += np.einsum("ikc,icj->ikj", gusts, self.axes)
-        self.current = out[:, -1].copy()
+            out[1:] += np.einsum("ikc,icj->kji", gusts, self.axes)
+        self.current = out[-1].copy()
         return out
