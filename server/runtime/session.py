@@ -198,19 +198,19 @@ class Session:
             self.event(kind, {k: v for k, v in evt.items() if k != "kind"}, operator)
 
     async def _run(self) -> None:
-        loop = asyncio.get_running_loop()
+        clock = time.perf_counter  # not loop.time(): uvloop's is cached at millisecond resolution
         period = self.source.dt_s
-        start = loop.time()
+        start = clock()
         last_commit = start
         tick = 0  # index of the last deadline handled
         try:
             while self._stop_status is None:
                 deadline = start + (tick + 1) * period
-                delay = deadline - loop.time()
+                delay = deadline - clock()
                 if delay > 0:
                     await asyncio.sleep(delay)
-                now = loop.time()
-                self.jitter_s.append(now - deadline)
+                now = clock()
+                self.jitter_s.append(abs(now - deadline))  # early wake-ups (timer rounding) count too
                 due = int((now - start) / period + 1e-9) - tick  # deadlines passed (1 unless late)
                 if due > MAX_CATCH_UP_TICKS:
                     self.late_resets += 1
