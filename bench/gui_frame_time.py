@@ -97,6 +97,7 @@ def measure(seconds: float) -> dict[str, float]:
         c0, w0 = [main_thread_cpu_s(p) for p in renderers], time.monotonic()
         n0 = page.evaluate("[window.__frameTimes.length, window.airshipGs.frameStats.frames]")
         s0 = page.evaluate("window.airshipGs.samples.version")
+        r0 = page.evaluate("window.airshipGs.plots.redraws")
         page.wait_for_timeout(seconds * 1000)
         m1 = metrics()
         cpu = max((main_thread_cpu_s(p) - c for p, c in zip(renderers, c0)), default=float("nan"))
@@ -106,13 +107,14 @@ def measure(seconds: float) -> dict[str, float]:
         ring = np.array(page.evaluate("Array.from(window.airshipGs.frameStats.work)"))
         work = ring[: min(frames, ring.size)] if frames < ring.size else ring
         samples = page.evaluate("window.airshipGs.samples.version") - s0
+        redraws = page.evaluate("window.airshipGs.plots.redraws") - r0
         points = page.evaluate("window.airshipGs.plots.plots.reduce((n, p) => n + p.plot.data[0].length * (p.plot.data.length - 1), 0)")
         browser.close()
 
     wall = m1["Timestamp"] - m0["Timestamp"]
     intervals = np.diff(times)
     return {
-        "wall_s": wall, "frames": len(intervals), "samples": samples, "points": points,
+        "wall_s": wall, "frames": len(intervals), "samples": samples, "points": points, "redraws": redraws,
         "interval": intervals, "work": work,
         "busy": cpu / cpu_wall,
         "task": (m1["TaskDuration"] - m0["TaskDuration"]) / wall,
@@ -130,7 +132,8 @@ def main() -> int:
     p95 = float(np.percentile(r["interval"], 95))
     print(f"GUI frame time, headless chromium, {r['wall_s']:.1f} s, simulator at 50 Hz into the Fly view")
     print(f"  samples received      {r['samples']} ({r['samples'] / r['wall_s']:.1f} per s); {r['points']} points on the plots")
-    print(f"  animation frames      {r['frames']} ({r['frames'] / r['wall_s']:.1f} per s)")
+    print(f"  animation frames      {r['frames']} ({r['frames'] / r['wall_s']:.1f} per s); "
+          f"{r['redraws'] / r['wall_s']:.1f} plot redraws per s (6 plots)")
     print(f"  frame interval        {percentiles(r['interval'])}")
     print(f"  GUI work per frame    {percentiles(r['work'])}")
     print(f"  main thread busy      {100 * r['busy']:.1f} % of one core (CPU time of the renderer main thread)")

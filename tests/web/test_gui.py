@@ -47,7 +47,7 @@ def test_readouts_and_plots_follow_the_simulator(operator, server):
     page.wait_for_function("window.airshipGs.state.latest?.mode === 'closed_loop'")
     h0 = page.text_content("td[data-r=height_m]")
     t0 = page.text_content("td[data-r=t_s]")
-    frames0 = page.evaluate("window.airshipGs.plots.frames")
+    redraws0 = page.evaluate("window.airshipGs.plots.redraws")
     page.wait_for_timeout(1500)
     t1 = page.text_content("td[data-r=t_s]")
     assert t0 != t1, "the time readout did not move"
@@ -56,8 +56,8 @@ def test_readouts_and_plots_follow_the_simulator(operator, server):
     page.wait_for_timeout(300)
     assert page.text_content("td[data-r=height_m]") != h0, "the height readout did not follow the climb"
     assert page.text_content("td[data-r=height_d_m]").startswith(f"{height + 2:.2f}")
-    frames = page.evaluate("window.airshipGs.plots.frames") - frames0
-    assert frames >= 20, f"only {frames} plot redraws in 1.5 s"
+    redraws = page.evaluate("window.airshipGs.plots.redraws") - redraws0
+    assert redraws >= 30, f"only {redraws} plot redraws in 1.5 s"
     # the plots hold the stream at the full 50 Hz: about 75 new points in 1.5 s
     xs = page.evaluate("window.airshipGs.plots.plots[2].plot.data[0]")
     assert len(xs) >= 60
@@ -169,6 +169,13 @@ def test_the_virtual_stick_moves_the_yaw_setpoint(operator, server):
     turned = wrap180(yaw1 - yaw0)
     assert turned > 0.5 * rate, f"yaw setpoint moved {turned:.1f} deg in 2 s at {rate} deg/s"
     page.wait_for_function("document.getElementById('joy-state').textContent === 'dead-man released'")
+
+    # a tab that loses focus stops streaming and says so (the browser stops reading the gamepad)
+    page.evaluate("window.dispatchEvent(new Event('blur'))")
+    page.wait_for_function("document.getElementById('warnings').textContent.includes('tab lost focus')")
+    assert page.text_content("#joy-state") == "paused: tab not focused"
+    page.evaluate("window.dispatchEvent(new Event('focus'))")
+    page.wait_for_function("!document.getElementById('warnings').textContent.includes('tab lost focus')")
     page.uncheck("#joy-enable")
     assert operator.errors == []
 

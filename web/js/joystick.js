@@ -100,8 +100,10 @@ export class Joystick {
 
   saveSettings() { localStorage.setItem(SETTINGS_KEY, JSON.stringify(this.cfg)); }
 
+  /** The fixed-rate send loop; it runs only while streaming is enabled. */
   restartTimer() {
     clearInterval(this.timer);
+    if (!this.enabled) return;
     const hz = Math.min(50, Math.max(1, this.cfg.sendHz || 20));
     this.dt = 1 / hz;
     this.timer = setInterval(() => this.tick(), 1000 / hz);
@@ -125,6 +127,7 @@ export class Joystick {
   setEnabled(on) {
     this.enabled = on;
     if (on) this.openSocket(); else { this.socket?.close(); this.socket = null; this.sp = null; }
+    this.restartTimer();
     this.setFocus(this.focused);
     setClientWarning("gamepad", null);
     this.render(false);

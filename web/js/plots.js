@@ -2,6 +2,7 @@
 import uPlot from "../vendor/uPlot.esm.js";
 
 const DASH = [6, 4];
+const PLOTS_PER_FRAME = 2;
 const C = { red: "#c62828", blue: "#1f6feb", green: "#1a7f37", amber: "#b58100", violet: "#7b1fa2", grey: "#5d6d7e" };
 
 /** What is plotted: one entry per plot, several signals each (flight-log field names). */
@@ -57,20 +58,18 @@ export class LivePlots {
     this.window = sampleWindow;
     this.seconds = Number(windowSelect.value);
     this.paused = false;
-    this.drawnVersion = -1;
-    this.frames = 0;
+    this.redraws = 0;   // plot redraws so far (tests and the benchmark read it)
     this.pauseButton = pauseButton;
     const width = Math.max(300, container.clientWidth - 4);
     const zoomHooks = { setSelect: [(u) => { if (u.select.width > 2) this.zoomAll(u); }] };
     this.plots = PLOT_DEFS.map((def) => {
       const el = document.createElement("div");
       container.append(el);
-      return { def, plot: makePlot(def, el, width, 130, zoomHooks) };
+      return { def, plot: makePlot(def, el, width, 130, zoomHooks), version: -1, drawnAt: -Infinity };
     });
     this.width = width;
-    this.drawnAt = -Infinity;
     pauseButton.addEventListener("click", () => this.setPaused(!this.paused));
-    windowSelect.addEventListener("change", () => { this.seconds = Number(windowSelect.value); this.drawnVersion = -1; });
+    windowSelect.addEventListener("change", () => { this.seconds = Number(windowSelect.value); this.redrawAll(); });
     new ResizeObserver(([entry]) => { this.width = entry.contentRect.width; this.resize(); }).observe(container);
   }
 
@@ -98,7 +97,11 @@ export class LivePlots {
     this.paused = paused;
     this.pauseButton.textContent = paused ? "Resume" : "Pause";
     this.pauseButton.classList.toggle("paused-note", paused);
-    if (!paused) this.drawnVersion = -1;
+    if (!paused) this.redrawAll();
+  }
+
+  redrawAll() {
+    for (const p of this.plots) p.version = -1;
   }
 
   resize() {
@@ -107,22 +110,31 @@ export class LivePlots {
     for (const { plot } of this.plots) if (Math.abs(plot.width - width) > 1) plot.setSize({ width, height: plot.height });
   }
 
-  /** Called on each animation frame: redraw when new samples came, the plots are visible and the
-   * trace would move by a pixel or more. */
+  /**
+   * Called on each animation frame: redraw the plots that have new samples, are visible and whose trace
+   * would move by a pixel or more; at most PLOTS_PER_FRAME of them, the longest-waiting first, so the
+   * drawing is spread over frames instead of landing in one.
+   */
   render(now) {
-    if (this.paused || this.window.version === this.drawnVersion || this.width <= 0) return;
-    if (this.drawnVersion !== -1 && now - this.drawnAt < this.redrawPeriodMs()) return;
-    this.drawnVersion = this.window.version;
-    this.drawnAt = now;
-    const [t, ...cols] = this.window.tail(PLOT_COLUMNS, this.seconds);
-    const byName = Object.fromEntries(PLOT_COLUMNS.slice(1).map((c, i) => [c, cols[i]]));
+    if (this.paused || this.width <= 0) return;
+    const version = this.window.version;
+    const period = this.redrawPeriodMs();
+    const due = this.plots.filter((p) => p.version !== version && (p.version === -1 || now - p.drawnAt >= period));
+    if (!due.length) return;
+    due.sort((a, b) => a.drawnAt - b.drawnAt);
+    const batch = due.slice(0, PLOTS_PER_FRAME);
+    const columns = ["t_s", ...new Set(batch.flatMap((p) => p.def.series.map((s) => s[0])))];
+    const [t, ...cols] = this.window.tail(columns, this.seconds);
+    const byName = Object.fromEntries(columns.slice(1).map((c, i) => [c, cols[i]]));
     const newest = t.length ? t[t.length - 1] : 0;
     const min = Math.max(0, newest - this.seconds);
     const range = { min, max: min + this.seconds };   // from t = 0 the trace fills the window, then scrolls
-    for (const { def, plot } of this.plots) {
-      plot.setData([t, ...def.series.map((s) => byName[s[0]])], false);
-      plot.setScale("x", range);   // y re-ranges to the data in view
+    for (const p of batch) {
+      p.plot.setData([t, ...p.def.series.map((s) => byName[s[0]])], false);
+      p.plot.setScale("x", range);   // y re-ranges to the data in view
+      p.version = version;
+      p.drawnAt = now;
     }
-    this.frames++;
+    this.redraws += batch.length;
   }
 }
