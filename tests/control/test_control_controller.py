@@ -284,3 +284,23 @@ def test_mode_events_in_order():
     fc.idle(t=2.0)
     assert [(e["from"], e["to"], e["t"]) for e in fc.drain_events()] == [
         ("idle", "manual", 0.0), ("manual", "closed_loop", 1.0), ("closed_loop", "idle", 2.0)]
+
+
+def test_frozen_history_keeps_only_the_last_seconds():
+    fc = FlightController(history_s=1.0)
+    for k in range(200):  # 4 s of commands ramping 0.01 N per tick
+        fc.manual([0.01 * k] * 4, [0.0] * 4, t=k * DT)
+        fc.tick(HOVER, k * DT)
+    fc.frozen(1.0)  # the last 50 commands: 1.50 .. 1.99 N
+    np.testing.assert_allclose(fc.tick(HOVER, 4.0)[:4], np.mean(0.01 * np.arange(150, 200)))
+    with pytest.raises(ValueError, match="average_s"):
+        fc.frozen(1.5)
+    s = fc.sample()
+    assert s["mode"] == "frozen"
+
+
+def test_sample_wraps_the_yaw_setpoint():
+    fc = FlightController()
+    fc.closed_loop({"yaw_rad": math.radians(190.0), "height_m": 4.0}, t=0.0)
+    fc.tick(HOVER, 0.0)
+    assert fc.sample()["yaw_d_deg"] == pytest.approx(-170.0)

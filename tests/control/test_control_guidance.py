@@ -243,3 +243,11 @@ def test_config_is_validated_in_thesis_units():
         checked_waypoints([[0, 0, -4]])
     with pytest.raises(ValueError, match="waypoints"):
         checked_waypoints([[0, 0, -4], [0, math.nan, 0]])
+
+
+def test_yaw_setpoint_is_continuous_across_180_deg():
+    south = checked_waypoints([[0, 0, -4], [-40, 0, -4]])  # chi_t = 180 deg
+    yaw = math.radians(175.0)
+    m = meas(north=-5.0, east=0.0, vn=math.cos(yaw), ve=math.sin(yaw), yaw=yaw)  # course 175
+    out, _ = step(m, south, ticks=300)  # eq 3.20 turns it right at about 1.7 deg/s for 6 s
+    assert math.pi < out[S_YAW] < math.pi + math.radians(10)  # past 180 deg, no jump to -180
