@@ -10,7 +10,8 @@ Kernel signatures (array layouts and units in control.layout):
 Each may be called from Python or from inside another @njit function.
 
 Each loop's output, per thruster [N]:  kP*e + i - kD*d(measurement)/dt.
-- The derivative acts on the measurement (no kick on a setpoint step), low-pass filtered at the
+- The derivative acts on the measurement (eq 3.1's kD*(psi_d_dot - psi_dot) without the
+  setpoint's rate, so a setpoint step gives no kick), low-pass filtered at the
   cut-off of the loop's filter: roll and pitch use the Euler-angle rates from the gyros
   (attitude cut-off), yaw the yaw-angle rate (heading cut-off), height -v_down (height cut-off),
   speed the difference of u (velocity cut-off), the yaw-rate loop the difference of r (heading).
