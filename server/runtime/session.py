@@ -21,6 +21,7 @@ from typing import Any
 
 from server.db.writer import SampleWriter, WriteBatch
 from server.runtime.hub import Hub
+from server.runtime.warnings import WarningMonitor
 from server.sources.base import SourceError, VehicleSource
 from telemetry.columns import COLUMNS, INTEGER_COLUMNS
 
@@ -73,6 +74,8 @@ class Session:
         self.skipped_steps = 0  # simulator ticks dropped because the machine could not keep up
         self.jitter_s: deque[float] = deque(maxlen=JITTER_WINDOW)
         self.last_sample_at: float | None = None  # monotonic time of the newest sample
+        self.mode: str | None = None  # of the newest sample
+        self.warnings = WarningMonitor()
         self.last_write: Future | None = None
         self._credit = 0.0  # controller ticks owed to a paced source
         self._rows: list[dict[str, Any]] = []
@@ -151,6 +154,9 @@ class Session:
         self.last_sample_at = time.monotonic()
         self.hub.publish(json.dumps({"type": "sample", "flight_id": self.flight_id, "seq": self.seq,
                                      "t_wall": time.time(), **clean}))
+        self.mode = clean["mode"]
+        for warning in self.warnings.check(clean):
+            self.event("warning", warning)
         clean["seq"] = self.seq
         self._rows.append(clean)
 
@@ -236,7 +242,7 @@ class Session:
         return {
             "flight_id": self.flight_id, "source": self.source.name, "source_detail": self.source.detail,
             "started_at": self.started_wall, "running": self.running, "paused": self.paused, "warp": self.warp,
-            "t_s": self.t_s, "samples": self.seq,
+            "t_s": self.t_s, "samples": self.seq, "mode": self.mode, "warnings": list(self.warnings.active.values()),
             "link": {"sample_age_s": age, "healthy": age is not None and age < 1.0, **self.source.link()},
             "loop": {"ticks": self.ticks, "late_resets": self.late_resets, "skipped_steps": self.skipped_steps,
                      "jitter_p50_ms": _ms(percentile(jitter, 0.50)), "jitter_p99_ms": _ms(percentile(jitter, 0.99)),

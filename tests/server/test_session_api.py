@@ -127,3 +127,14 @@ def test_read_only_endpoints_need_no_token_and_mutating_ones_do(server, sim):
             assert r.status_code == 401 and "token" in r.json()["detail"]
             assert client.delete("/api/session").status_code == 401
         assert anon.get("/api/session").json()["active"] is True  # nothing changed
+
+
+def test_saturated_thrusters_raise_a_warning_event_and_clear_it(api, sim):
+    api.put("/api/session/mode", json={"mode": "manual", "thrust_n": [10, 10, 10, 10], "servo_deg": [0, 0, 0, 0]})
+    raised = wait_for(lambda: [e for e in _events(api, sim["flight_id"], "warning") if e["data"]["active"]])
+    assert raised[0]["data"]["code"] == "thrust_saturation" and "thruster 1, 2, 3, 4" in raised[0]["data"]["message"]
+    assert api.get("/api/session").json()["warnings"] == [raised[0]["data"]["message"]]
+    api.put("/api/session/mode", json={"mode": "manual", "thrust_n": [1, 1, 1, 1], "servo_deg": [0, 0, 0, 0]})
+    cleared = wait_for(lambda: [e for e in _events(api, sim["flight_id"], "warning") if not e["data"]["active"]])
+    assert cleared[0]["data"]["code"] == "thrust_saturation"
+    assert cleared[0]["t_s"] - raised[0]["t_s"] >= 0.5
