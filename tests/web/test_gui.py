@@ -240,3 +240,74 @@ def test_a_token_entered_once_is_kept(viewer, server):
     assert page.text_content("#auth-status") == "operator"
     assert not page.locator("#btn-connect").is_disabled()
     assert viewer.errors == []
+
+
+def test_a_mission_exported_as_plan_imports_back_and_is_flown(operator, server):
+    page = operator.page
+    waypoints = [[-20.0, -20.0, -4.0], [20.0, -20.0, -4.0], [20.0, 20.0, -4.0], [-20.0, 20.0, -4.0]]   # Table 4-10
+    res = server.call("POST", "/api/missions", json={"name": "table 4-10", "waypoints": waypoints})
+    mission_id = res.json()["id"]
+    operator.tab("mission")
+    page.locator("#missions-table tbody tr", has_text="table 4-10").first.click()
+    page.wait_for_function(f"document.getElementById('mission-id').textContent === 'id {mission_id}'")
+    assert page.locator("#wp-table tbody tr").count() == 4
+
+    page.select_option("#mission-export-format", "plan")
+    page.click("#btn-mission-export")   # no geodetic origin yet: refused, and the GUI says why
+    page.wait_for_function("document.getElementById('mission-status').textContent.startsWith('export refused')")
+    assert "origin" in page.text_content("#mission-status")
+    page.fill("#tile-lat", "45.5017")   # Rutherford Park, Montreal (sec 4.3)
+    page.fill("#tile-lon", "-73.5673")
+    with page.expect_download() as info:
+        page.click("#btn-mission-export")
+    plan_path = info.value.path()
+    assert info.value.suggested_filename.endswith(".plan")
+    page.set_input_files("#mission-import", files=[{"name": "exported.plan", "mimeType": "application/json",
+                                                      "buffer": open(plan_path, "rb").read()}])
+    page.wait_for_function(f"!['id {mission_id}', 'not saved'].includes(document.getElementById('mission-id').textContent)")
+    imported_id = int(page.text_content("#mission-id").split()[1])
+    imported = server.call("GET", f"/api/missions/{imported_id}").json()["waypoints"]
+    assert len(imported) == 4
+    for a, b in zip(imported, waypoints):
+        assert a == pytest.approx(b, abs=0.01)
+
+    page.click("#btn-mission-fly")
+    page.wait_for_function("window.airshipGs.state.latest?.mode === 'waypoint'", timeout=15000)
+    page.wait_for_function(f"window.airshipGs.state.flown?.id === {imported_id}")
+    operator.tab("fly")
+    page.click("#btn-plan-fit")
+    page.wait_for_timeout(1500)
+    operator.screenshot("fly-waypoint")
+    assert latest(page, "wp_index") == 1
+    assert [e for e in operator.errors if "422" not in e] == []
+
+
+def test_a_preset_loads_as_pending_values_and_setpoints_apply(operator, server):
+    page = operator.page
+    wait_for_link(page)
+    server.call("PUT", "/api/session/mode", json={"mode": "closed_loop"}).raise_for_status()
+    operator.tab("tune")
+    page.locator("#gains-table input[data-path$='pitch.P']").wait_for()
+    page.select_option("#gain-preset", "as_in_8")
+    page.click("#btn-preset-load")
+    pitch = page.locator("#gains-table input[data-path='pitch.P']")
+    assert pitch.input_value() == "0.28" and "pending" in pitch.get_attribute("class")
+    assert stored_gain(server, "pitch", "P") != 0.28
+    page.click("#btn-gains-apply")
+    page.wait_for_function("!document.querySelector(\"#gains-table input[data-path='pitch.P']\").classList.contains('pending')")
+    preset = server.call("GET", "/api/session/gains").json()["presets"]["as_in_8"]
+    for loop in ("roll", "pitch", "height", "speed"):
+        for term in ("P", "I", "D"):
+            assert stored_gain(server, loop, term) == pytest.approx(preset[loop][term])
+
+    page.fill("#gains-table input.setpoint[data-path='setpoint.height_m']", "3.5")
+    page.fill("#gains-table input.setpoint[data-path='setpoint.yaw_deg']", "45")
+    page.click("#btn-setpoints-apply")
+    page.wait_for_function("window.airshipGs.state.latest?.height_d_m === 3.5")
+    assert latest(page, "yaw_d_deg") == pytest.approx(45)
+    page.fill("#gains-table input[data-path='iterm.height']", "1.73")
+    page.click("#btn-iterms")
+    events = server.call("GET", f"/api/flights/{latest(page, 'flight_id')}").json()["events"]
+    assert any(e["kind"] == "gains" for e in events)
+    operator.screenshot("tune-preset")
+    assert operator.errors == []

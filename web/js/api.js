@@ -54,6 +54,12 @@ async function request(method, path, { json, form, raw = false } = {}) {
   return type.includes("json") ? res.json() : res.text();
 }
 
+/** Query parameters naming the geodetic origin of the local NED frame (the GPS base antenna), if given. */
+function originQuery(origin, sep) {
+  if (!origin) return "";
+  return `${sep}origin_lat_deg=${origin.lat_deg}&origin_lon_deg=${origin.lon_deg}`;
+}
+
 export const api = {
   health: () => request("GET", "/api/health"),
   // session and vehicle
@@ -71,14 +77,14 @@ export const api = {
   missions: () => request("GET", "/api/missions"),
   mission: (id) => request("GET", `/api/missions/${id}?format=json`),
   createMission: (body) => request("POST", "/api/missions", { json: body }),
-  importMission: (file) => {
+  importMission: (file, origin) => {
     const form = new FormData();
     form.append("file", file, file.name);
-    return request("POST", "/api/missions", { form });
+    return request("POST", `/api/missions${originQuery(origin, "?")}`, { form });
   },
   updateMission: (id, body) => request("PUT", `/api/missions/${id}`, { json: body }),
   deleteMission: (id) => request("DELETE", `/api/missions/${id}`),
-  exportMission: (id, format) => request("GET", `/api/missions/${id}?format=${format}`, { raw: true }),
+  exportMission: (id, format, origin) => request("GET", `/api/missions/${id}?format=${format}${originQuery(origin, "&")}`, { raw: true }),
   // flights
   flights: (status) => request("GET", `/api/flights${status ? `?status=${encodeURIComponent(status)}` : ""}`),
   flight: (id) => request("GET", `/api/flights/${id}`),

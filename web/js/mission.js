@@ -33,6 +33,12 @@ export function toServer(m) {
   return body;
 }
 
+/** The geodetic origin typed in the mission tab (the GPS base antenna), or null to use the server's. */
+export function geodeticOrigin() {
+  const lat = parseNum($("tile-lat").value), lon = parseNum($("tile-lon").value);
+  return lat !== null && lon !== null ? { lat_deg: lat, lon_deg: lon } : null;
+}
+
 export function emptyMission() {
   return { id: null, name: "new mission", waypoints: [], guidance: "dynamic", u_d_mps: 1, switch_radius_m: 4, origin: null };
 }
@@ -181,7 +187,7 @@ export class MissionEditor {
     input.value = "";
     if (!file) return;
     try {
-      const res = await api.importMission(file);
+      const res = await api.importMission(file, geodeticOrigin());
       const id = res?.id ?? res?.mission_id;
       $("mission-status").textContent = `imported ${file.name} as mission ${id}`;
       await this.refreshList();
@@ -192,18 +198,25 @@ export class MissionEditor {
     }
   }
 
+  /** Download the stored mission in the chosen format (saved first when it has unsaved changes). */
   async export() {
     const m = state.mission;
     if (m.id === null || this.dirty) await this.save();
     const format = $("mission-export-format").value;
-    const res = await api.exportMission(m.id, format);
-    const blob = await res.blob();
-    const ext = { json: "json", plan: "plan", wpl: "waypoints" }[format];
-    const a = document.createElement("a");
-    a.href = URL.createObjectURL(blob);
-    a.download = `${m.name.replace(/[^\w.-]+/g, "_") || "mission"}.${ext}`;
-    a.click();
-    setTimeout(() => URL.revokeObjectURL(a.href), 1000);
+    try {
+      const res = await api.exportMission(m.id, format, geodeticOrigin());
+      const a = document.createElement("a");
+      a.href = URL.createObjectURL(await res.blob());
+      a.download = `${m.name.replace(/[^\w.-]+/g, "_") || "mission"}.${{ json: "json", plan: "plan", wpl: "waypoints" }[format]}`;
+      document.body.append(a);
+      a.click();
+      a.remove();
+      setTimeout(() => URL.revokeObjectURL(a.href), 10000);
+      $("mission-status").textContent = `exported mission ${m.id} as ${a.download}`;
+    } catch (err) {
+      $("mission-status").textContent = `export refused: ${err.message}`;
+      throw err;
+    }
   }
 
   async refreshList() {
