@@ -16,7 +16,7 @@ from control.guidance import guidance_step
 from control.kinematics import wrap_angle
 from control.layout import GS_DONE, GS_TARGET, GS_YT, GS_ZT, S_HEIGHT, S_PITCH, S_ROLL, S_U, S_YAW, S_YAW_RATE
 from control.llc import llc_step
-from sim.dynamics import advance
+from sim.dynamics import WORK_ROWS, advance
 from sim.plant import PLANT_FIELDS, measure_truth, plant_sample
 
 CHUNK_S = 10.0
@@ -83,21 +83,20 @@ def _accumulate(acc, meas, setp, cmd, gstate, waypoint_mode, t, dt):
         acc[A_XT_N] += 1.0
 
 
-@njit(cache=True, parallel=True)
-def fly_ticks(n_ticks, t0, dt, sub, winds, x, act, cmds, cmd_cols, work, wrench, sc, inv_mass, j_a,
-              positions, llc_params, llcs, setps, gcfg, gstates, waypoints, waypoint_mode, accs, meas, log):
-    """Fly every airship n_ticks closed-loop controller ticks (guidance in the waypoint mode,
-    LLC, plant), accumulating metrics and, when `log` has rows, logging LOG_FIELDS per tick.
-
-    Plant arrays hold one airship per column (sim.dynamics); controller arrays one per row:
-    `cmds` (N x 8) is copied to `cmd_cols` (8 x N) for the plant, `meas` (N x 12) is scratch.
-    """
+@njit(cache=True)
+def _fly_group(n_ticks, t0, dt, sub, winds, x, act, wrench, cmds, sc, inv_mass, j_a, positions,
+               llc_params, llcs, setps, gcfg, gstates, waypoints, waypoint_mode, accs, meas, log):
+    """`fly_ticks` for one group of airships, in one thread. The group's plant columns are
+    copied into contiguous arrays for the flight (the integrator's loops vectorise only on
+    contiguous rows) and back at the end."""
     n = x.shape[1]
+    xg, ag, wg = np.ascontiguousarray(x), np.ascontiguousarray(act), np.ascontiguousarray(winds)
+    wrg, cmd_cols, work = np.ascontiguousarray(wrench), np.empty((8, n)), np.zeros((WORK_ROWS, n))
     for k in range(n_ticks):
         t = t0 + k * dt
-        for i in prange(n):
+        for i in range(n):
             m = meas[i]
-            measure_truth(x[:, i], m)
+            measure_truth(xg[:, i], m)
             if waypoint_mode:
                 guidance_step(gcfg, gstates[i], waypoints, m, dt, setps[i])
             llc_step(llc_params, llcs[i], m, setps[i], dt, cmds[i])
@@ -105,7 +104,30 @@ def fly_ticks(n_ticks, t0, dt, sub, winds, x, act, cmds, cmd_cols, work, wrench,
                 cmd_cols[j, i] = cmds[i, j]
             _accumulate(accs[i], m, setps[i], cmds[i], gstates[i], waypoint_mode, t, dt)
             if log.shape[1]:
-                log_row(log[i, k], t, x[:, i], act[:, i], wrench[:, i], winds[k * sub, :, i], m,
+                log_row(log[i, k], t, xg[:, i], ag[:, i], wrg[:, i], wg[k * sub, :, i], m,
                         setps[i], cmds[i], gstates[i], waypoint_mode)
-        advance(x, act, cmd_cols, dt / sub, sub, winds[k * sub:(k + 1) * sub + 1], sc, inv_mass, j_a,
-                positions, work, wrench)
+        advance(xg, ag, cmd_cols, dt / sub, sub, wg[k * sub:(k + 1) * sub + 1], sc, inv_mass, j_a,
+                positions, work, wrg)
+    x[:, :] = xg
+    act[:, :] = ag
+    wrench[:, :] = wrg
+
+
+@njit(cache=True, parallel=True)
+def fly_ticks(n_ticks, t0, dt, sub, winds, x, act, wrench, cmds, sc, inv_mass, j_a, positions,
+              llc_params, llcs, setps, gcfg, gstates, waypoints, waypoint_mode, accs, meas, log, groups):
+    """Fly every airship n_ticks closed-loop controller ticks (guidance in the waypoint mode,
+    LLC, plant), accumulating metrics and, when `log` has rows, logging LOG_FIELDS per tick.
+
+    Plant arrays hold one airship per column (sim.dynamics); controller arrays one per row
+    (`cmds` N x 8, `meas` N x 12 scratch). The airships fly in `groups` independent groups,
+    one thread each.
+    """
+    n = x.shape[1]
+    for g in prange(groups):
+        lo, hi = g * n // groups, (g + 1) * n // groups
+        _fly_group(n_ticks, t0, dt, sub, winds[:, :, lo:hi], x[:, lo:hi], act[:, lo:hi], wrench[:, lo:hi],
+                   cmds[lo:hi],
+                   sc, inv_mass, j_a, positions, llc_params, llcs[lo:hi], setps[lo:hi], gcfg,
+                   gstates[lo:hi], waypoints, waypoint_mode, accs[lo:hi], meas[lo:hi],
+                   log[lo:hi] if log.shape[1] else log)

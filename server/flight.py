@@ -48,10 +48,10 @@ class SimFlight:
         ks, ship, m = self.controller.kernel_state(), self.airship, self.airship.model
         log = np.empty((1, n, len(LOG_FIELDS)))
         sub = substeps(self.dt)
-        fly_ticks(n, self.t, self.dt, sub, ship.wind.block(n * sub), ship.X, ship.A, ks.cmd[None],
-                  np.empty((8, 1)), ship.work, ship.wrench, m.scalars, m.inv_mass, m.j_a, m.positions,
+        fly_ticks(n, self.t, self.dt, sub, ship.wind.block(n * sub), ship.X, ship.A, ship.wrench,
+                  ks.cmd[None], m.scalars, m.inv_mass, m.j_a, m.positions,
                   ks.params, ks.llc[None], ks.setp[None], ks.gcfg, ks.gstate[None], ks.waypoints,
-                  ks.waypoint_mode, np.zeros((1, N_ACC)), np.empty((1, 12)), log)
+                  ks.waypoint_mode, np.zeros((1, N_ACC)), np.empty((1, 12)), log, 1)
         self.t += n * self.dt
         self.controller.ticked_externally(self.t - self.dt)
         return log[0]

@@ -11,6 +11,7 @@ import math
 from dataclasses import dataclass
 from typing import Callable
 
+import numba
 import numpy as np
 
 from control.controller import FlightController
@@ -93,15 +94,15 @@ def fly_montecarlo(scenario: Scenario, draws: WindDraws,
         closed = phase.mode in ("closed_loop", "waypoint")
         llcs, setps = np.stack([s.llc for s in states]), np.stack([s.setp for s in states])
         gstates = np.stack([s.gstate for s in states])
-        cmd_cols, scratch = np.empty((8, runs)), np.empty((runs, 12))
+        scratch = np.empty((runs, 12))
         k, end = starts[index] + 1, starts[index + 1]
         while k < end:
             n = min(end - k, int(CHUNK_S / dt))
             if closed:
-                fly_ticks(n, k * dt, dt, sub, wind.block(n * sub), batch.X, batch.A, cmds, cmd_cols,
-                          batch.work, batch.wrench, m.scalars, m.inv_mass, m.j_a, m.positions,
+                fly_ticks(n, k * dt, dt, sub, wind.block(n * sub), batch.X, batch.A, batch.wrench, cmds,
+                          m.scalars, m.inv_mass, m.j_a, m.positions,
                           states[0].params, llcs, setps, states[0].gcfg, gstates, states[0].waypoints,
-                          states[0].waypoint_mode, acc, scratch, NO_LOG)
+                          states[0].waypoint_mode, acc, scratch, NO_LOG, numba.get_num_threads())
             else:
                 for _ in range(n):
                     batch.advance(cmds, dt)
