@@ -217,6 +217,7 @@ def test_without_the_token_the_gui_is_read_only_and_says_so(viewer):
     viewer.screenshot("token-dialog")
     page.click("#btn-token-readonly")
     assert "read-only" in page.text_content("#auth-status")
+    page.wait_for_function("document.getElementById('warnings').textContent.includes('read-only')")
     for selector in ("#btn-connect", "#btn-stop", "#mode-buttons button", "#btn-gains-apply", "#btn-mission-save", "#joy-enable"):
         for el in page.locator(selector).all():
             assert el.is_disabled(), f"{selector} is usable without the token"

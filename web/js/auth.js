@@ -1,6 +1,7 @@
 // The operator token: asked for once, kept in localStorage; without it the GUI is read-only and says so.
 import { emit, state } from "./bus.js";
 import { toast } from "./format.js";
+import { setClientWarning } from "./warnings.js";
 
 const TOKEN_KEY = "airship-gs.token";
 const ASKED_KEY = "airship-gs.token-asked";
@@ -26,6 +27,7 @@ export function applyAccess() {
   badge.className = `badge ${state.canWrite ? "ok" : "warn"}`;
   badge.title = state.canWrite ? "commands are sent with the operator token"
     : "viewing only; enter the operator token to send commands";
+  setClientWarning("access", state.canWrite ? null : "read-only: no operator token, commands are disabled (Token... to enter it)", true);
   emit("access", state.canWrite);
 }
 

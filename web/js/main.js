@@ -25,7 +25,7 @@ initWarnings(sessionActive);
 
 const samples = new SampleWindow([...new Set([...PLOT_COLUMNS, "north_m", "east_m"])], WINDOW_CAPACITY);
 on("sample", (s) => samples.push(s));
-on("flight-restart", () => samples.clear());
+on("flight-restart", () => { samples.clear(); livePlan.dirty = true; });
 
 const tileSettings = () => ({ url: $("tile-url").value.trim(), lat: parseFloat($("tile-lat").value), lon: parseFloat($("tile-lon").value) });
 const trail = () => ({ north: samples.tail(["north_m"], 120)[0], east: samples.tail(["east_m"], 120)[0] });
@@ -70,6 +70,7 @@ async function backfill(flightId) {
   if (!res.ok) return;
   const firstLive = samples.length ? samples.data.t_s[samples.start] : Infinity;
   samples.prepend(rowsOf(parseCsv(await res.text())).filter((s) => s.t_s < firstLive));
+  livePlan.dirty = true;   // the trail grew backwards even if the airship stands still
 }
 
 on("event", (ev) => {

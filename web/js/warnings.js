@@ -9,7 +9,7 @@ const LOW_BATTERY_V = { battery_cpu_v: 7.0, battery_motor_v: 10.5 };  // 2S and 
 const SERVER_WARNING_S = 10;
 
 const serverWarnings = new Map();   // text -> expiry (performance.now ms)
-const clientWarnings = new Map();   // source -> text (set by other panels, e.g. the joystick)
+const clientWarnings = new Map();   // source -> {text, info} (set by other panels, e.g. the joystick)
 
 /** The warnings that `sample` shows by itself (given the age of the newest sample in s). */
 export function sampleWarnings(sample, ageS, sessionActive) {
@@ -41,9 +41,9 @@ export function eventWarning(event) {
   return text ? `${kind.replace(/_/g, " ")}: ${text}` : kind.replace(/_/g, " ");
 }
 
-/** Another panel sets (or clears with null) its own warning. */
-export function setClientWarning(source, text) {
-  if (text) clientWarnings.set(source, text); else clientWarnings.delete(source);
+/** Another panel sets (or clears with null) its own warning; `info` shows it as a notice, not an alarm. */
+export function setClientWarning(source, text, info = false) {
+  if (text) clientWarnings.set(source, { text, info }); else clientWarnings.delete(source);
 }
 
 export function initWarnings(sessionActive) {
@@ -57,15 +57,15 @@ export function initWarnings(sessionActive) {
     const now = performance.now();
     for (const [text, until] of serverWarnings) if (until < now) serverWarnings.delete(text);
     const age = state.latest ? (now - state.latestAt) / 1000 : Infinity;
-    const items = [...sampleWarnings(state.latest, age, sessionActive(state.session)),
-      ...clientWarnings.values(), ...serverWarnings.keys()];
-    const key = items.join("|");
+    const items = [...sampleWarnings(state.latest, age, sessionActive(state.session)).map((text) => ({ text })),
+      ...clientWarnings.values(), ...[...serverWarnings.keys()].map((text) => ({ text }))];
+    const key = items.map((i) => i.text).join("|");
     if (key === shown) return;
     shown = key;
-    banner.replaceChildren(...items.map((t) => {
+    banner.replaceChildren(...items.map(({ text, info }) => {
       const span = document.createElement("span");
-      span.className = "w";
-      span.textContent = t;
+      span.className = info ? "w info" : "w";
+      span.textContent = text;
       return span;
     }));
   }, 250);
