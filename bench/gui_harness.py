@@ -23,7 +23,7 @@ CHROMIUM_ARGS = [
     "--disable-background-networking", "--disable-component-update", "--disable-sync",
 ]
 REPO_ROOT = Path(__file__).resolve().parents[1]
-START_TIMEOUT_S = 60.0
+START_TIMEOUT_S = 300.0   # a fresh clone compiles the numba kernels at the first start
 
 
 def free_port() -> int:
@@ -43,7 +43,7 @@ class GuiServer:
         self.url = f"http://127.0.0.1:{self.port}"
         self.log_path = log_path or self.data_dir / "server.log"
         self.proc: subprocess.Popen | None = None
-        self.client = httpx.Client(base_url=self.url, timeout=60.0)
+        self.client = httpx.Client(base_url=self.url, timeout=120.0)
 
     def __enter__(self) -> GuiServer:
         self.data_dir.mkdir(parents=True, exist_ok=True)
