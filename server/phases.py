@@ -1,4 +1,4 @@
-"""Scenario phases (scenario-format.md) handed to the flight controller."""
+"""Operator setpoints and scenario phases (scenario-format.md) handed to the flight controller."""
 
 from __future__ import annotations
 
@@ -7,14 +7,21 @@ import math
 from control.controller import FlightController
 from telemetry.scenario import Phase
 
+# operator setpoints at the edge (degrees) -> the controller's SI keys
 SETPOINT_KEYS = {"roll_deg": "roll_rad", "pitch_deg": "pitch_rad", "yaw_deg": "yaw_rad",
                  "u_mps": "u_mps", "height_m": "height_m", "yaw_rate_dps": "yaw_rate_rps"}
 DEGREE_KEYS = {"roll_deg", "pitch_deg", "yaw_deg", "yaw_rate_dps"}
 
 
-def setpoints_si(setpoints: dict) -> dict[str, float]:
-    """Scenario setpoints (degrees) as the controller's SI setpoints."""
-    return {SETPOINT_KEYS[k]: math.radians(v) if k in DEGREE_KEYS else v for k, v in setpoints.items()}
+def setpoints_si(setpoints: dict[str, float | None]) -> dict[str, float | None]:
+    """Operator setpoints (degrees, None to clear one) as the controller's SI setpoints; an
+    unknown key raises ValueError naming it."""
+    out: dict[str, float | None] = {}
+    for key, value in setpoints.items():
+        if key not in SETPOINT_KEYS:
+            raise ValueError(f"{key}: unknown setpoint (expected one of {', '.join(SETPOINT_KEYS)})")
+        out[SETPOINT_KEYS[key]] = math.radians(value) if key in DEGREE_KEYS and value is not None else value
+    return out
 
 
 def apply_phase(fc: FlightController, phase: Phase, t: float) -> None:

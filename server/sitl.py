@@ -21,7 +21,7 @@ import time
 from typing import Any, Mapping
 
 from server.flight import SimFlight
-from server.sources.sim import _si_setpoints
+from server.phases import setpoints_si
 from telemetry.columns import THRUSTERS
 from telemetry.mavlink.dialect import FROZEN_AVERAGE_S
 from telemetry.mavlink.mission import DEFAULT_ORIGIN, MissionItem, item_waypoint
@@ -127,7 +127,7 @@ class SitlVehicle:
             self.ignored_setpoints += 1
             return
         try:
-            self.controller.set_setpoints(_si_setpoints(setpoints), streamed=True, t=self.flight.t)
+            self.controller.set_setpoints(setpoints_si(setpoints), streamed=True, t=self.flight.t)
         except ValueError:
             self.ignored_setpoints += 1
 

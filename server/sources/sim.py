@@ -8,12 +8,9 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
+from server.phases import setpoints_si
 from server.sources.base import SourceSpec, one_line
 
-# operator setpoints at the edge (degrees) -> the controller's SI keys
-SETPOINT_KEYS = {"roll_deg": "roll_rad", "pitch_deg": "pitch_rad", "yaw_deg": "yaw_rad", "u_mps": "u_mps",
-                 "height_m": "height_m", "yaw_rate_dps": "yaw_rate_rps"}
-_DEGREE_KEYS = {"roll_deg", "pitch_deg", "yaw_deg", "yaw_rate_dps"}
 
 
 class _Strict(BaseModel):
@@ -82,7 +79,7 @@ class SimSource:
             servo = options.get("servo_deg")
             c.frozen(options.get("average_s", 5.0), None if servo is None else _radians(servo), t)
         elif mode == "closed_loop":
-            c.closed_loop(_si_setpoints(options.get("setpoints") or {}), t=t)
+            c.closed_loop(setpoints_si(options.get("setpoints") or {}), t=t)
         elif mode == "waypoint":
             if self.waypoints is None:
                 raise ValueError("mode: waypoint needs a mission: POST /api/session/mission first")
@@ -91,7 +88,7 @@ class SimSource:
             raise ValueError(f"mode: unknown mode {mode!r}")
 
     def set_setpoints(self, setpoints: dict[str, float | None], streamed: bool) -> None:
-        self.controller.set_setpoints(_si_setpoints(setpoints), streamed=streamed, t=self.t)
+        self.controller.set_setpoints(setpoints_si(setpoints), streamed=streamed, t=self.t)
 
     def load_mission(self, waypoints: Sequence[Sequence[float]], guidance: dict[str, Any]) -> None:
         from control.guidance import checked_waypoints
@@ -135,15 +132,6 @@ class SimSource:
 
 def _radians(values: Sequence[float]) -> list[float]:
     return [math.radians(v) for v in values]
-
-
-def _si_setpoints(setpoints: dict[str, float | None]) -> dict[str, float | None]:
-    out: dict[str, float | None] = {}
-    for key, value in setpoints.items():
-        if key not in SETPOINT_KEYS:
-            raise ValueError(f"{key}: unknown setpoint (expected one of {', '.join(SETPOINT_KEYS)})")
-        out[SETPOINT_KEYS[key]] = math.radians(value) if key in _DEGREE_KEYS and value is not None else value
-    return out
 
 
 def _mapping(field: str, value: Any) -> dict[str, Any]:
