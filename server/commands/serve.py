@@ -50,6 +50,14 @@ def _fail(message: str) -> None:
     raise SystemExit(2)
 
 
+def uvicorn_config(app):
+    """How the ground station runs on uvicorn (also used by the tests' live servers)."""
+    import uvicorn
+
+    # no permessage-deflate: compressing every sample once per client costs more CPU than it saves
+    return uvicorn.Config(app, log_level="warning", ws_ping_interval=20.0, ws_per_message_deflate=False)
+
+
 def run(args: argparse.Namespace) -> int:
     import uvicorn
 
@@ -69,6 +77,5 @@ def run(args: argparse.Namespace) -> int:
     if app.state.token_created:
         print(f"airship-gs: operator token (shown once, stored in {settings.data_dir}/operator-token): "
               f"{app.state.token}", flush=True)
-    config = uvicorn.Config(app, log_level="warning", ws_ping_interval=20.0)
-    uvicorn.Server(config).run(sockets=[sock])
+    uvicorn.Server(uvicorn_config(app)).run(sockets=[sock])
     return 0

@@ -30,6 +30,7 @@ MIN_WARP = 0.05
 MAX_CATCH_UP_TICKS = 50  # more than 1 s behind: skip ahead instead of stepping it all (counted)
 STEP_BUDGET_S = 0.012  # per tick, the simulator steps at most this long, so the loop never stalls
 MAX_CREDIT_S = 1.0  # owed simulator time beyond this is dropped (counted): the sim falls behind
+EARLY_WAKE_S = 0.001  # a wake-up earlier than this before the deadline sleeps again
 JITTER_WINDOW = 3000  # ticks kept for the jitter statistics (60 s)
 
 
@@ -212,8 +213,7 @@ class Session:
         try:
             while self._stop_status is None:
                 deadline = start + (tick + 1) * period
-                delay = deadline - clock()
-                if delay > 0:
+                while (delay := deadline - clock()) > EARLY_WAKE_S:  # uvloop's timers may fire early
                     await asyncio.sleep(delay)
                 now = clock()
                 self.jitter_s.append(abs(now - deadline))  # early wake-ups (timer rounding) count too

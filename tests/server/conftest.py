@@ -13,6 +13,7 @@ import pytest
 import uvicorn
 
 from server.app import create_app
+from server.commands.serve import uvicorn_config
 from server.settings import Settings
 
 TOKEN = "test-operator-token"
@@ -31,7 +32,7 @@ class LiveServer:
         self.app = create_app(self.settings, port=self.port)
         self.url = f"http://127.0.0.1:{self.port}"
         self.ws_url = f"ws://127.0.0.1:{self.port}"
-        self._server = uvicorn.Server(uvicorn.Config(self.app, log_level="warning", lifespan="on"))
+        self._server = uvicorn.Server(uvicorn_config(self.app))
         self._thread = threading.Thread(target=self._server.run, kwargs={"sockets": [self.sock]}, daemon=True)
 
     def __enter__(self) -> LiveServer:
