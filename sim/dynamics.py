@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import llvmlite.binding as llvm
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from sim.forces import (
     gravity_buoyancy,
@@ -310,3 +310,20 @@ def advance(x, act, cmd, h, n_steps, winds, sc, inv_mass, j_a, positions, work, 
         rk4_step(x, h, winds[s], winds[s + 1], sc, inv_mass, j_a, work)
         ground_contact(x)
     thruster_wrench_now(x, drive, wrench)
+
+
+@njit(cache=True, parallel=True)
+def advance_groups(x, act, cmd, h, n_steps, winds, sc, inv_mass, j_a, positions, wrench, groups):
+    """`advance` with the airships split into `groups` of columns, one thread each; each group
+    runs on contiguous copies of its columns (the loops vectorise on contiguous rows only)."""
+    n = x.shape[1]
+    for g in prange(groups):
+        lo, hi = g * n // groups, (g + 1) * n // groups
+        xg, ag = np.ascontiguousarray(x[:, lo:hi]), np.ascontiguousarray(act[:, lo:hi])
+        wrg = np.empty((6, hi - lo))
+        advance(xg, ag, np.ascontiguousarray(cmd[:, lo:hi]), h, n_steps,
+                np.ascontiguousarray(winds[:, :, lo:hi]), sc, inv_mass, j_a, positions,
+                np.zeros((WORK_ROWS, hi - lo)), wrg)
+        x[:, lo:hi] = xg
+        act[:, lo:hi] = ag
+        wrench[:, lo:hi] = wrg

@@ -9,10 +9,11 @@ from __future__ import annotations
 import math
 from typing import Mapping
 
+import numba
 import numpy as np
 from numba import njit
 
-from sim.dynamics import N_ACT, N_STATE, WORK_ROWS, Model, advance, build_model
+from sim.dynamics import N_ACT, N_STATE, WORK_ROWS, Model, advance, advance_groups, build_model
 from sim.frames import body_to_ned_matrix, euler_to_quaternion, quaternion_to_euler
 from sim.params import Params
 from sim.wind import Wind
@@ -138,10 +139,12 @@ class Airship:
 class AirshipBatch:
     """N independent airships with one parameter set, advanced together (for Monte Carlo runs).
 
-    `X` (13 x N) and `A` (8 x N) hold one airship per column.
+    `X` (13 x N) and `A` (8 x N) hold one airship per column; `threads` groups of columns are
+    advanced in parallel.
     """
 
-    def __init__(self, params: Params, wind: Wind, initial: Mapping[str, float] | None = None) -> None:
+    def __init__(self, params: Params, wind: Wind, initial: Mapping[str, float] | None = None,
+                 threads: int | None = None) -> None:
         self.params = params
         self.model = build_model(params)
         self.wind = wind
@@ -149,8 +152,8 @@ class AirshipBatch:
         x0, a0 = initial_state(initial)
         self.X = np.tile(x0[:, None], (1, n))
         self.A = np.tile(a0[:, None], (1, n))
-        self.work = np.zeros((WORK_ROWS, n))
         self.wrench = np.zeros((6, n))
+        self.threads = min(n, threads or numba.get_num_threads())
 
     def __len__(self) -> int:
         return self.X.shape[1]
@@ -159,5 +162,6 @@ class AirshipBatch:
         """Advance every airship by dt under its row of `cmds` (N x 8)."""
         n = substeps(dt)
         m = self.model
-        advance(self.X, self.A, np.ascontiguousarray(np.asarray(cmds, dtype=float).T), dt / n, n,
-                self.wind.block(n), m.scalars, m.inv_mass, m.j_a, m.positions, self.work, self.wrench)
+        advance_groups(self.X, self.A, np.ascontiguousarray(np.asarray(cmds, dtype=float).T), dt / n, n,
+                       self.wind.block(n), m.scalars, m.inv_mass, m.j_a, m.positions, self.wrench,
+                       self.threads)

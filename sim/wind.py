@@ -27,8 +27,9 @@ def dryden_scales(height_m: float) -> tuple[float, float, float]:
 
 
 @njit(cache=True)
-def _filter_block(state, noise, a, gains, out):
-    """Run each airship's three shaping filters over its noise (N x n x 3) into `out` (N x n x 3).
+def _gust_block(state, noise, a, gains, axes, out):
+    """Run each airship's three shaping filters over its noise (N x n x 3) and add the gusts,
+    turned from the gust axes into NED, to `out` (n x 3 x N).
 
     Component 0 is first order (Dryden u); components 1, 2 are the second-order Dryden
     v and w forms H = K (1 + sqrt(3) tau s) / (1 + tau s)^2 as two first-order stages.
@@ -37,13 +38,19 @@ def _filter_block(state, noise, a, gains, out):
     for i in range(noise.shape[0]):
         for k in range(noise.shape[1]):
             state[i, 0] = a[i, 0] * state[i, 0] + (1.0 - a[i, 0]) * noise[i, k, 0]
-            out[i, k, 0] = gains[i, 0] * state[i, 0]
+            g0 = gains[i, 0] * state[i, 0]
+            g = (g0, 0.0, 0.0)
             for c in range(1, 3):
                 s1 = state[i, 2 * c - 1]
                 state[i, 2 * c] = a[i, c] * state[i, 2 * c] + (1.0 - a[i, c]) * s1
                 state[i, 2 * c - 1] = a[i, c] * s1 + (1.0 - a[i, c]) * noise[i, k, c]
                 s1, s2 = state[i, 2 * c - 1], state[i, 2 * c]
-                out[i, k, c] = gains[i, c] * (s2 + root3 * (s1 - s2))
+                if c == 1:
+                    g = (g0, gains[i, c] * (s2 + root3 * (s1 - s2)), 0.0)
+                else:
+                    g = (g[0], g[1], gains[i, c] * (s2 + root3 * (s1 - s2)))
+            for j in range(3):
+                out[k, j, i] += g[0] * axes[i, 0, j] + g[1] * axes[i, 1, j] + g[2] * axes[i, 2, j]
 
 
 def _unit_gain_std(a: np.ndarray, second_order: bool) -> np.ndarray:
@@ -97,8 +104,7 @@ class Wind:
         out[0] = self.current
         out[1:] = self.mean.T[None, :, :]
         if self.gusty:
-            gusts = np.empty((self.n, n_steps, 3))
-            _filter_block(self.state, self.rng.standard_normal((self.n, n_steps, 3)), self.a, self.gains, gusts)
-            out[1:] += np.einsum("ikc,icj->kji", gusts, self.axes)
+            _gust_block(self.state, self.rng.standard_normal((self.n, n_steps, 3)), self.a, self.gains,
+                        self.axes, out[1:])
         self.current = out[-1].copy()
         return out
