@@ -4,7 +4,8 @@ Prints, for a 600 s flight at the default rates (50 Hz controller tick, 10 ms RK
   - the model core for one airship (hover trim commands, no controller);
   - `airship-gs simulate` end to end with its CSV written (the LLC step scenario);
   - JSBSim c172x stepped at 100 Hz for the same simulated time, and the ratios;
-  - the batch API: airship-seconds per wall-clock second for N = 1,000.
+  - the batch API: airship-seconds per wall-clock second for N = 1,000 (steady winds drawn per
+    airship, then the same with Dryden gusts).
 """
 
 from __future__ import annotations
@@ -77,35 +78,39 @@ def end_to_end_speed(flight_s: float) -> float:
         return flight_s / (time.perf_counter() - start)
 
 
-def batch_speed(n: int, flight_s: float) -> float:
+def batch_speed(n: int, flight_s: float, gust_sigma_mps: float, chunk_s: float = 5.0) -> float:
+    """Airship-seconds per wall second of AirshipBatch.advance for n airships under hover trim
+    commands, in calls of chunk_s each (steady winds drawn per airship, optional gusts)."""
     params = load_params()
     cmd = hover_trim(params)
-    wind = Wind(np.linspace(0, 2, n), np.linspace(0, 360, n), 0.3, n=n, seed=1)
+    wind = Wind(np.linspace(0, 2, n), np.linspace(0, 360, n), gust_sigma_mps, n=n, seed=1)
     batch = AirshipBatch(params, wind, initial={"height_m": 20.0, **thrust_fields(cmd)})
     cmds = np.tile(cmd, (n, 1))
-    batch.advance(cmds, TICK_S)
-    ticks = int(flight_s / TICK_S)
+    batch.advance(cmds, TICK_S)  # compile outside the timing
+    calls = max(1, round(flight_s / chunk_s))
     start = time.perf_counter()
-    for _ in range(ticks):
-        batch.advance(cmds, TICK_S)
-    return n * flight_s / (time.perf_counter() - start)
+    for _ in range(calls):
+        batch.advance(cmds, chunk_s)
+    return n * calls * chunk_s / (time.perf_counter() - start)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--flight-s", type=float, default=FLIGHT_S)
     parser.add_argument("--batch-n", type=int, default=1000)
-    parser.add_argument("--batch-s", type=float, default=20.0, help="simulated seconds of the batch run")
+    parser.add_argument("--batch-s", type=float, default=30.0, help="simulated seconds of the batch run")
     args = parser.parse_args()
     core = core_speed(args.flight_s)
     jsb = jsbsim_speed(args.flight_s)
     e2e = end_to_end_speed(args.flight_s)
-    batch = batch_speed(args.batch_n, args.batch_s)
+    batch = batch_speed(args.batch_n, args.batch_s, 0.0)
+    gusty = batch_speed(args.batch_n, args.batch_s, 0.3)
     print(f"flight: {args.flight_s:.0f} s simulated, 50 Hz tick, 10 ms RK4 step")
     print(f"model core, one airship:       {core:9.0f} x real time  ({core / jsb:5.2f} x JSBSim)")
     print(f"airship-gs simulate + CSV:     {e2e:9.0f} x real time  ({e2e / jsb:5.2f} x JSBSim)")
     print(f"JSBSim c172x at 100 Hz:        {jsb:9.0f} x real time")
-    print(f"batch API, N = {args.batch_n}:          {batch:9.0f} airship-seconds per wall second")
+    print(f"batch API, N = {args.batch_n}:          {batch:9.0f} airship-seconds per wall second (steady winds)")
+    print(f"batch API, N = {args.batch_n}, gusts:   {gusty:9.0f} airship-seconds per wall second (Dryden 0.3 m/s)")
 
 
 if __name__ == "__main__":
