@@ -28,6 +28,9 @@ test: $(TSTAMP)
 bench: $(TSTAMP)
 	$(BIN)/python -m bench.sim_speed
 	$(BIN)/python -m bench.mission_speed
+	$(BIN)/python -m bench.ws_fanout
+	$(BIN)/python -m bench.logging_cost
+	$(BIN)/python -m bench.csv_export
 
 validate: $(STAMP)
 	$(BIN)/airship-gs validate --out out/validation
