@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import asyncio
 import json
+import multiprocessing
 import sys
 import time
 from pathlib import Path
@@ -53,34 +54,49 @@ def pct(values: list[float], q: float) -> float:
     return ordered[min(len(ordered) - 1, int(q * len(ordered)))]
 
 
-async def measure(ws_url: str, n: int, seconds: float) -> tuple[list[float], list[dict]]:
-    stop_at = time.time() + seconds
+async def _clients(ws_url: str, n: int, stop_at: float) -> tuple[list[float], list[dict], float]:
     ages: list[float] = []
     stats = [{"missed": 0, "received": 0} for _ in range(n)]
+    cpu0 = time.process_time()
     await asyncio.gather(*(client(ws_url, stop_at, ages, s) for s in stats))
-    return ages, stats
+    return ages, stats, time.process_time() - cpu0
+
+
+def _worker(job: tuple[str, int, float]) -> tuple[list[float], list[dict], float]:
+    return asyncio.run(_clients(*job))
+
+
+def measure(ws_url: str, n: int, seconds: float, processes: int) -> tuple[list[float], list[dict], float]:
+    """Ages, per-client stats and the clients' CPU seconds, with the clients spread over processes."""
+    stop_at = time.time() + seconds
+    shares = [n // processes + (i < n % processes) for i in range(processes)]
+    with multiprocessing.Pool(processes) as pool:
+        parts = pool.map(_worker, [(ws_url, k, stop_at) for k in shares if k])
+    return [a for p in parts for a in p[0]], [s for p in parts for s in p[1]], sum(p[2] for p in parts)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--clients", type=int, default=50)
     parser.add_argument("--seconds", type=float, default=30.0)
+    parser.add_argument("--processes", type=int, default=2, help="client processes sharing the clients")
     args = parser.parse_args()
     with running_server() as (url, api, pid):
         api.post("/api/session", json={"source": "sim"}).raise_for_status()
         api.put("/api/session/mode", json={"mode": "closed_loop", "setpoints": {"height_m": 3}}).raise_for_status()
         time.sleep(2.0)  # settle; then measure with everybody connected
         before = api.get("/api/session").json()
-        server_cpu0, client_cpu0, wall0 = cpu_seconds(pid), time.process_time(), time.monotonic()
-        ages, stats = asyncio.run(measure(url.replace("http", "ws") + "/ws/telemetry", args.clients, args.seconds))
-        server_cpu, client_cpu = cpu_seconds(pid) - server_cpu0, time.process_time() - client_cpu0
+        server_cpu0, wall0 = cpu_seconds(pid), time.monotonic()
+        ages, stats, client_cpu = measure(url.replace("http", "ws") + "/ws/telemetry", args.clients, args.seconds,
+                                          args.processes)
+        server_cpu = cpu_seconds(pid) - server_cpu0
         wall = time.monotonic() - wall0
         after = api.get("/api/session").json()
-    ages_ms = [a * 1000 for a in ages[args.clients * 50:]]  # skip the first second (connections opening)
+    ages_ms = [a * 1000 for a in ages]
     received = [s["received"] for s in stats]
     flight_s = after["t_s"] - before["t_s"]
     writer_cpu = after["db"]["writer_cpu_s"] - before["db"]["writer_cpu_s"]
-    print(f"ws_fanout: {args.clients} clients, {args.seconds:g} s, {load_average()}")
+    print(f"ws_fanout: {args.clients} clients in {args.processes} processes, {args.seconds:g} s, {load_average()}")
     print(f"  samples received per client: min {min(received)}, max {max(received)} "
           f"(expected about {int(args.seconds * 50)})")
     print(f"  missed samples (seq gaps), all clients: {sum(s['missed'] for s in stats)}")
@@ -91,7 +107,7 @@ def main() -> None:
           f"p99 {loop['jitter_p99_ms']:.3f} ms, max {loop['jitter_max_ms']:.3f} ms   (target p99 < 5 ms)")
     print(f"  late resets {loop['late_resets']}, skipped simulator steps {loop['skipped_steps']}, "
           f"clients kicked {after['ws']['kicked']}")
-    print(f"  CPU: server {100 * server_cpu / wall:.0f} % of one core, these clients {100 * client_cpu / wall:.0f} %")
+    print(f"  CPU: server {100 * server_cpu / wall:.0f} % of one core, the clients {100 * client_cpu / wall:.0f} %")
     print(f"  database writer: {100 * writer_cpu / flight_s:.2f} % of one core at 50 Hz "
           f"({writer_cpu:.3f} s CPU for {flight_s:.1f} s of flight)")
 
