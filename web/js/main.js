@@ -89,8 +89,10 @@ const flights = new FlightsPanel();
 new Joystick();
 
 // tabs
+let flyVisible = true;
 for (const tab of document.querySelectorAll("#tabs button")) {
   tab.addEventListener("click", () => {
+    flyVisible = tab.dataset.tab === "fly";
     for (const t of document.querySelectorAll("#tabs button")) t.setAttribute("aria-selected", String(t === tab));
     for (const panel of document.querySelectorAll("main > .tab")) panel.hidden = panel.id !== `tab-${tab.dataset.tab}`;
     if (tab.dataset.tab === "tune") gains.refresh();
@@ -115,9 +117,11 @@ function frame(now) {
   flights.render();
   if (fresh && now - readoutsAt >= READOUT_PERIOD_MS) {
     readoutsAt = now;
-    renderReadouts($("readouts"), state.latest);
-    drawThrusters($("thrusters"), state.latest);
     renderMode(state.latest);
+    if (flyVisible) {
+      renderReadouts($("readouts"), state.latest);
+      drawThrusters($("thrusters"), state.latest);
+    }
   }
   frameStats.work[frameStats.frames++ % frameStats.work.length] = performance.now() - started;
   requestAnimationFrame(frame);

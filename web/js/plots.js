@@ -79,7 +79,8 @@ export class LivePlots {
    * redraws about 9 times a second, while a 10 s window redraws on about every frame.
    */
   redrawPeriodMs() {
-    return this.width > 0 ? (1000 * this.seconds) / this.width : Infinity;
+    const plotArea = this.plots[0].plot.bbox.width / (window.devicePixelRatio || 1);   // inside the axes
+    return this.width > 0 && plotArea > 0 ? (1000 * this.seconds) / plotArea : Infinity;
   }
 
   /** Zoom every plot to the time range selected on `source`, and pause so the view holds still. */
