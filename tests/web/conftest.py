@@ -43,7 +43,7 @@ def browser():
 class Page:
     """A browser page on the GUI that records console errors and uncaught exceptions."""
 
-    def __init__(self, browser, server, token: str | None):
+    def __init__(self, browser, server, token: str | None, init_script: str = ""):
         self.context = browser.new_context(viewport={"width": 1600, "height": 1000}, accept_downloads=True)
         self.page = self.context.new_page()
         self.errors: list[str] = []
@@ -53,6 +53,8 @@ class Page:
             self.page.add_init_script(
                 f"localStorage.setItem('airship-gs.token', {token!r});"
                 "localStorage.setItem('airship-gs.token-asked', '1');")
+        if init_script:
+            self.page.add_init_script(init_script)
         self.page.goto(server.url + "/")
 
     def tab(self, name: str) -> None:

@@ -312,3 +312,60 @@ def test_a_preset_loads_as_pending_values_and_setpoints_apply(operator, server):
     assert any(e["kind"] == "gains" for e in events)
     operator.screenshot("tune-preset")
     assert operator.errors == []
+
+
+def test_dragging_across_a_plot_zooms_every_plot_and_pauses(operator):
+    page = operator.page
+    wait_for_link(page)
+    page.wait_for_timeout(2500)
+    over = page.locator("#plots .u-over").first.bounding_box()
+    y = over["y"] + over["height"] / 2
+    page.mouse.move(over["x"] + over["width"] * 0.2, y)
+    page.mouse.down()
+    page.mouse.move(over["x"] + over["width"] * 0.4, y, steps=5)
+    page.mouse.up()
+    assert page.text_content("#btn-plot-pause") == "Resume"
+    ranges = page.evaluate("window.airshipGs.plots.plots.map((p) => [p.plot.scales.x.min, p.plot.scales.x.max])")
+    assert all(r == ranges[0] for r in ranges), "the plots did not zoom together"
+    assert ranges[0][1] - ranges[0][0] == pytest.approx(0.2 * 60, rel=0.1)
+    redraws = page.evaluate("window.airshipGs.plots.redraws")
+    page.wait_for_timeout(500)
+    assert page.evaluate("window.airshipGs.plots.redraws") == redraws, "a paused plot kept redrawing"
+    page.click("#btn-plot-pause")
+    page.wait_for_function(f"window.airshipGs.plots.redraws > {redraws}")
+    assert page.evaluate("window.airshipGs.plots.plots[0].plot.scales.x.max - window.airshipGs.plots.plots[0].plot.scales.x.min") == pytest.approx(60)
+    assert operator.errors == []
+
+
+GAMEPAD_STUB = """
+window.__pad = { id: 'test pad', connected: true, axes: [0, 0, 0, 0], buttons: Array.from({ length: 8 }, () => ({ pressed: false, value: 0 })) };
+navigator.getGamepads = () => [window.__pad];
+"""
+
+
+def test_a_gamepad_streams_setpoints_only_with_the_dead_man_held(browser, server):
+    from conftest import Page
+
+    server.call("PUT", "/api/session/mode", json={"mode": "closed_loop"}).raise_for_status()
+    operator = Page(browser, server, server.token, init_script=GAMEPAD_STUB)
+    try:
+        page = operator.page
+        wait_for_link(page)
+        operator.tab("joystick")
+        page.check("#joy-enable")
+        page.wait_for_function("document.getElementById('joy-state').textContent === 'dead-man released'")
+        page.evaluate("window.__pad.axes[0] = 1; window.__pad.axes[1] = -0.04")   # full yaw; speed within the dead-zone
+        page.wait_for_timeout(500)
+        assert page.text_content("#joy-state") == "dead-man released", "streamed without the dead-man"
+        yaw0 = latest(page, "yaw_d_deg")
+        page.evaluate("window.__pad.buttons[0].pressed = true")
+        page.wait_for_function("document.getElementById('joy-state').textContent === 'streaming'")
+        page.wait_for_timeout(1500)
+        assert wrap180(latest(page, "yaw_d_deg") - yaw0) > 10
+        assert latest(page, "u_d_mps") == pytest.approx(0, abs=1e-9)
+        page.evaluate("window.__pad.buttons[0].pressed = false")
+        page.wait_for_function("document.getElementById('joy-state').textContent === 'dead-man released'")
+        page.uncheck("#joy-enable")
+        assert operator.errors == []
+    finally:
+        operator.context.close()
