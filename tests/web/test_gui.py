@@ -26,7 +26,7 @@ def wrap180(angle: float) -> float:
 
 def stored_gain(server, loop: str, term: str) -> float:
     doc = server.call("GET", "/api/session/gains").json()
-    return doc.get("gains", doc)[loop][term]
+    return doc["gains"][loop][term]
 
 
 def test_every_view_loads_without_console_errors(operator):
@@ -90,7 +90,7 @@ def test_adding_and_dragging_waypoints_changes_the_stored_mission(operator, serv
     scale = page.evaluate("window.airshipGs.editPlan.scale")
     centre = page.evaluate("window.airshipGs.editPlan.centre")
     expected = [(centre[0] - (y - height / 2) / scale, centre[1] + (x - width / 2) / scale) for x, y in clicks]
-    waypoints = stored.get("mission", stored)["waypoints"]
+    waypoints = stored["waypoints"]
     assert len(waypoints) == 3
     for wp, (n, e) in zip(waypoints, expected):
         assert wp[0] == pytest.approx(n, abs=0.06) and wp[1] == pytest.approx(e, abs=0.06)
@@ -106,7 +106,7 @@ def test_adding_and_dragging_waypoints_changes_the_stored_mission(operator, serv
     page.click("#btn-mission-save")
     page.wait_for_function("!document.getElementById('mission-id').textContent.includes('unsaved')")
     moved = server.call("GET", f"/api/missions/{mission_id}").json()
-    moved = moved.get("mission", moved)["waypoints"]
+    moved = moved["waypoints"]
     assert moved[1][1] - waypoints[1][1] == pytest.approx(80 / scale, abs=0.1)
     assert moved[1][0] - waypoints[1][0] == pytest.approx(-40 / scale, abs=0.1)
     assert moved[0] == waypoints[0] and moved[2] == waypoints[2]

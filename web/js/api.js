@@ -14,18 +14,13 @@ export class ApiError extends Error {
 
 /** Turn a FastAPI-style error body into {message, fields}. */
 export function describeError(status, body) {
-  const detail = body && typeof body === "object" ? body.detail ?? body.error ?? body.message : body;
+  const detail = body && typeof body === "object" ? body.detail : body;
   if (Array.isArray(detail)) {
     const fields = detail.map((d) => ({
       path: (d.loc ?? []).filter((p) => p !== "body" && p !== "query").join("."),
       msg: d.msg ?? String(d),
     }));
     return { message: fields.map((f) => (f.path ? `${f.path}: ${f.msg}` : f.msg)).join("; "), fields };
-  }
-  if (detail && typeof detail === "object") {
-    const path = detail.field ?? detail.loc ?? "";
-    const msg = detail.msg ?? detail.message ?? JSON.stringify(detail);
-    return { message: path ? `${path}: ${msg}` : msg, fields: path ? [{ path: String(path), msg }] : [] };
   }
   const text = detail ? String(detail) : `HTTP ${status}`;
   const named = /^([\w.[\]]+): (.*)$/.exec(text);   // "height.P: 99 is out of range ..."

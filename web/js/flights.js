@@ -24,12 +24,6 @@ async function csvHeader(id) {
   return text.split(/\r?\n/)[0].split(",").filter(Boolean);
 }
 
-function flightDuration(f) {
-  if (Number.isFinite(f.duration_s)) return f.duration_s;
-  const start = Date.parse(f.started_at ?? f.start ?? ""), end = Date.parse(f.ended_at ?? f.end ?? "");
-  return Number.isFinite(start) && Number.isFinite(end) ? (end - start) / 1000 : null;
-}
-
 function td(text) {
   const el = document.createElement("td");
   el.textContent = text ?? "";
@@ -51,14 +45,13 @@ export class FlightsPanel {
   }
 
   async refresh() {
-    const list = await api.flights($("flights-status").value);
-    const items = Array.isArray(list) ? list : list.flights ?? list.items ?? [];
+    const items = await api.flights($("flights-status").value);
     $("flights-table").querySelector("tbody").replaceChildren(...items.map((f) => {
       const tr = document.createElement("tr");
       tr.dataset.id = f.id;
       if (f.id === this.selected) tr.classList.add("selected");
-      tr.append(td(f.id), td((f.started_at ?? f.start ?? "").replace("T", " ").slice(0, 16)), td(f.status),
-        td(duration(flightDuration(f))), td(f.source), td(f.mission_name ?? f.mission?.name ?? f.mission_id ?? ""));
+      tr.append(td(f.id), td(f.started_at.replace("T", " ").slice(0, 16)), td(f.status),
+        td(duration(f.duration_s)), td(f.source), td(f.mission_name ?? ""));
       tr.addEventListener("click", () => guarded(null, () => this.open(f.id)));
       return tr;
     }));
@@ -67,14 +60,13 @@ export class FlightsPanel {
   async open(id) {
     this.selected = id;
     for (const tr of document.querySelectorAll("#flights-table tbody tr")) tr.classList.toggle("selected", tr.dataset.id === String(id));
-    const doc = await api.flight(id);
-    const f = doc.flight ?? doc;
-    $("flight-title").textContent = `Flight ${id}: ${f.status ?? ""}`;
-    const meta = { source: f.source, preset: f.preset ?? f.parameter_preset, mission: f.mission_name ?? f.mission_id,
-      start: f.started_at ?? f.start, end: f.ended_at ?? f.end, duration: duration(flightDuration(f)) };
+    const f = await api.flight(id);
+    $("flight-title").textContent = `Flight ${id}: ${f.status}`;
+    const meta = { source: f.source_detail ? `${f.source} ${f.source_detail}` : f.source, preset: f.preset,
+      mission: f.mission_name, samples: f.sample_count, start: f.started_at, end: f.ended_at, duration: duration(f.duration_s) };
     $("flight-meta").replaceChildren(...Object.entries(meta).filter(([, v]) => v !== undefined && v !== null)
       .map(([k, v]) => { const s = document.createElement("span"); s.textContent = `${k}: ${v}`; return s; }));
-    const events = doc.events ?? f.events ?? [];
+    const events = f.events;
     $("flight-events").querySelector("tbody").replaceChildren(...events.map((ev) => {
       const tr = document.createElement("tr");
       const { message, ...rest } = ev.data ?? {};

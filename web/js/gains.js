@@ -38,12 +38,6 @@ export function unflatten(flat) {
   return out;
 }
 
-/** The path prefix under which the LLC loops sit in the gains document ("" or e.g. "llc."). */
-function loopPrefix(flat) {
-  const key = Object.keys(flat).find((p) => /(^|\.)height\.P$/.test(p));
-  return key ? key.slice(0, -"height.P".length) : "";
-}
-
 function gainInput(path) {
   const input = document.createElement("input");
   input.type = "number";
@@ -86,7 +80,7 @@ export class GainsPanel {
     let doc;
     try { doc = await api.gains(); } catch { return; }
     this.document = doc;
-    this.applied = flatten(doc.gains ?? doc);
+    this.applied = flatten(doc.gains);
     if (!this.built) this.build();
     for (const [path, input] of this.inputs) {
       const v = this.applied[path];
@@ -98,7 +92,7 @@ export class GainsPanel {
   }
 
   presets(doc) {
-    const names = doc.presets ? (Array.isArray(doc.presets) ? doc.presets : Object.keys(doc.presets)) : ["retuned", "as_in_8"];
+    const names = Object.keys(doc.presets);
     const select = $("gain-preset");
     if (select.options.length === names.length) return;
     select.replaceChildren(...names.map((n) => new Option(n === "as_in_8" ? "as in [8] (Peddiraju)" : n === "retuned" ? "re-tuned (Table 3-1)" : n, n)));
@@ -107,12 +101,10 @@ export class GainsPanel {
   /** Build the table once the first gains document tells which loops and settings exist. */
   build() {
     this.built = true;
-    const prefix = loopPrefix(this.applied);
-    this.prefix = prefix;
     const tbody = document.querySelector("#gains-table tbody");
     tbody.replaceChildren();
     for (const [loop, info] of Object.entries(LOOPS)) {
-      if (!(`${prefix}${loop}.P` in this.applied)) continue;
+      if (!(`${loop}.P` in this.applied)) continue;
       const tr = document.createElement("tr");
       tr.dataset.loop = loop;
       const name = document.createElement("td");
@@ -125,7 +117,7 @@ export class GainsPanel {
       const spApplied = appliedSpan(`setpoint.${info.setpoint}`);
       tr.append(cell(sp, spApplied));
       TERMS.forEach((term, i) => {
-        const path = `${prefix}${loop}.${term}`;
+        const path = `${loop}.${term}`;
         const input = gainInput(path);
         this.inputs.set(path, input);
         const unit = document.createElement("span");
@@ -145,7 +137,7 @@ export class GainsPanel {
     for (const path of Object.keys(this.applied)) {
       if (loopPaths.has(path)) continue;
       const label = document.createElement("label");
-      label.textContent = `${path.replace(prefix, "")} `;
+      label.textContent = `${path} `;
       const input = gainInput(path);
       this.inputs.set(path, input);
       label.append(input, appliedSpan(path));
@@ -214,10 +206,7 @@ export class GainsPanel {
 
   async loadPreset() {
     const name = $("gain-preset").value;
-    const presets = this.document?.presets;
-    const values = presets && !Array.isArray(presets) ? presets[name] : null;
-    if (!values) { toast(`The server did not send the values of preset ${name}`, true); return; }
-    const flat = flatten(values, this.prefix.replace(/\.$/, ""));
+    const flat = flatten(this.document.presets[name]);
     for (const [path, v] of Object.entries(flat)) {
       const input = this.inputs.get(path);
       if (input) { input.value = v; this.markPending(input); }

@@ -5,18 +5,16 @@ import { parseNum, toast } from "./format.js";
 
 const $ = (id) => document.getElementById(id);
 
-/** A mission as the GUI edits it, from the server's mission document (own JSON format). */
+/** A mission as the GUI edits it, from GET /api/missions/{id} (the project's own JSON format). */
 export function fromServer(doc) {
-  const m = doc.mission ?? doc;
-  const g = typeof m.guidance === "object" && m.guidance !== null ? m.guidance : m;
   return {
-    id: doc.id ?? m.id ?? null,
-    name: m.name ?? "mission",
-    waypoints: (m.waypoints ?? []).map((w) => (Array.isArray(w) ? [...w] : [w.north_m ?? w.n, w.east_m ?? w.e, w.down_m ?? w.d])),
-    guidance: (typeof m.guidance === "string" ? m.guidance : g.guidance ?? g.law) ?? "dynamic",
-    u_d_mps: g.u_d_mps ?? 1,
-    switch_radius_m: g.switch_radius_m ?? 4,
-    origin: m.origin ?? null,
+    id: doc.id ?? null,
+    name: doc.name,
+    waypoints: doc.waypoints.map((w) => [...w]),
+    guidance: doc.guidance ?? "dynamic",
+    u_d_mps: doc.u_d_mps ?? 1,
+    switch_radius_m: doc.switch_radius_m ?? 4,
+    origin: doc.origin ?? null,
   };
 }
 
@@ -160,7 +158,7 @@ export class MissionEditor {
     const m = state.mission;
     const body = toServer(m);
     const res = m.id !== null ? await api.updateMission(m.id, body) : await api.createMission(body);
-    if (m.id === null) m.id = res?.id ?? res?.mission_id ?? null;
+    if (m.id === null) m.id = res.id;
     this.dirty = false;
     this.renderStatus();
     $("mission-status").textContent = `saved mission ${m.id} (${m.waypoints.length} waypoints)`;
@@ -188,7 +186,7 @@ export class MissionEditor {
     if (!file) return;
     try {
       const res = await api.importMission(file, geodeticOrigin());
-      const id = res?.id ?? res?.mission_id;
+      const id = res.id;
       $("mission-status").textContent = `imported ${file.name} as mission ${id}`;
       await this.refreshList();
       await this.open(id);
@@ -220,14 +218,12 @@ export class MissionEditor {
   }
 
   async refreshList() {
-    let list;
-    try { list = await api.missions(); } catch { return; }
-    const items = Array.isArray(list) ? list : list.missions ?? list.items ?? [];
+    let items;
+    try { items = await api.missions(); } catch { return; }
     const tbody = document.querySelector("#missions-table tbody");
     tbody.replaceChildren(...items.map((it) => {
       const tr = document.createElement("tr");
-      const count = typeof it.waypoints === "number" ? it.waypoints : it.waypoints?.length ?? "";
-      for (const text of [it.id, it.name, count, (it.updated_at ?? it.updated ?? "").replace("T", " ").slice(0, 19)]) {
+      for (const text of [it.id, it.name, it.waypoints, it.updated_at.replace("T", " ").slice(0, 19)]) {
         const td = document.createElement("td");
         td.textContent = text ?? "";
         tr.append(td);

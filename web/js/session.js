@@ -29,12 +29,9 @@ async function refreshSession() {
   emit("session", state.session);
 }
 
-/** Is a session running, by the session status? */
+/** Is a session running, by the session status (GET /api/session)? */
 export function sessionActive(session) {
-  if (!session) return false;
-  if ("active" in session) return Boolean(session.active);
-  if ("running" in session) return Boolean(session.running);
-  return Boolean(session.flight_id ?? session.status === "running");
+  return Boolean(session?.active);
 }
 
 /** The body of PUT /api/session/mode for `mode`, with what manual and frozen need. */
@@ -69,7 +66,7 @@ function renderMode(sample) {
   const mode = sample?.mode ?? state.session?.mode ?? null;
   $("current-mode").textContent = mode ? (MODE_LABEL[mode] ?? mode) : "-";
   for (const b of document.querySelectorAll("#mode-buttons button")) b.classList.toggle("active", b.dataset.mode === mode);
-  $("active-controller").textContent = activeController(mode, state.mission?.guidance ?? state.session?.guidance);
+  $("active-controller").textContent = activeController(mode, state.flown?.guidance);
 }
 
 export function initSession() {

@@ -12,17 +12,10 @@ function wsUrl(path) {
   return `${scheme}//${location.host}${path}`;
 }
 
-/** Split one WebSocket message into samples and typed events (the server may batch them in an array). */
+/** Route one WebSocket message: samples to `onSample`, hello and events to `onEvent`. */
 export function classify(message, onSample, onEvent) {
-  if (Array.isArray(message)) {
-    for (const m of message) classify(m, onSample, onEvent);
-    return;
-  }
-  if (!message || typeof message !== "object") return;
-  const type = message.type;
-  if (type === "sample" || (type === undefined && "t_s" in message)) onSample(message);
-  else if (type === "samples" && Array.isArray(message.samples)) classify(message.samples, onSample, onEvent);
-  else if (type !== undefined) onEvent(message);
+  if (message?.type === "sample") onSample(message);
+  else if (message?.type) onEvent(message);
 }
 
 function handleSample(sample) {
