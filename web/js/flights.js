@@ -1,12 +1,10 @@
 // Past flights: the list (status, duration, mission), one flight's events and plots, CSV download by column.
 import { api, guarded } from "./api.js";
-import { duration } from "./format.js";
+import { $, duration } from "./format.js";
 import { parseCsv } from "./csv.js";
 import { fromServer } from "./mission.js";
 import { PlanView } from "./planview.js";
 import { makePlot, PLOT_COLUMNS, PLOT_DEFS } from "./plots.js";
-
-const $ = (id) => document.getElementById(id);
 
 /** The header row of a flight's CSV, read from the first chunk of the stream only. */
 async function csvHeader(id) {

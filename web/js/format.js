@@ -1,4 +1,7 @@
-// Number formatting for readouts and tables.
+// Number formatting for readouts and tables, and small DOM helpers.
+
+/** The element with this id. */
+export const $ = (id) => document.getElementById(id);
 
 /** `value` with `dp` decimals, or an en dash when it is blank (null, undefined, NaN). */
 export function fmt(value, dp = 2) {

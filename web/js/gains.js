@@ -1,9 +1,7 @@
 // Setpoint and gain panel per loop: pending values against applied ones, explicit apply, presets, set i-terms.
 import { api, guarded } from "./api.js";
 import { on, state } from "./bus.js";
-import { fmt, parseNum, toast } from "./format.js";
-
-const $ = (id) => document.getElementById(id);
+import { $, fmt, parseNum, toast } from "./format.js";
 
 /** Per loop: the setpoint key of PUT /api/session/setpoints, the sample field it shows up in, units. */
 const LOOPS = {

@@ -2,11 +2,10 @@
 // speed and height setpoints, streamed over /ws/control at a fixed rate while the dead-man is held.
 import { state } from "./bus.js";
 import { getToken } from "./auth.js";
-import { fmt } from "./format.js";
+import { $, fmt } from "./format.js";
 import { wsUrl } from "./telemetry.js";
 import { setClientWarning } from "./warnings.js";
 
-const $ = (id) => document.getElementById(id);
 const SETTINGS_KEY = "airship-gs.joystick";
 
 /** Stick deflection after a dead-zone, rescaled so that it still reaches +-1 at full stick. */

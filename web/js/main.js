@@ -1,11 +1,12 @@
 // Wires the panels together and runs the one animation-frame loop that draws everything.
+import { api } from "./api.js";
 import { initAuth } from "./auth.js";
 import { on, state } from "./bus.js";
+import { parseCsv, rowsOf } from "./csv.js";
 import { FlightsPanel } from "./flights.js";
+import { $ } from "./format.js";
 import { GainsPanel } from "./gains.js";
 import { Joystick } from "./joystick.js";
-import { api } from "./api.js";
-import { parseCsv, rowsOf } from "./csv.js";
 import { fromServer, MissionEditor } from "./mission.js";
 import { PlanView } from "./planview.js";
 import { LivePlots, PLOT_COLUMNS } from "./plots.js";
@@ -15,7 +16,6 @@ import { initSession, sessionActive } from "./session.js";
 import { connectTelemetry } from "./telemetry.js";
 import { initWarnings } from "./warnings.js";
 
-const $ = (id) => document.getElementById(id);
 const WINDOW_CAPACITY = 120 * 50 + 500;   // the longest plot window at 50 Hz
 const READOUT_PERIOD_MS = 100;            // readouts: 10 Hz is as fast as anyone reads
 

@@ -1,9 +1,7 @@
 // Mission editor: waypoint table (N, E, D), stored missions, import/export (JSON, .plan, WPL), fly.
 import { api, guarded } from "./api.js";
 import { emit, on, state } from "./bus.js";
-import { parseNum, toast } from "./format.js";
-
-const $ = (id) => document.getElementById(id);
+import { $, parseNum, toast } from "./format.js";
 
 /** A mission as the GUI edits it, from GET /api/missions/{id} (the project's own JSON format). */
 export function fromServer(doc) {

@@ -1,10 +1,9 @@
 // Connection panel (source, connect, stop, link status), mode selector and simulator controls.
 import { api, guarded } from "./api.js";
 import { emit, on, state } from "./bus.js";
-import { parseNum, toast } from "./format.js";
+import { $, parseNum, toast } from "./format.js";
 import { counters } from "./telemetry.js";
 
-const $ = (id) => document.getElementById(id);
 const MODE_LABEL = { idle: "idle", manual: "manual", closed_loop: "closed loop", frozen: "frozen", waypoint: "waypoint" };
 
 /** The controller that acts in each mode (Fig 4-2's "active controller"). */
