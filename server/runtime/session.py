@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import asyncio
 import json
+import logging
 import math
 import time
 from collections import deque
@@ -24,6 +25,8 @@ from server.runtime.hub import Hub
 from server.runtime.warnings import WarningMonitor
 from server.sources.base import SourceError, VehicleSource
 from telemetry.columns import COLUMNS, INTEGER_COLUMNS
+
+log = logging.getLogger(__name__)
 
 MAX_WARP = 20.0
 MIN_WARP = 0.05
@@ -228,6 +231,9 @@ class Session:
                 if self._flush_now or now - last_commit >= self.commit_interval_s:
                     self._flush()
                     last_commit = now
+        except Exception as exc:  # a source or controller fault ends the flight, recorded, not silently
+            log.exception("flight %d stopped by an error", self.flight_id)
+            self.event("error", {"message": f"{type(exc).__name__}: {exc}"})
         finally:
             for _, fut in self._commands:
                 if not fut.done():

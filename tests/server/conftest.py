@@ -23,13 +23,13 @@ AUTH = {"Authorization": f"Bearer {TOKEN}"}
 class LiveServer:
     """uvicorn serving `create_app(settings)` on its own thread (the app's event loop lives there)."""
 
-    def __init__(self, data_dir: Path, **settings) -> None:
+    def __init__(self, data_dir: Path, sources: dict | None = None, **settings) -> None:
         settings.setdefault("token", TOKEN)
         self.settings = Settings(data_dir=data_dir, **settings)
         self.sock = socket.socket()
         self.sock.bind(("127.0.0.1", 0))
         self.port = self.sock.getsockname()[1]
-        self.app = create_app(self.settings, port=self.port)
+        self.app = create_app(self.settings, sources=sources, port=self.port)
         self.url = f"http://127.0.0.1:{self.port}"
         self.ws_url = f"ws://127.0.0.1:{self.port}"
         self._server = uvicorn.Server(uvicorn_config(self.app))

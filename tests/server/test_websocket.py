@@ -124,3 +124,26 @@ def test_a_real_client_that_does_not_read_is_closed_with_code_4008(tmp_path):
         assert closed.value.rcvd is not None and closed.value.rcvd.code == CLOSE_TOO_SLOW
         assert "too slow" in closed.value.rcvd.reason
         api.delete("/api/session")
+
+
+def test_a_fault_in_the_source_ends_the_flight_as_interrupted_with_an_error_event(tmp_path):
+    from server.sources import SOURCES
+    from server.sources.base import SourceSpec
+    from server.sources.sim import SimSource
+
+    class Faulty(SimSource):
+        def produce(self, steps):
+            if self.t > 0.5:
+                raise FloatingPointError("plant diverged")
+            return super().produce(steps)
+
+    from .conftest import LiveServer
+
+    spec = SourceSpec("sim", SOURCES["sim"].request, Faulty, SOURCES["sim"].config)
+    with LiveServer(tmp_path, sources={"sim": spec}) as live, live.client() as api:
+        flight_id = api.post("/api/session", json={"source": "sim"}).json()["flight_id"]
+        flight = wait_for(lambda: (f := api.get(f"/api/flights/{flight_id}").json())["status"] != "active" and f)
+        assert flight["status"] == "interrupted"
+        assert flight["events"][-1]["kind"] == "error"
+        assert "plant diverged" in flight["events"][-1]["data"]["message"]
+        assert api.get("/api/session").json()["active"] is False
