@@ -369,3 +369,26 @@ def test_a_gamepad_streams_setpoints_only_with_the_dead_man_held(browser, server
         assert operator.errors == []
     finally:
         operator.context.close()
+
+
+def test_the_keyboard_fallback_needs_space_as_the_dead_man(operator, server):
+    page = operator.page
+    wait_for_link(page)
+    server.call("PUT", "/api/session/mode", json={"mode": "closed_loop"}).raise_for_status()
+    operator.tab("joystick")
+    page.check("#joy-enable")
+    page.wait_for_function("document.getElementById('joy-state').textContent === 'dead-man released'")
+    page.locator("#vstick").focus()   # keys typed into an input field are not stick commands
+    page.keyboard.down("w")
+    page.wait_for_timeout(400)
+    assert page.text_content("#joy-state") == "dead-man released"
+    page.keyboard.down(" ")
+    page.wait_for_function("document.getElementById('joy-state').textContent === 'streaming'")
+    page.wait_for_function("window.airshipGs.state.latest?.u_d_mps > 1")   # W: full forward speed
+    max_speed = float(page.input_value("[data-joy=maxSpeed]"))
+    assert latest(page, "u_d_mps") == pytest.approx(max_speed)
+    page.keyboard.up(" ")
+    page.keyboard.up("w")
+    page.wait_for_function("document.getElementById('joy-state').textContent === 'dead-man released'")
+    page.uncheck("#joy-enable")
+    assert operator.errors == []
