@@ -8,6 +8,8 @@ from typing import Annotated, Any, Literal
 from fastapi import Path
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from server.sources.sim import WindRequest
+
 MAX_ID = 2**31 - 1  # row ids fit a 32-bit INTEGER (PostgreSQL); larger ones cannot exist
 RowId = Annotated[int, Path(ge=1, le=MAX_ID)]
 
@@ -67,18 +69,12 @@ class FlyMission(Strict):
     mission_id: int = Field(ge=1, le=MAX_ID)
 
 
-class SimWind(Strict):
-    speed_mps: float = Field(ge=0.0, le=30.0)
-    from_deg: float = Field(0.0, ge=-360.0, le=360.0)
-    gust_sigma_mps: float = Field(0.0, ge=0.0, le=10.0)
-
-
 class SimControl(Strict):
     """Simulator controls: pause/resume, time warp, wind (any subset)."""
 
     paused: bool | None = None
     time_warp: float | None = Field(None, ge=0.05, le=20.0)
-    wind: SimWind | None = None
+    wind: WindRequest | None = None
 
 
 class EventOut(BaseModel):
@@ -110,7 +106,3 @@ class FlightDetail(FlightOut):
     config: dict[str, Any]
     gains: dict[str, Any]
     events: list[EventOut]
-
-
-class Created(BaseModel):
-    id: int
