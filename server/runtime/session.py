@@ -13,6 +13,7 @@ import asyncio
 import json
 import logging
 import math
+import numbers
 import time
 from collections import deque
 from collections.abc import Callable
@@ -49,6 +50,21 @@ def clean_row(row: dict[str, Any]) -> dict[str, Any]:
             value = int(value)
         out[name] = value
     return out
+
+
+def json_safe(value: Any) -> Any:
+    """Plain JSON types all the way down: numpy numbers as Python ones, NaN/inf as None, others as str."""
+    if isinstance(value, dict):
+        return {str(k): json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [json_safe(v) for v in value]
+    if isinstance(value, bool) or value is None or isinstance(value, str):
+        return value
+    if isinstance(value, numbers.Integral):
+        return int(value)
+    if isinstance(value, numbers.Real):
+        return float(value) if math.isfinite(value) else None
+    return str(value)
 
 
 def percentile(values: list[float], q: float) -> float | None:
@@ -130,12 +146,13 @@ class Session:
 
     def event(self, kind: str, data: dict[str, Any], operator: str | None = None) -> dict[str, Any]:
         """Record an event now: broadcast it and have it committed with the next write (soon)."""
+        data = json_safe(data)
         evt = {"t_s": self.t_s, "at": datetime.now(timezone.utc), "kind": kind, "operator": operator,
                "data": data}
         self._events.append(evt)
         self._flush_now = True
         self.hub.publish(json.dumps({"type": "event", "flight_id": self.flight_id, "t_s": self.t_s, "kind": kind,
-                                     "operator": operator, "data": data}, default=str))
+                                     "operator": operator, "data": data}))
         return evt
 
     def set_sim(self, paused: bool | None, warp: float | None) -> None:

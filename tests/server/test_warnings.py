@@ -35,3 +35,12 @@ def test_gps_and_servo_rules():
     assert {e["code"] for e in out} == {"gps_lost", "servo_limit"}
     idle = WarningMonitor()
     assert not [e for k in range(30) for e in idle.check(_sample(k * 0.02, mode="idle", servo1_cmd_deg=90.0))]
+
+
+def test_event_data_is_made_json_safe():
+    import numpy as np
+
+    from server.runtime.session import json_safe
+
+    assert json_safe({"a": np.float64(1.5), "b": [np.int64(3), float("nan")], "c": (np.inf, True), 4: object}) \
+        == {"a": 1.5, "b": [3, None], "c": [None, True], "4": str(object)}
