@@ -7,6 +7,7 @@ logging cost can be measured (bench/logging_cost.py).
 
 from __future__ import annotations
 
+import logging
 import queue
 import threading
 import time
@@ -17,6 +18,8 @@ from typing import Any
 import sqlalchemy as sa
 
 from server.db.models import Event, Flight, samples
+
+log = logging.getLogger(__name__)
 
 
 @dataclass
@@ -61,6 +64,8 @@ class SampleWriter:
             try:
                 self.write(batch)
             except Exception as exc:  # a failed write must not stop logging of the next batches
+                log.exception("flight %d: a batch of %d samples was not written", batch.flight_id,
+                              len(batch.samples))
                 self.errors += 1
                 fut.set_exception(exc)
             else:
