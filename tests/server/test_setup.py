@@ -88,7 +88,8 @@ def test_db_upgrade_command(tmp_path):
 
 
 def test_serve_refuses_bad_flags_with_one_line_and_status_2(tmp_path):
-    for flags, named in ((["--port", "99999"], "port"), (["--source", "carrier-pigeon"], "source")):
+    for flags, named in ((["--port", "99999"], "port"), (["--source", "carrier-pigeon"], "source"),
+                         (["--db", "not a url"], "db")):
         out = subprocess.run([*CLI, "serve", "--data-dir", str(tmp_path), *flags], capture_output=True,
                              text=True, timeout=120)
         assert out.returncode == 2, out
