@@ -14,12 +14,17 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run_upgrade(args: argparse.Namespace) -> int:
-    from server.db.engine import make_engine
+    import sys
+
+    from server.db.engine import make_engine, url_problem
     from server.db.migrate import upgrade
     from server.settings import Settings
 
     settings = Settings(**({"db": args.db} if args.db else {}))
     url = settings.database_url()
+    if problem := url_problem(url):
+        sys.stderr.write(f"airship-gs db upgrade: error: {problem}\n")
+        return 2
     engine = make_engine(url)
     upgrade(engine)
     engine.dispose()

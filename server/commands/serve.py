@@ -32,7 +32,9 @@ def settings_from(args: argparse.Namespace) -> Settings:
         settings = Settings(**given)
     except ValidationError as exc:
         _fail(one_line(exc))
-    _check_database(settings.database_url())
+    from server.db.engine import url_problem
+    if problem := url_problem(settings.database_url()):
+        _fail(problem)
     from server.sources import SOURCES
     if settings.source.split(":", 1)[0] not in SOURCES or settings.source == "mavlink":
         _fail(f"source: unknown {settings.source!r} (expected sim or mavlink:URL)")
@@ -43,16 +45,6 @@ def settings_from(args: argparse.Namespace) -> Settings:
         except ValidationError as exc:
             _fail(f"source: {exc.errors()[0]['msg']}")
     return settings
-
-
-def _check_database(url: str) -> None:
-    """A URL SQLAlchemy cannot use (malformed, or its driver not installed) is bad input."""
-    import sqlalchemy as sa
-
-    try:
-        sa.create_engine(url).dispose()
-    except (sa.exc.ArgumentError, ImportError) as exc:
-        _fail(f"db: cannot use {url!r}: {exc}")
 
 
 def _fail(message: str) -> None:

@@ -30,5 +30,14 @@ def make_engine(url: str) -> sa.Engine:
     return sa.create_engine(url, pool_pre_ping=True)
 
 
+def url_problem(url: str) -> str | None:
+    """Why SQLAlchemy cannot use `url` (malformed, or its driver not installed), or None."""
+    try:
+        sa.create_engine(url).dispose()
+    except (sa.exc.ArgumentError, ImportError) as exc:
+        return f"db: cannot use {url!r}: {exc}"
+    return None
+
+
 def make_sessionmaker(engine: sa.Engine) -> sessionmaker[Session]:
     return sessionmaker(engine, expire_on_commit=False)

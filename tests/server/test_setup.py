@@ -84,6 +84,8 @@ def test_db_upgrade_command(tmp_path):
                          timeout=120)
     assert out.returncode == 0 and "up to date" in out.stdout, out.stderr
     tables = {r[0] for r in sqlite3.connect(db).execute("SELECT name FROM sqlite_master WHERE type='table'")}
+    bad = subprocess.run([*CLI, "db", "upgrade", "--db", "not a url"], capture_output=True, text=True, timeout=120)
+    assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1 and "db:" in bad.stderr
     assert {"missions", "flights", "samples", "events", "alembic_version"} <= tables
 
 
