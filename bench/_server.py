@@ -27,15 +27,16 @@ def running_server(data_dir: Path | None = None):
             line = proc.stdout.readline()
             url = line.split(" at ")[1].split("/ ")[0].rstrip("/")
             client = httpx.Client(base_url=url, headers={"Authorization": f"Bearer {TOKEN}"}, timeout=120)
-            deadline = time.monotonic() + 120
+            deadline = time.monotonic() + 300  # a fresh clone compiles the numba kernels first
             while True:
                 try:
-                    client.get("/api/health")
-                    break
+                    if client.get("/api/health").json()["warmed_up"]:
+                        break
                 except httpx.TransportError:
-                    if time.monotonic() > deadline:
-                        raise
-                    time.sleep(0.1)
+                    pass
+                if time.monotonic() > deadline:
+                    raise RuntimeError("the server did not come up")
+                time.sleep(0.1)
             yield url, client, proc.pid
         finally:
             proc.terminate()

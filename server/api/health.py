@@ -19,4 +19,4 @@ def health(request: Request, db: Annotated[DBSession, Depends(deps.db)]) -> dict
     db.execute(sa.text("SELECT 1"))
     session = request.app.state.runtime.current()
     return {"status": "ok", "version": version("airship-gs"), "database": db.get_bind().dialect.name,
-            "session_active": session is not None}
+            "session_active": session is not None, "warmed_up": request.app.state.runtime.warmed_up()}

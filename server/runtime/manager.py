@@ -38,6 +38,10 @@ class Runtime:
             if spec.warm_up is not None:
                 self._warm[name] = loop.run_in_executor(None, spec.warm_up)
 
+    def warmed_up(self) -> bool:
+        """Every source's warm-up has finished (the first session starts without waiting)."""
+        return all(f.done() for f in self._warm.values())
+
     def current(self) -> Session | None:
         """The running session (the newest, when several are allowed)."""
         self.sessions = {k: s for k, s in self.sessions.items() if s.running}

@@ -165,8 +165,23 @@ def _config(request: SimSessionRequest) -> dict[str, Any]:
 
 
 def _warm_up() -> None:
-    """Compile the simulator's and controller's numba kernels once, off the event loop."""
-    SimSource(SimSessionRequest()).produce(2)
+    """Compile the simulator's and controller's numba kernels once, off the event loop: a few ticks in
+    every mode, so no first use (of the guidance, say) compiles in the middle of a flight."""
+    source = SimSource(SimSessionRequest())
+    source.produce(2)
+    source.set_mode("manual", {"thrust_n": [1.0] * 4, "servo_deg": [0.0] * 4})
+    source.produce(2)
+    source.set_mode("closed_loop", {"setpoints": {"height_m": 1.0}})
+    source.produce(2)
+    source.set_setpoints({"yaw_rate_dps": 10.0}, streamed=True)
+    source.produce(2)
+    source.set_mode("frozen", {"average_s": 0.05})
+    source.produce(2)
+    source.load_mission([[0.0, 0.0, -1.0], [10.0, 0.0, -1.0]], {"guidance": "ghost"})
+    source.set_mode("waypoint", {})
+    source.produce(2)
+    source.update_gains({"height": {"P": 0.6}})
+    source.produce(2)
 
 
 SIM_SPEC = SourceSpec(name="sim", request=SimSessionRequest, create=SimSource, config=_config, warm_up=_warm_up)

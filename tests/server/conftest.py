@@ -18,6 +18,7 @@ from server.settings import Settings
 
 TOKEN = "test-operator-token"
 AUTH = {"Authorization": f"Bearer {TOKEN}"}
+WARM_UP_S = 300.0
 
 
 class LiveServer:
@@ -37,8 +38,8 @@ class LiveServer:
 
     def __enter__(self) -> LiveServer:
         self._thread.start()
-        deadline = time.monotonic() + 60
-        while not self._server.started:
+        deadline = time.monotonic() + WARM_UP_S  # a fresh clone compiles the numba kernels first
+        while not (self._server.started and self.app.state.runtime.warmed_up()):
             if time.monotonic() > deadline or not self._thread.is_alive():
                 raise RuntimeError("the server did not start")
             time.sleep(0.02)

@@ -17,7 +17,7 @@ import httpx
 import pytest
 from websockets.sync.client import connect
 
-from .conftest import AUTH, TOKEN
+from .conftest import AUTH, TOKEN, WARM_UP_S
 
 
 @contextmanager
@@ -30,10 +30,10 @@ def serve(data_dir):
         line = proc.stdout.readline()
         assert "ground station at http://127.0.0.1:" in line, line
         url = line.split(" at ")[1].split("/ ")[0].rstrip("/")
-        deadline = time.monotonic() + 60
+        deadline = time.monotonic() + WARM_UP_S
         while True:
             try:
-                if httpx.get(f"{url}/api/health", timeout=2).status_code == 200:
+                if httpx.get(f"{url}/api/health", timeout=2).json()["warmed_up"]:
                     break
             except httpx.TransportError:
                 pass
