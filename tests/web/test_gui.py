@@ -173,7 +173,7 @@ def test_the_virtual_stick_moves_the_yaw_setpoint(operator, server):
     # a tab that loses focus stops streaming and says so (the browser stops reading the gamepad)
     page.evaluate("window.dispatchEvent(new Event('blur'))")
     page.wait_for_function("document.getElementById('warnings').textContent.includes('tab lost focus')")
-    assert page.text_content("#joy-state") == "paused: tab not focused"
+    page.wait_for_function("document.getElementById('joy-state').textContent === 'paused: tab not focused'")
     page.evaluate("window.dispatchEvent(new Event('focus'))")
     page.wait_for_function("!document.getElementById('warnings').textContent.includes('tab lost focus')")
     page.uncheck("#joy-enable")
@@ -331,9 +331,9 @@ def test_dragging_across_a_plot_zooms_every_plot_and_pauses(operator):
     redraws = page.evaluate("window.airshipGs.plots.redraws")
     page.wait_for_timeout(500)
     assert page.evaluate("window.airshipGs.plots.redraws") == redraws, "a paused plot kept redrawing"
-    page.click("#btn-plot-pause")
-    page.wait_for_function(f"window.airshipGs.plots.redraws > {redraws}")
-    assert page.evaluate("window.airshipGs.plots.plots[0].plot.scales.x.max - window.airshipGs.plots.plots[0].plot.scales.x.min") == pytest.approx(60)
+    page.click("#btn-plot-pause")   # resume: every plot back on the whole window
+    page.wait_for_function("window.airshipGs.plots.plots.every((p) => Math.abs(p.plot.scales.x.max - p.plot.scales.x.min - 60) < 1e-6)")
+    assert page.evaluate("window.airshipGs.plots.redraws") > redraws
     assert operator.errors == []
 
 

@@ -94,3 +94,25 @@ def test_csv_parsing_of_a_flight_log(run):
     assert out["columns"]["mode"] == ["idle", "closed_loop"]
     assert out["columns"]["height_m"] == [0.5, 0.51]
     assert out["columns"]["wp_index"] == [None, 1]
+
+
+def test_server_warnings_show_while_active_and_clear(run):
+    out = run("""
+        const w = await import('/js/warnings.js');
+        const texts = () => w.currentWarnings().map((i) => i.text);
+        const ev = (kind, data) => w.takeEvent({ type: 'event', kind, data });
+        ev('warning', { code: 'thrust_saturation', active: true, message: 'thrust saturation: thruster 1 at 10 N' });
+        ev('command_failed', { level: 'warning', message: 'PARAM_SET LLC_ROLL_P not confirmed' });
+        const during = texts();
+        ev('warning', { code: 'thrust_saturation', active: false, message: 'cleared: thrust saturation' });
+        w.setClientWarning('test', 'a panel says so', true);
+        const after = texts();
+        const later = w.currentWarnings(performance.now() + 11000).map((i) => i.text);
+        w.setClientWarning('test', null);
+        return { during, after, later };
+    """)
+    assert "thrust saturation: thruster 1 at 10 N" in out["during"]
+    assert "command failed: PARAM_SET LLC_ROLL_P not confirmed" in out["during"]
+    assert "thrust saturation: thruster 1 at 10 N" not in out["after"]
+    assert "a panel says so" in out["after"]
+    assert "command failed: PARAM_SET LLC_ROLL_P not confirmed" not in out["later"]

@@ -80,13 +80,18 @@ export class GainsPanel {
     this.document = doc;
     this.applied = flatten(doc.gains);
     if (!this.built) this.build();
+    this.showApplied();
+    this.presets(doc);
+  }
+
+  /** Show the applied values under each field, and in the fields that are not being edited. */
+  showApplied() {
     for (const [path, input] of this.inputs) {
       const v = this.applied[path];
       const span = document.querySelector(`[data-applied-for="${CSS.escape(path)}"]`);
       if (span) span.textContent = `applied ${fmt(v, 4)}`;
       if (!input.classList.contains("pending")) input.value = v ?? "";
     }
-    this.presets(doc);
   }
 
   presets(doc) {
@@ -166,9 +171,10 @@ export class GainsPanel {
   async applyGains() {
     const pending = this.pendingGains();
     if (!Object.keys(pending).length) { toast("No pending gain changes"); return; }
-    await api.putGains(unflatten(pending));
+    const res = await api.putGains(unflatten(pending));   // {gains}: the whole applied set
+    this.applied = flatten(res.gains);
     for (const input of this.inputs.values()) input.classList.remove("pending");
-    await this.refresh();
+    this.showApplied();
     $("gains-status").textContent = `applied ${Object.keys(pending).length} value(s) at ${new Date().toLocaleTimeString()}`;
     toast("Gains applied");
   }

@@ -12,7 +12,7 @@ import { PlanView } from "./planview.js";
 import { LivePlots, PLOT_COLUMNS } from "./plots.js";
 import { drawThrusters, renderReadouts } from "./readouts.js";
 import { SampleWindow } from "./samples.js";
-import { initSession, sessionActive } from "./session.js";
+import { initSession } from "./session.js";
 import { connectTelemetry } from "./telemetry.js";
 import { initWarnings } from "./warnings.js";
 
@@ -21,7 +21,7 @@ const READOUT_PERIOD_MS = 100;            // readouts: 10 Hz is as fast as anyon
 
 initAuth();
 const { renderMode } = initSession();
-initWarnings(sessionActive);
+initWarnings();
 
 const samples = new SampleWindow([...new Set([...PLOT_COLUMNS, "north_m", "east_m"])], WINDOW_CAPACITY);
 on("sample", (s) => samples.push(s));

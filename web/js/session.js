@@ -28,11 +28,6 @@ async function refreshSession() {
   emit("session", state.session);
 }
 
-/** Is a session running, by the session status (GET /api/session)? */
-export function sessionActive(session) {
-  return Boolean(session?.active);
-}
-
 /** The body of PUT /api/session/mode for `mode`, with what manual and frozen need. */
 export function modeBody(mode) {
   const body = { mode };
@@ -49,7 +44,7 @@ export function modeBody(mode) {
 function renderLink() {
   const badge = $("link-status");
   const age = state.latest ? (performance.now() - state.latestAt) / 1000 : Infinity;
-  const active = sessionActive(state.session);
+  const active = Boolean(state.session?.active);
   let text, cls;
   if (!counters.connected) { text = "server unreachable"; cls = "bad"; }
   else if (!active && age > 1) { text = "no session"; cls = "warn"; }
