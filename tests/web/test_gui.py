@@ -6,6 +6,7 @@ import csv
 import io
 
 import pytest
+from PIL import Image
 
 from telemetry.columns import COLUMNS
 
@@ -391,4 +392,53 @@ def test_the_keyboard_fallback_needs_space_as_the_dead_man(operator, server):
     page.keyboard.up("w")
     page.wait_for_function("document.getElementById('joy-state').textContent === 'dead-man released'")
     page.uncheck("#joy-enable")
+    assert operator.errors == []
+
+
+def _solid_png(rgb: tuple[int, int, int], size: int = 256) -> bytes:
+    """A one-colour PNG (a stand-in map tile)."""
+    import struct
+    import zlib
+
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+    rows = b"".join(b"\0" + bytes(rgb) * size for _ in range(size))
+    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", size, size, 8, 2, 0, 0, 0))
+            + chunk(b"IDAT", zlib.compress(rows)) + chunk(b"IEND", b""))
+
+
+def test_map_tiles_from_a_tile_url_are_drawn_under_the_grid(operator):
+    import math
+
+    page = operator.page
+    requested: list[tuple[int, int, int]] = []
+    tile = _solid_png((40, 160, 60))
+
+    def serve_tile(route):
+        z, x, y = route.request.url.rstrip(".png").split("/")[-3:]
+        requested.append((int(z), int(x), int(y)))
+        route.fulfill(status=200, content_type="image/png", body=tile)
+
+    page.route("http://tiles.invalid/**", serve_tile)   # answered here: no network
+    operator.tab("mission")
+    lat, lon = 45.5017, -73.5673
+    page.fill("#tile-lat", str(lat))
+    page.fill("#tile-lon", str(lon))
+    page.fill("#tile-url", "http://tiles.invalid/{z}/{x}/{y}.png")
+    page.dispatch_event("#tile-url", "change")
+    page.evaluate("(() => { const v = window.airshipGs.editPlan; v.follow = false; v.centre = [0, 0]; v.scale = 8; v.dirty = true; })()")
+    page.wait_for_function("document.getElementById('plan-edit') && window.airshipGs.editPlan.size.w > 0")
+    page.wait_for_timeout(500)
+    shot = Image.open(io.BytesIO(page.locator("#plan-edit").screenshot())).convert("RGB")
+    count, colour = max(shot.getcolors(maxcolors=1 << 24))
+    assert colour == (40, 160, 60), "the tiles are not under the grid"
+    z = {r[0] for r in requested}
+    assert len(z) == 1
+    (zoom,) = z
+    metres_per_px = 156543.03 * math.cos(math.radians(lat)) / 2 ** zoom
+    assert 1 / 8 / 2 < metres_per_px < 1 / 8 * 2, "tiles of the wrong zoom level for 8 px/m"
+    n = 2 ** zoom
+    origin_tile = (int((lon + 180) / 360 * n), int((1 - math.asinh(math.tan(math.radians(lat))) / math.pi) / 2 * n))
+    assert (zoom, *origin_tile) in requested, "the tile under the origin was not asked for"
+    operator.screenshot("mission-tiles")
     assert operator.errors == []

@@ -201,15 +201,20 @@ export class PlanView {
     const g = c.getContext("2d");
     g.setTransform(dpr, 0, 0, dpr, 0, 0);
     g.clearRect(0, 0, w, h);
-    if (tiles?.url) tileLayer.draw(g, this, tiles, () => { this.dirty = true; });
-    this.drawGrid(g, w, h);
+    const onTiles = Boolean(tiles?.url);
+    if (onTiles) tileLayer.draw(g, this, tiles, () => { this.dirty = true; });
+    this.drawGrid(g, w, h, onTiles);
     if (mission?.waypoints?.length) this.drawMission(g, mission, activeIndex);
     if (trail) this.drawTrail(g, trail);
     if (sample && Number.isFinite(sample.north_m)) this.drawAirship(g, sample);
   }
 
-  drawGrid(g, w, h) {
+  drawGrid(g, w, h, onTiles) {
     const step = gridStep(this.scale);
+    const label = (text, x, y) => {   // over map tiles, labels get a white halo
+      if (onTiles) { g.strokeStyle = "#fff"; g.lineWidth = 3; g.strokeText(text, x, y); g.lineWidth = 1; }
+      g.fillText(text, x, y);
+    };
     const [nTop, eLeft] = this.toWorld(0, 0);
     const [nBottom, eRight] = this.toWorld(w, h);
     g.lineWidth = 1;
@@ -219,16 +224,16 @@ export class PlanView {
       const [x] = this.toScreen(0, e);
       g.strokeStyle = Math.abs(e) < 1e-9 ? "#8795a1" : "#e1e6eb";
       g.beginPath(); g.moveTo(x, 0); g.lineTo(x, h); g.stroke();
-      g.textAlign = "center"; g.fillText(`${+e.toFixed(3)}`, x, h - 4);
+      g.textAlign = "center"; label(`${+e.toFixed(3)}`, x, h - 4);
     }
     for (let n = Math.ceil(nBottom / step) * step; n <= nTop; n += step) {
       const [, y] = this.toScreen(n, 0);
       g.strokeStyle = Math.abs(n) < 1e-9 ? "#8795a1" : "#e1e6eb";
       g.beginPath(); g.moveTo(0, y); g.lineTo(w, y); g.stroke();
-      g.textAlign = "left"; g.fillText(`${+n.toFixed(3)}`, 3, y - 3);
+      g.textAlign = "left"; label(`${+n.toFixed(3)}`, 3, y - 3);
     }
     g.fillStyle = "#17202a"; g.textAlign = "right"; g.font = "600 12px system-ui";
-    g.fillText(`N \u2191   grid ${step} m   E \u2192`, w - 8, 16);
+    label(`N \u2191   grid ${step} m   E \u2192`, w - 8, 16);
   }
 
   drawMission(g, mission, activeIndex) {
