@@ -31,6 +31,7 @@ bench: $(TSTAMP)
 	$(BIN)/python -m bench.ws_fanout
 	$(BIN)/python -m bench.logging_cost
 	$(BIN)/python -m bench.csv_export
+	$(BIN)/python -m bench.gui_frame_time
 
 validate: $(STAMP)
 	$(BIN)/airship-gs validate --out out/validation
@@ -47,6 +48,7 @@ browser:
 
 run: $(WEBSTAMP)
 test: $(WEBSTAMP) browser
+bench: $(WEBSTAMP) browser
 
 clean:
 	rm -rf $(VENV) out artifacts
