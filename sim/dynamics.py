@@ -232,18 +232,22 @@ def actuate(act, cmd, h, decay, sc, positions, drive):
 
 @njit(cache=True, fastmath=True)
 def ground_contact(x):
-    """The ground is at height 0: an airship cannot go below it; touching it zeroes the
-    downward velocity (scenario-format.md)."""
+    """The ground is at height 0: an airship cannot go below it. One that touches it without
+    climbing rests on its gondola: the ground stops it (velocity and rates zeroed, the
+    scenario-format.md rule for the downward velocity extended to friction) and holds it level
+    at its heading. It lifts off as soon as its thrust makes it climb."""
     for i in range(x.shape[1]):
         if x[2, i] < 0.0:
             continue
         x[2, i] = 0.0
-        r00, r01, r02, r10, r11, r12, r20, r21, r22 = body_to_ned_matrix(x[3, i], x[4, i], x[5, i], x[6, i])
-        vd = r20 * x[7, i] + r21 * x[8, i] + r22 * x[9, i]
-        if vd > 0.0:
-            x[7, i] -= r20 * vd
-            x[8, i] -= r21 * vd
-            x[9, i] -= r22 * vd
+        q0, q1, q2, q3 = x[3, i], x[4, i], x[5, i], x[6, i]
+        r00, r01, r02, r10, r11, r12, r20, r21, r22 = body_to_ned_matrix(q0, q1, q2, q3)
+        if r20 * x[7, i] + r21 * x[8, i] + r22 * x[9, i] < 0.0:
+            continue  # climbing away
+        half_yaw = 0.5 * math.atan2(r10, r00)
+        x[3, i], x[4, i], x[5, i], x[6, i] = math.cos(half_yaw), 0.0, 0.0, math.sin(half_yaw)
+        for j in range(7, 13):
+            x[j, i] = 0.0
 
 
 @njit(cache=True, fastmath=True)
