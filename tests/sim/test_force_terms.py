@@ -130,3 +130,16 @@ def test_kinetic_energy_of_state():
 
 def test_model_packs_planform_centroid_aft_of_cb():
     assert -0.05 < build_model(P).scalars[10] < 0.0
+
+
+def test_resting_on_the_ground_holds_the_airship_level_until_it_lifts_off():
+    ship = Airship(P, initial={"height_m": 0.0, "yaw_deg": 30.0, "pitch_deg": 5.0})
+    for _ in range(250):  # idle for 5 s: the CG offset would tip it about the CB in the air
+        ship.advance(np.zeros(8), 0.02)
+    truth = ship.truth()
+    assert truth[2] == 0.0 and np.allclose(truth[3:6], 0.0) and np.allclose(truth[9:12], 0.0)
+    assert np.degrees(truth[6:9]) == pytest.approx([0.0, 0.0, 30.0], abs=1e-9)
+    lift = np.array([3.0, 3.0, 3.0, 3.0, 0, 0, 0, 0])  # 12 N up against about 6.9 N of heaviness
+    for _ in range(100):
+        ship.advance(lift, 0.02)
+    assert -ship.truth()[2] > 0.2
