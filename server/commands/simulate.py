@@ -135,7 +135,9 @@ def command(args: argparse.Namespace) -> int:
         write_atomically(args.csv, lambda tmp: write_csv(tmp, columns, modes))
     if args.plot is not None:
         from telemetry.plots import flight_overview
-        write_atomically(args.plot, lambda tmp: flight_overview(columns, scenario.name or "flight", tmp))
+        waylines = next((np.array(p.waypoints) for p in scenario.phases if p.mode == "waypoint"), None)
+        write_atomically(args.plot, lambda tmp: flight_overview(columns, scenario.name or "flight", tmp,
+                                                               waylines))
     return 0
 
 
