@@ -236,10 +236,10 @@ def test_a_token_entered_once_is_kept(viewer, server):
     page.locator("#token-dialog").wait_for()
     page.fill("#token-input", server.token)
     page.click("#btn-token-save")
-    assert page.text_content("#auth-status") == "operator"
+    is_operator = "document.getElementById('auth-status').textContent === 'operator'"
+    page.wait_for_function(is_operator)  # the dialog's close event comes after the click returns
     page.reload()
-    page.wait_for_timeout(300)
-    assert page.text_content("#auth-status") == "operator"
+    page.wait_for_function(is_operator)
     assert not page.locator("#btn-connect").is_disabled()
     assert viewer.errors == []
 
