@@ -130,8 +130,8 @@ def test_link_loss_and_recovery(udp_pair):
         assert events[-1]["type"] == "link_lost"
         vehicle = StandInVehicle(vehicle_url).start()
         try:
-            assert wait_until(lambda: link.link_ok, 3.0)
-            assert events[-1]["type"] == "link_restored" or {"type": "link_restored", "vehicle_system": 1} in events
+            # link_ok turns true just before the reader thread emits the event: wait for both
+            assert wait_until(lambda: link.link_ok and any(e["type"] == "link_restored" for e in events), 3.0)
             assert link.status()["link_losses"] == 1
         finally:
             vehicle.stop()
