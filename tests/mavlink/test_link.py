@@ -127,7 +127,7 @@ def test_link_loss_and_recovery(udp_pair):
         lost_at = time.monotonic()
         assert wait_until(lambda: not link.link_ok, 4.5)
         assert 2.9 <= time.monotonic() - lost_at <= 4.5
-        assert events[-1]["type"] == "link_lost"
+        assert wait_until(lambda: any(e["type"] == "link_lost" for e in events), 1.0)
         vehicle = StandInVehicle(vehicle_url).start()
         try:
             # link_ok turns true just before the reader thread emits the event: wait for both
