@@ -5,7 +5,7 @@ BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 TSTAMP  := $(VENV)/.installed-test
 
-.PHONY: run test bench validate clean browser
+.PHONY: run test bench validate clean clean-cache browser
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV)
@@ -50,5 +50,10 @@ run: $(WEBSTAMP)
 test: $(WEBSTAMP) browser
 bench: $(WEBSTAMP) browser
 
-clean:
+clean: clean-cache
 	rm -rf $(VENV) out artifacts
+
+# numba caches compiled kernels per source file and does not notice a changed callee in another
+# file: after editing a kernel in sim/ or control/, drop the caches.
+clean-cache:
+	find sim control server telemetry -name '*.nbi' -delete -o -name '*.nbc' -delete

@@ -34,7 +34,8 @@ from control.layout import (
     G_A, G_B, G_CHI_MAX, G_ETA_MAX, G_KP_CHI, G_KP_ETA, G_KP_H, G_LAW, G_LOOKAHEAD,
     G_MIN_GROUND_SPEED, G_PHI_D, G_PSI_RATE_MAX, G_SWITCH_RADIUS, G_THETA_MAX,
     G_THETA_RATE_MAX, G_U_D, GCFG_SIZE, GS_CHI_T, GS_DONE, GS_ETA_T, GS_FRESH, GS_H_D,
-    GS_DIR, GS_LENGTH, GS_LINE, GS_PSI_D, GS_ROT, GS_W0, GS_TARGET, GS_THETA_D, GS_XT, GS_YT, GS_ZT,
+    GS_DIR, GS_LENGTH, GS_LINE, GS_PSI_D, GS_ROT, GS_U_D, GS_W0, GS_TARGET, GS_THETA_D, GS_XT, GS_YT,
+    GS_ZT,
     GSTATE_SIZE, LAW_DYNAMIC, LAW_GHOST, M_DOWN, M_EAST, M_NORTH, M_PITCH, M_VD, M_VE, M_VN, M_YAW, S_HEIGHT, S_PITCH, S_ROLL, S_U, S_YAW,
     S_YAW_RATE,
 )
@@ -172,12 +173,23 @@ def _advance(cfg: np.ndarray, gstate: np.ndarray, waypoints: np.ndarray, meas: n
 
 
 @kernel
-def _hover(cfg: np.ndarray, gstate: np.ndarray, h_wp: float, dt: float) -> None:
-    """After the last waypoint: heading held, pitch to level, h_d to the last waypoint's height."""
+def _hover(cfg: np.ndarray, gstate: np.ndarray, wp: np.ndarray, meas: np.ndarray, dt: float) -> None:
+    """After the last waypoint, hover there: pitch to level, h_d to its height, and within the
+    switch radius the heading held at zero speed; outside it (blown off by the wind), turn back
+    toward the waypoint at the yaw-rate limit and fly back at K_P_h per metre beyond the radius,
+    at most u_d, while heading toward it."""
     theta_d = gstate[GS_THETA_D]
     gstate[GS_THETA_D] = rate_limited(theta_d, -theta_d / dt, cfg[G_THETA_RATE_MAX], dt)
-    gstate[GS_H_D] += height_setpoint_rate(h_wp, 0.0, gstate[GS_H_D], cfg[G_KP_H]) * dt
+    gstate[GS_H_D] += height_setpoint_rate(-wp[2], 0.0, gstate[GS_H_D], cfg[G_KP_H]) * dt
     gstate[GS_XT] = gstate[GS_YT] = gstate[GS_ZT] = math.nan
+    dn, de = wp[0] - meas[M_NORTH], wp[1] - meas[M_EAST]
+    beyond = math.hypot(dn, de) - cfg[G_SWITCH_RADIUS]
+    if beyond <= 0.0:
+        gstate[GS_U_D] = 0.0
+        return
+    error = wrap_angle(math.atan2(de, dn) - gstate[GS_PSI_D])
+    gstate[GS_PSI_D] = rate_limited(gstate[GS_PSI_D], error / dt, cfg[G_PSI_RATE_MAX], dt)
+    gstate[GS_U_D] = min(cfg[G_U_D], cfg[G_KP_H] * beyond) * max(math.cos(error), 0.0)
 
 
 @kernel
@@ -232,7 +244,7 @@ def guidance_step(cfg: np.ndarray, gstate: np.ndarray, waypoints: np.ndarray, me
     if gstate[GS_DONE] == 0.0:
         _advance(cfg, gstate, waypoints, meas)
     if gstate[GS_DONE] != 0.0:
-        _hover(cfg, gstate, -waypoints[waypoints.shape[0] - 1, 2], dt)
+        _hover(cfg, gstate, waypoints[waypoints.shape[0] - 1], meas, dt)
     else:
         gstate[GS_XT], gstate[GS_YT], gstate[GS_ZT] = _track_position(gstate, meas)
         if cfg[G_LAW] == LAW_GHOST:
@@ -242,6 +254,6 @@ def guidance_step(cfg: np.ndarray, gstate: np.ndarray, waypoints: np.ndarray, me
     setp_out[S_ROLL] = cfg[G_PHI_D]
     setp_out[S_PITCH] = gstate[GS_THETA_D]
     setp_out[S_YAW] = gstate[GS_PSI_D]
-    setp_out[S_U] = 0.0 if gstate[GS_DONE] != 0.0 else cfg[G_U_D]
+    setp_out[S_U] = gstate[GS_U_D] if gstate[GS_DONE] != 0.0 else cfg[G_U_D]
     setp_out[S_HEIGHT] = gstate[GS_H_D]
     setp_out[S_YAW_RATE] = math.nan

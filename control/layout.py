@@ -115,4 +115,5 @@ LAW_GHOST = 1.0
 GS_ROT = GS_LENGTH + 1
 GS_W0 = GS_ROT + 4
 GS_DIR = GS_W0 + 3
-GSTATE_SIZE = GS_DIR + 3
+GS_U_D = GS_DIR + 3  # forward-speed setpoint of the hover after the last waypoint
+GSTATE_SIZE = GS_U_D + 1

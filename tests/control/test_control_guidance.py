@@ -16,7 +16,7 @@ from control.guidance_laws import (
     track_rotation, wayline_angles,
 )
 from control.layout import (
-    G_CHI_MAX, G_LAW, G_U_D, GS_DONE, GS_TARGET, GS_XT, GS_YT, GS_ZT, LAW_DYNAMIC, LAW_GHOST,
+    G_CHI_MAX, G_KP_H, G_LAW, G_SWITCH_RADIUS, G_U_D, GS_DONE, GS_TARGET, GS_XT, GS_YT, GS_ZT, LAW_DYNAMIC, LAW_GHOST,
     S_HEIGHT, S_PITCH, S_ROLL, S_U, S_YAW, S_YAW_RATE,
     SETP_SIZE,
 )
@@ -204,6 +204,19 @@ def test_hover_after_the_last_waypoint():
     out, g = step(m, SQUARE, gstate=g, ticks=2500)  # 50 s later
     assert out[S_HEIGHT] == pytest.approx(4.0, abs=1e-3)  # the last waypoint's height
     assert out[S_PITCH] == 0.0 and out[S_YAW] == psi_before and out[S_U] == 0.0
+
+
+def test_hover_flies_back_when_blown_off_the_last_waypoint():
+    out, g = step(meas(north=1.0, east=1.0, height=4.0, yaw=-2.0), SQUARE)
+    g[GS_TARGET] = 4
+    out, g = step(meas(north=1.0, east=1.0, height=4.0, yaw=-2.0), SQUARE, gstate=g)
+    assert g[GS_DONE] == 1 and out[S_U] == 0.0  # within the switch radius: hold
+    blown = meas(north=-10.0, east=0.0, height=4.0, yaw=math.pi)  # 10 m south, facing south
+    out, g = step(blown, SQUARE, gstate=g)
+    assert out[S_U] == 0.0  # facing away: turn first
+    out, g = step(blown, SQUARE, gstate=g, ticks=13 * 50)  # the turn at 15 deg/s takes 12 s
+    assert math.cos(out[S_YAW]) == pytest.approx(1.0, abs=1e-6)  # heading north, to the waypoint
+    assert out[S_U] == pytest.approx(min(CFG[G_U_D], CFG[G_KP_H] * (10.0 - CFG[G_SWITCH_RADIUS])))
 
 
 # ----- ghost vehicle (eq 3.5-3.7) ---------------------------------------------------------------
