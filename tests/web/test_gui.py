@@ -147,13 +147,19 @@ def test_an_applied_gain_reaches_the_controller_and_a_rejected_one_says_why(oper
     assert [e for e in operator.errors if "422" not in e and "400" not in e] == []
 
 
-def test_the_virtual_stick_moves_the_yaw_setpoint(operator, server):
+def joystick_in_closed_loop(operator, server):
+    """The operator's page on the joystick tab, stick enabled, the airship in closed loop."""
     page = operator.page
     wait_for_link(page)
     server.call("PUT", "/api/session/mode", json={"mode": "closed_loop"}).raise_for_status()
     operator.tab("joystick")
     page.check("#joy-enable")
     page.wait_for_function("document.getElementById('joy-state').textContent === 'dead-man released'")
+    return page
+
+
+def test_the_virtual_stick_moves_the_yaw_setpoint(operator, server):
+    page = joystick_in_closed_loop(operator, server)
     page.wait_for_function("window.airshipGs.state.latest?.mode === 'closed_loop'")
     yaw0 = latest(page, "yaw_d_deg")
     stick = page.locator("#vstick").bounding_box()
@@ -373,12 +379,7 @@ def test_a_gamepad_streams_setpoints_only_with_the_dead_man_held(browser, server
 
 
 def test_the_keyboard_fallback_needs_space_as_the_dead_man(operator, server):
-    page = operator.page
-    wait_for_link(page)
-    server.call("PUT", "/api/session/mode", json={"mode": "closed_loop"}).raise_for_status()
-    operator.tab("joystick")
-    page.check("#joy-enable")
-    page.wait_for_function("document.getElementById('joy-state').textContent === 'dead-man released'")
+    page = joystick_in_closed_loop(operator, server)
     page.locator("#vstick").focus()   # keys typed into an input field are not stick commands
     page.keyboard.down("w")
     page.wait_for_timeout(400)
