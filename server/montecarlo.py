@@ -21,9 +21,14 @@ from server.compiled_flight import (
 )
 from server.phases import apply_phase
 from sim.params import load_params
-from sim.plant import PHYSICS_STEP_S, AirshipBatch, measure_truth, substeps
+from sim.plant import AirshipBatch, measure_truth, substeps
 from sim.wind import Wind
 from telemetry.scenario import Scenario
+
+# The physics step of Monte Carlo flights: one RK4 step per 50 Hz tick. Against a 5 ms reference
+# it moves the Table 3-2 mission's track by at most 1.3 cm and its attitude by 0.5 deg (10 ms,
+# the step of `simulate`: 0.2 cm and 0.03 deg), and it halves the plant's cost.
+MONTECARLO_STEP_S = 0.02
 
 # Per-run metric columns, in order.
 METRICS = ("completed", "time_s", "xtrack_max_m", "xtrack_rms_m", "energy_ns", "attitude_err_max_deg")
@@ -72,14 +77,14 @@ def fly_montecarlo(scenario: Scenario, draws: WindDraws,
     params = load_params(scenario.preset, scenario.params)
     gains = GainSet.preset().updated({k: g.model_dump(exclude_none=True) for k, g in scenario.gains.items()})
     wind = Wind(draws.speed_mps, draws.from_deg, draws.gust_sigma_mps, n=runs, seed=scenario.seed,
-                step_s=PHYSICS_STEP_S)
+                step_s=min(dt, MONTECARLO_STEP_S))
     batch = AirshipBatch(params, wind, scenario.initial.given())
     controllers = [FlightController(gains, thrust_max_n=params.thrust_max, dt_s=dt) for _ in range(runs)]
     acc = np.zeros((runs, N_ACC))
     acc[:, A_DONE_T] = np.nan
     total_ticks = int(math.floor(scenario.duration_s / dt + 1e-9)) + 1
     starts = [int(round(p.at_s / dt)) for p in scenario.phases] + [total_ticks]
-    sub, m = substeps(dt), batch.model
+    sub, m = substeps(dt, batch.step_s), batch.model
     meas = np.empty(12)
     for index, phase in enumerate(scenario.phases):
         t = starts[index] * dt

@@ -48,9 +48,9 @@ def initial_state(initial: Mapping[str, float] | None) -> tuple[np.ndarray, np.n
     return x, act
 
 
-def substeps(dt: float) -> int:
-    """Number of physics steps (each at most PHYSICS_STEP_S) in one controller tick dt."""
-    return max(1, math.ceil(dt / PHYSICS_STEP_S - 1e-9))
+def substeps(dt: float, step_s: float = PHYSICS_STEP_S) -> int:
+    """Number of physics steps (each at most step_s) in one controller tick dt."""
+    return max(1, math.ceil(dt / step_s - 1e-9))
 
 
 @njit(cache=True)
@@ -140,12 +140,13 @@ class AirshipBatch:
     """N independent airships with one parameter set, advanced together (for Monte Carlo runs).
 
     `X` (13 x N) and `A` (8 x N) hold one airship per column; `threads` groups of columns are
-    advanced in parallel.
+    advanced in parallel, in RK4 steps of at most `step_s` (the wind's sample period).
     """
 
     def __init__(self, params: Params, wind: Wind, initial: Mapping[str, float] | None = None,
                  threads: int | None = None) -> None:
         self.params = params
+        self.step_s = wind.step_s
         self.model = build_model(params)
         self.wind = wind
         n = wind.n
@@ -160,7 +161,7 @@ class AirshipBatch:
 
     def advance(self, cmds: np.ndarray, dt: float) -> None:
         """Advance every airship by dt under its row of `cmds` (N x 8)."""
-        n = substeps(dt)
+        n = substeps(dt, self.step_s)
         m = self.model
         advance_groups(self.X, self.A, np.ascontiguousarray(np.asarray(cmds, dtype=float).T), dt / n, n,
                        self.wind.block(n), m.scalars, m.inv_mass, m.j_a, m.positions, self.wrench,

@@ -4,7 +4,11 @@ Directions are meteorological: `from_deg` is where the wind blows FROM (0 = from
 90 = from the east, sec 4.1.4.4); the NED vector points where the air goes.
 The turbulence is frozen in the air and carried past the airship by the mean wind (taken as at
 least 1 m/s); its intensity setting `sigma_mps` is the rms of the horizontal gust components,
-the vertical one scaled by the low-altitude ratio at the reference height.
+the vertical one scaled by the low-altitude ratio at the reference height. The shaping filters
+step every GUST_STEP_S and the gusts are interpolated linearly between their samples: the
+shortest filter time constant, L_w / V at 1.5 m/s, is about 1.7 s, so 10 Hz resolves the
+spectrum, and the random draws (the cost of gusty batch flights) are 5-10 times fewer than
+one per physics step.
 """
 
 from __future__ import annotations
@@ -16,6 +20,7 @@ from numba import njit
 
 FT = 0.3048
 MIN_ADVECTION_MPS = 1.0
+GUST_STEP_S = 0.1
 
 
 def dryden_scales(height_m: float) -> tuple[float, float, float]:
@@ -27,9 +32,9 @@ def dryden_scales(height_m: float) -> tuple[float, float, float]:
 
 
 @njit(cache=True)
-def _gust_block(state, noise, a, gains, axes, out):
-    """Run each airship's three shaping filters over its noise (N x n x 3) and add the gusts,
-    turned from the gust axes into NED, to `out` (n x 3 x N).
+def _gust_samples(state, noise, a, gains, axes, out):
+    """Step each airship's three shaping filters once per noise draw (noise N x m x 3) and write
+    the gust samples, turned from the gust axes into NED, to `out` (m x 3 x N).
 
     Component 0 is first order (Dryden u); components 1, 2 are the second-order Dryden
     v and w forms H = K (1 + sqrt(3) tau s) / (1 + tau s)^2 as two first-order stages.
@@ -50,7 +55,20 @@ def _gust_block(state, noise, a, gains, axes, out):
                 else:
                     g = (g[0], g[1], gains[i, c] * (s2 + root3 * (s1 - s2)))
             for j in range(3):
-                out[k, j, i] += g[0] * axes[i, 0, j] + g[1] * axes[i, 1, j] + g[2] * axes[i, 2, j]
+                out[k, j, i] = g[0] * axes[i, 0, j] + g[1] * axes[i, 1, j] + g[2] * axes[i, 2, j]
+
+
+@njit(cache=True)
+def _add_interpolated(samples, phase, every, out):
+    """Add to `out` (n x 3 x N) the gusts at the next n step boundaries, interpolated linearly
+    between `samples` (m x 3 x N; samples[0] lies `phase` steps back, one every `every` steps)."""
+    for b in range(out.shape[0]):
+        o = phase + b + 1
+        j, f = o // every, (o % every) / every
+        k = min(j + 1, samples.shape[0] - 1)
+        for c in range(3):
+            for i in range(out.shape[2]):
+                out[b, c, i] += samples[j, c, i] + f * (samples[k, c, i] - samples[j, c, i])
 
 
 def _unit_gain_std(a: np.ndarray, second_order: bool) -> np.ndarray:
@@ -74,10 +92,15 @@ class Wind:
     def __init__(self, speed_mps=0.0, from_deg=0.0, sigma_mps=0.0, *, n: int = 1, seed: int = 0,
                  height_m: float = 5.0, step_s: float = 0.01) -> None:
         self.n, self.step_s, self.height_m = n, step_s, height_m
+        self.every = max(1, round(GUST_STEP_S / step_s))  # physics steps per filter step
         self.rng = np.random.default_rng(seed)
         self.state = np.zeros((n, 5))
         self.set(speed_mps, from_deg, sigma_mps)
         self.current = self.mean.T.copy()  # 3 x N
+        # The last two gust samples (the one at or before now, the next) and the steps since the first.
+        self.samples, self.phase = np.zeros((2, 3, n)), 0
+        if self.gusty:
+            self._draw(self.samples[1:])
 
     def set(self, speed_mps, from_deg, sigma_mps) -> None:
         """Change the steady wind and the gust intensity (the gust state carries on)."""
@@ -92,11 +115,16 @@ class Wind:
         l_u, l_w, ratio = dryden_scales(self.height_m)
         advect = np.maximum(speed, MIN_ADVECTION_MPS)
         taus = np.stack([l_u / advect, 0.5 * l_u / advect, l_w / advect], axis=1)
-        self.a = np.exp(-self.step_s / taus)
+        self.a = np.exp(-self.step_s * self.every / taus)
         stds = np.stack([_unit_gain_std(self.a[:, 0], False), _unit_gain_std(self.a[:, 1], True),
                          _unit_gain_std(self.a[:, 2], True)], axis=1)
         self.gains = self.sigma[:, None] * np.array([1.0, 1.0, ratio]) / stds
         self.gusty = bool(np.any(self.sigma > 0.0))
+
+    def _draw(self, out: np.ndarray) -> None:
+        """The next len(out) gust samples of the shaping filters into `out` (m x 3 x N)."""
+        _gust_samples(self.state, self.rng.standard_normal((self.n, out.shape[0], 3)), self.a,
+                      self.gains, self.axes, out)
 
     def block(self, n_steps: int) -> np.ndarray:
         """NED wind (n_steps+1 x 3 x N) at the boundaries of the next n_steps physics steps."""
@@ -104,7 +132,12 @@ class Wind:
         out[0] = self.current
         out[1:] = self.mean.T[None, :, :]
         if self.gusty:
-            _gust_block(self.state, self.rng.standard_normal((self.n, n_steps, 3)), self.a, self.gains,
-                        self.axes, out[1:])
+            end = self.phase + n_steps
+            samples = np.empty((end // self.every + 2, 3, self.n))
+            samples[:2] = self.samples
+            self._draw(samples[2:])
+            _add_interpolated(samples, self.phase, self.every, out[1:])
+            last = end // self.every
+            self.samples, self.phase = samples[last:last + 2].copy(), end % self.every
         self.current = out[-1].copy()
         return out
