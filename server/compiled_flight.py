@@ -84,9 +84,10 @@ def _accumulate(acc, meas, setp, cmd, gstate, waypoint_mode, t, dt):
 
 
 @njit(cache=True)
-def _fly_group(n_ticks, t0, dt, sub, winds, x, act, wrench, cmds, sc, inv_mass, j_a, positions,
+def fly_group(n_ticks, t0, dt, sub, winds, x, act, wrench, cmds, sc, inv_mass, j_a, positions,
                llc_params, llcs, setps, gcfg, gstates, waypoints, waypoint_mode, accs, meas, log):
-    """`fly_ticks` for one group of airships, in one thread. The group's plant columns are
+    """`fly_ticks` for one group of airships, in one thread (a single airship flies here directly,
+    without starting the thread pool). The group's plant columns are
     copied into contiguous arrays for the flight (the integrator's loops vectorise only on
     contiguous rows) and back at the end."""
     n = x.shape[1]
@@ -126,7 +127,7 @@ def fly_ticks(n_ticks, t0, dt, sub, winds, x, act, wrench, cmds, sc, inv_mass, j
     n = x.shape[1]
     for g in prange(groups):
         lo, hi = g * n // groups, (g + 1) * n // groups
-        _fly_group(n_ticks, t0, dt, sub, winds[:, :, lo:hi], x[:, lo:hi], act[:, lo:hi], wrench[:, lo:hi],
+        fly_group(n_ticks, t0, dt, sub, winds[:, :, lo:hi], x[:, lo:hi], act[:, lo:hi], wrench[:, lo:hi],
                    cmds[lo:hi],
                    sc, inv_mass, j_a, positions, llc_params, llcs[lo:hi], setps[lo:hi], gcfg,
                    gstates[lo:hi], waypoints, waypoint_mode, accs[lo:hi], meas[lo:hi],

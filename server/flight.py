@@ -13,7 +13,7 @@ import numpy as np
 from control.controller import FlightController
 from control.gains import GainSet
 from sim.params import load_params
-from server.compiled_flight import LOG_FIELDS, N_ACC, fly_ticks
+from server.compiled_flight import LOG_FIELDS, N_ACC, fly_group
 from sim.plant import PHYSICS_STEP_S, Airship, substeps
 from sim.sensors import Sensors
 from sim.wind import Wind
@@ -48,10 +48,10 @@ class SimFlight:
         ks, ship, m = self.controller.kernel_state(), self.airship, self.airship.model
         log = np.empty((1, n, len(LOG_FIELDS)))
         sub = substeps(self.dt)
-        fly_ticks(n, self.t, self.dt, sub, ship.wind.block(n * sub), ship.X, ship.A, ship.wrench,
+        fly_group(n, self.t, self.dt, sub, ship.wind.block(n * sub), ship.X, ship.A, ship.wrench,
                   ks.cmd[None], m.scalars, m.inv_mass, m.j_a, m.positions,
                   ks.params, ks.llc[None], ks.setp[None], ks.gcfg, ks.gstate[None], ks.waypoints,
-                  ks.waypoint_mode, np.zeros((1, N_ACC)), np.empty((1, 12)), log, 1)
+                  ks.waypoint_mode, np.zeros((1, N_ACC)), np.empty((1, 12)), log)
         self.t += n * self.dt
         self.controller.ticked_externally(self.t - self.dt)
         return log[0]
