@@ -22,12 +22,17 @@ KNOWN_DISCREPANCIES = {
     ("V6", "pitch departure within 30 s of freezing"):
         "the assumed CG depth r_cg z = 0.10 m (mk2-parameters.md) gives m g z_cg = 6.3 N m/rad of "
         "pendulum stiffness against the Munk pitch stiffness (m22 - m11) u^2 = 4.0 N m/rad at "
-        "1 m/s, so pitch stays stable (0.7 deg); pitch departs only with z_cg <= 0.02 m, which "
-        "the V3 drop test does not support (a 53 deg nose-down hang)",
+        "1 m/s, so pitch stays stable (0.7 deg). Swept: z_cg 0.05 / 0.04 m depart 1.1 / 1.8 deg "
+        "(the hull's cross-flow drag kills w faster than the Munk moment grows); 0.02 m departs "
+        "12 deg but then the LLC pitch step overshoots 48 % and settles in 10.8 s, and the "
+        "open-loop drop falls at 1.85 m/s: no CG depth reproduces every case",
     ("V7", "dynamic guidance: largest cross-track overshoot at the turns"):
         "3.9 m at the turns (thesis < 3 m) with the Table 3-1 and 4-9 gains: at 1 m/s and the "
-        "15 deg/s yaw-rate limit the finless hull side-slips up to 0.7 m/s through the turn; "
-        "eq 3.13-3.20 are implemented as printed (the ghost law overshoots 2.7 m, thesis 6 m)",
+        "15 deg/s yaw-rate limit the finless hull side-slips up to 0.7 m/s through the turn, and "
+        "its sideslip, damped only by App. B's quadratic cross-flow drag, takes ~30 s to die, so "
+        "the 40 m legs end with the nose 6-9 deg off the course; the turns entered with the nose "
+        "outside overshoot most (2.4, 3.5, 3.9 m). Eq 3.13-3.20 are implemented as printed (the "
+        "ghost law overshoots 2.7 m, thesis 6 m)",
 }
 
 
