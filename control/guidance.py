@@ -8,11 +8,12 @@ Kernel signature (array layouts and units in control.layout):
 The first wayline runs from waypoint 0 to waypoint 1; the target moves to the next waypoint
 when the airship is within the switch radius of it (3-D distance), or once its along-track
 position passes the target (so a miss wider than the radius does not send it along the
-line's extension forever). After the last waypoint it hovers there: u_d = 0, roll and pitch
-setpoints level (pitch rate-limited to 0), heading held, h_d driven to the last waypoint's
-height by the height law; its horizontal position is not actively held (the LLC has no sway
-control), so it drifts with the wind. On the first tick the setpoints start from the measured
-yaw, pitch (limited) and height. psi_d is integrated, so it is continuous and may leave
+line's extension forever). After the last waypoint it hovers there: roll and pitch setpoints
+level (pitch rate-limited to 0), h_d driven to the last waypoint's height by the height law;
+within the switch radius u_d = 0 and the heading is held; blown outside it (the LLC has no sway
+control), it turns back toward the waypoint at the yaw-rate limit and flies to it at K_P_h per
+metre beyond the radius, at most u_d (see `_hover`). On the first tick the setpoints start
+from the measured yaw, pitch (limited) and height. psi_d is integrated, so it is continuous and may leave
 +-180 deg; the LLC wraps the yaw error.
 """
 
