@@ -33,10 +33,11 @@ from control.gains import HOVER_TRIM_N, LOOP_INDEX, THRUST_MAX_N, GainSet
 from control.guidance import (
     GuidanceConfig, checked_waypoints, guidance_initial_state, guidance_reset, guidance_step,
 )
+from control.guidance_runner import progress_events
 from control.kinematics import body_forward_speed, wrap_angle
 from control.layout import (
     C_SERVO, C_THRUST, CMD_SIZE, GS_DONE, GS_TARGET, GS_XT, GS_YT, GS_ZT, M_DOWN,
-    M_EAST, M_NORTH, M_PITCH, M_ROLL, M_VD, M_VE, M_VN, M_YAW, MEAS_SIZE, N_THRUSTERS, P_HOVER_TRIM,
+    M_PITCH, M_ROLL, M_VD, M_VE, M_VN, M_YAW, MEAS_SIZE, N_THRUSTERS, P_HOVER_TRIM,
     S_HEIGHT, S_PITCH, S_ROLL, S_U, S_YAW, S_YAW_RATE, SETP_SIZE, X_ITERM,
 )
 from control.llc import llc_engage, llc_initial_state, llc_reset, llc_retune, llc_step
@@ -413,13 +414,5 @@ class FlightController:
 
     def _waypoint_events(self, target_before: int, done_before: bool, meas: np.ndarray,
                          t: float) -> None:
-        target, done = int(self._gstate[GS_TARGET]), self._gstate[GS_DONE] != 0.0
-        reached = list(range(target_before, target))
-        if done and not done_before:
-            reached.append(target)
-        for index in reached:
-            w = self._waypoints[index]
-            distance = math.dist((meas[M_NORTH], meas[M_EAST], meas[M_DOWN]), w)
-            self._emit("waypoint_reached", t, index=index, distance_m=distance)
-        if done and not done_before:
-            self._emit("mission_complete", t, hover_at=self._waypoints[target].tolist())
+        for kind, fields in progress_events(self._waypoints, target_before, done_before, self._gstate, meas):
+            self._emit(kind, t, **fields)

@@ -51,7 +51,7 @@ def create_app(settings: Settings | None = None, *, sources: dict[str, SourceSpe
                                     max_sessions=settings.max_sessions)
         app.state.runtime.warm_up()
         if settings.source.startswith("mavlink:"):  # serve --source mavlink:URL connects at start
-            await app.state.runtime.start(live_request(settings.source), None)
+            await app.state.runtime.start(live_request(settings.source, settings.guidance), None)
         try:
             yield
         finally:

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from typing import Literal
+
 from pydantic import Field, SecretStr
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
@@ -20,6 +22,9 @@ class Settings(BaseSettings):
     data_dir: Path = Path("data")
     db: str | None = Field(None, description="SQLAlchemy URL; default an SQLite file in data_dir")
     source: str = Field("sim", description="vehicle source started by `serve`: sim (idle until POST /api/session)")
+    guidance: Literal["vehicle", "ground"] = Field(
+        "vehicle", description="with source mavlink:URL: who flies mode waypoint (ground: this station's "
+                               "guidance by setpoints, for a vehicle without its own)")
     token: SecretStr | None = Field(None, description="operator token; generated and stored in data_dir when unset")
     cors_origins: list[str] = Field(default_factory=list, description="extra browser origins besides our own")
     web_dir: Path = REPO_ROOT / "web"

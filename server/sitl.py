@@ -10,7 +10,13 @@ station's requests onto the flight controller:
 - parameters: gains, filter cut-offs and guidance settings (telemetry.mavlink.params);
 - missions: MAV_CMD_NAV_WAYPOINT items; a new mission restarts the waypoint mode on it;
 - MANUAL_CONTROL and SET_POSITION_TARGET_LOCAL_NED / SET_ATTITUDE_TARGET: streamed setpoints
-  in closed_loop (the controller's failsafe holds when they stop), ignored in other modes.
+  in closed_loop (the controller's failsafe holds when they stop), ignored in other modes
+  (counted: `setpoint_counts`, printed by `airship-gs sitl` when it stops).
+
+With `guidance=False` (`airship-gs sitl --no-guidance`) it is a vehicle without guidance of its
+own, for the ground station's guidance (server.sources.ground_guidance): it refuses mode waypoint
+(COMMAND_ACK MAV_RESULT_DENIED) and mission uploads (MISSION_ACK MAV_MISSION_UNSUPPORTED), has no
+HLC_* parameters, and flies SET_POSITION_TARGET_LOCAL_NED / SET_ATTITUDE_TARGET in closed_loop.
 """
 
 from __future__ import annotations
@@ -38,20 +44,22 @@ class SitlVehicle:
                  wind_from_deg: float = 0.0, gust_sigma_mps: float = 0.0, sensors: str = "ideal",
                  seed: int = 0, initial: Mapping[str, float] | None = None,
                  origin: tuple[float, float, float] = DEFAULT_ORIGIN, system: int = 1,
-                 secret_key: bytes | None = None) -> None:
+                 secret_key: bytes | None = None, guidance: bool = True) -> None:
         self.flight = SimFlight(preset=preset, wind_speed_mps=wind_speed_mps,
                                 wind_from_deg=wind_from_deg, gust_sigma_mps=gust_sigma_mps,
                                 sensors=sensors, seed=seed, initial=initial)
         self.origin = origin
+        self.has_guidance = guidance
         self.waypoints: list[tuple[float, float, float]] = []
         self.sample: dict[str, Any] = {}
         self.tick = 0
+        self.accepted_setpoints = 0
         self.ignored_setpoints = 0
         handlers = VehicleHandlers(params=self._params, set_param=self._set_param,
                                    set_mode=self._set_mode, setpoints=self._setpoints,
                                    mission=self._mission)
         self.endpoint = VehicleEndpoint(url, handlers, origin=origin, system=system,
-                                        secret_key=secret_key)
+                                        secret_key=secret_key, missions=guidance)
 
     @property
     def controller(self) -> Any:
@@ -90,7 +98,12 @@ class SitlVehicle:
         return {**self.controller.gains.as_dict(), "guidance": self.controller.guidance.model_dump()}
 
     def _params(self) -> dict[str, float]:
-        return params_from_gains(self._settings())
+        params = params_from_gains(self._settings())
+        return params if self.has_guidance else {k: v for k, v in params.items() if not k.startswith("HLC_")}
+
+    def setpoint_counts(self) -> dict[str, int]:
+        """Streamed setpoints (MANUAL_CONTROL, SET_*_TARGET) the controller took, and those it ignored."""
+        return {"accepted": self.accepted_setpoints, "ignored": self.ignored_setpoints}
 
     def _set_param(self, name: str, value: float) -> float:
         update = gains_update(name, value)
@@ -115,6 +128,8 @@ class SitlVehicle:
             elif mode == "frozen":
                 fc.frozen(FROZEN_AVERAGE_S, t=t)
             elif mode == "waypoint":
+                if not self.has_guidance:
+                    return False
                 fc.waypoint(self.waypoints, t=t)
             else:
                 return False
@@ -130,6 +145,8 @@ class SitlVehicle:
             self.controller.set_setpoints(setpoints_si(setpoints), streamed=True, t=self.flight.t)
         except ValueError:
             self.ignored_setpoints += 1
+            return
+        self.accepted_setpoints += 1
 
     def _mission(self, items: list[MissionItem]) -> None:
         self.waypoints = [item_waypoint(item, self.origin) for item in items]

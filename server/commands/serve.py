@@ -20,6 +20,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--db", help="SQLAlchemy database URL (default an SQLite file in the data folder)")
     p.add_argument("--source", help="vehicle source: sim (default; idle until POST /api/session) or "
                                     "mavlink:URL (connect to that vehicle at start, e.g. mavlink:udpin:0.0.0.0:14550)")
+    p.add_argument("--guidance", help="with --source mavlink:URL, who flies mode waypoint: vehicle (default; "
+                                      "the mission is uploaded to it) or ground (this station's guidance "
+                                      "sends setpoints to a vehicle without guidance of its own)")
     p.add_argument("--data-dir", help="data folder (default ./data)")
     p.set_defaults(func=run)
 
@@ -27,6 +30,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 def settings_from(args: argparse.Namespace) -> Settings:
     """Settings from the environment with the given flags on top; SystemExit(2) naming a bad one."""
     given = {k: v for k, v in {"host": args.host, "port": args.port, "db": args.db, "source": args.source,
+                               "guidance": getattr(args, "guidance", None),
                                "data_dir": getattr(args, "data_dir", None)}.items() if v is not None}
     try:
         settings = Settings(**given)
@@ -41,9 +45,11 @@ def settings_from(args: argparse.Namespace) -> Settings:
     if settings.source.startswith("mavlink:"):
         from server.sources.mavlink import live_request
         try:
-            live_request(settings.source)
+            live_request(settings.source, settings.guidance)
         except ValidationError as exc:
             _fail(f"source: {exc.errors()[0]['msg']}")
+    elif settings.guidance != "vehicle":
+        _fail(f"guidance: {settings.guidance} needs --source mavlink:URL (the simulator flies its own guidance)")
     return settings
 
 

@@ -44,6 +44,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--sysid", type=int, default=1, help="MAVLink system id of the vehicle (1-250)")
     p.add_argument("--signing-key", metavar="SECRET",
                    help="MAVLink 2 signing: passphrase or 64 hex digits; unsigned commands are then refused")
+    p.add_argument("--no-guidance", action="store_true",
+                   help="a vehicle without guidance: refuses mode waypoint and mission uploads, flies the "
+                        "ground station's SET_POSITION_TARGET_LOCAL_NED / SET_ATTITUDE_TARGET in closed_loop")
     p.add_argument("--duration", type=float, metavar="S", help="stop after S seconds")
     p.set_defaults(func=run)
 
@@ -62,18 +65,21 @@ def run(args: argparse.Namespace) -> int:
         vehicle = SitlVehicle(args.mavlink, preset=args.preset, wind_speed_mps=speed, wind_from_deg=from_deg,
                               gust_sigma_mps=args.gust, sensors=args.sensors, seed=args.seed,
                               origin=args.origin, system=args.sysid,
-                              secret_key=signing_key(args.signing_key) if args.signing_key else None)
+                              secret_key=signing_key(args.signing_key) if args.signing_key else None,
+                              guidance=not args.no_guidance)
     except (OSError, ValueError) as exc:
         sys.stderr.write(f"airship-gs sitl: error: {args.mavlink}: {exc}\n")
         return 2
     stop = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
-    print(f"SITL airship (MAVLink system {args.sysid}) on {args.mavlink}", flush=True)
+    kind = "without guidance" if args.no_guidance else "with guidance"
+    print(f"SITL airship (MAVLink system {args.sysid}, {kind}) on {args.mavlink}", flush=True)
     try:
         vehicle.run(stop, args.duration)
     except KeyboardInterrupt:
         pass
     finally:
         vehicle.close()
-        print(f"SITL stopped after {vehicle.flight.t:.1f} s; link: {vehicle.endpoint.status()}", flush=True)
+        print(f"SITL stopped after {vehicle.flight.t:.1f} s; link: {vehicle.endpoint.status()}; "
+              f"setpoints: {vehicle.setpoint_counts()}", flush=True)
     return 0

@@ -15,6 +15,11 @@ Operator request -> MAVLink:
 - joystick (/ws/control, streamed) -> MANUAL_CONTROL at a fixed 20 Hz (telemetry.mavlink.manual);
 - gains -> one PARAM_SET per changed term (telemetry.mavlink.params), each confirmed by PARAM_VALUE;
 - mission -> the mission protocol; the guidance settings of the mission as HLC_* parameters.
+
+With `guidance: "ground"` (for a vehicle without guidance of its own) the mission and the guidance
+settings (`hlc`) stay in the ground station and mode waypoint is flown by the ground station's
+guidance: the vehicle in closed_loop, SET_POSITION_TARGET_LOCAL_NED + SET_ATTITUDE_TARGET at
+20 Hz (server.sources.ground_guidance, which documents the fields, frames and link loss).
 """
 
 from __future__ import annotations
@@ -33,6 +38,7 @@ from typing import Any, Callable, Literal
 from pydantic import BaseModel, ConfigDict, Field, SecretStr, ValidationError, field_validator
 
 from server.sources.base import SourceError, SourceSpec, one_line
+from server.sources.ground_guidance import GroundGuidance
 from server.sources.sim import _guidance_update
 from telemetry.mavlink.dialect import FROZEN_AVERAGE_S, mode_number
 from telemetry.mavlink.link import LinkError, MavlinkLink, signing_key
@@ -56,6 +62,11 @@ class MavlinkSessionRequest(BaseModel):
     vehicle_system: int | None = Field(None, ge=1, le=255, description="default: the first vehicle heard")
     signing_key: SecretStr | None = Field(None, description="MAVLink 2 signing: passphrase or 64 hex digits")
     mission_id: int | None = Field(None, description="upload this stored mission at the start")
+    guidance: Literal["vehicle", "ground"] = Field(
+        "vehicle", description="who flies mode waypoint: the vehicle's own guidance (the mission is uploaded "
+                               "by the mission protocol) or the ground station's (for a vehicle without "
+                               "guidance: the mission stays here; the vehicle, in closed_loop, gets "
+                               "SET_POSITION_TARGET_LOCAL_NED and SET_ATTITUDE_TARGET at 20 Hz)")
 
     @field_validator("url")
     @classmethod
@@ -115,6 +126,7 @@ class MavlinkSource:
                                 origin=self.origin, secret_key=secret,
                                 tlog_path=tlog_dir / f"pending-{uuid.uuid4().hex}.tlog",
                                 on_sample=self._on_sample, on_event=self._on_event)
+        self.ground = GroundGuidance(self.mav, self._events.append) if request.guidance == "ground" else None
         try:
             self.mav.start()
         except OSError as exc:
@@ -140,7 +152,10 @@ class MavlinkSource:
             session.ingest(row)
 
     def _on_sample(self, sample: dict[str, Any]) -> None:
-        sample["t_s"] = time.monotonic() - self._started
+        now = time.monotonic()
+        sample["t_s"] = now - self._started
+        if self.ground is not None:
+            self.ground.on_sample(sample, now)
         with self._lock:
             push = self._push
             if push is None:
@@ -162,6 +177,13 @@ class MavlinkSource:
         elif kind == "mode":
             kind, data = "vehicle_mode", {"from": event["old"], "to": event["new"]}
         self._events.append({"kind": kind, **data})
+        if self.ground is not None:
+            if kind == "link_lost":
+                self.ground.link_lost()
+            elif kind == "link_restored":
+                self.ground.link_restored()
+            elif kind == "vehicle_mode":
+                self.ground.vehicle_mode(event["old"], event["new"])
 
     def _fetch_params_quietly(self) -> None:
         try:
@@ -207,10 +229,20 @@ class MavlinkSource:
             raise SourceError(f"{', '.join(extra)}: not sent to a MAVLink vehicle (in manual it holds its "
                               f"last command, in frozen it averages over {FROZEN_AVERAGE_S:g} s)")
 
+        ground = self.ground
+        if ground is not None and mode == "waypoint" and ground.waypoints is None:
+            raise ValueError("mode: waypoint needs a mission: POST /api/session/mission first")
+
         def apply() -> None:
-            if mode == "waypoint" and self._last_upload is not None and self._last_upload.exception():
+            if ground is not None:
+                if mode == "waypoint":
+                    self.mav.set_mode("closed_loop")  # the vehicle's LLC, fed by our guidance
+                    ground.start()
+                    return
+                ground.stop(f"mode {mode}")
+            elif mode == "waypoint" and self._last_upload is not None and self._last_upload.exception():
                 raise self._last_upload.exception()  # the upload just before failed: say why
-            if mode == "waypoint" and not self._mission_loaded:
+            elif mode == "waypoint" and not self._mission_loaded:
                 raise ValueError("mode: waypoint needs a mission: POST /api/session/mission first")
             self.mav.set_mode(mode)
             if setpoints:
@@ -219,6 +251,9 @@ class MavlinkSource:
 
     def set_setpoints(self, setpoints: dict[str, float | None], streamed: bool) -> None:
         given = {k: v for k, v in setpoints.items() if v is not None}
+        if self.ground is not None and self.ground.active:
+            raise ValueError("setpoints: only accepted in closed_loop mode, not waypoint "
+                             "(the ground station's guidance is flying)")
         if streamed:
             self.mav.set_joystick({k: v for k, v in given.items() if k != "yaw_rate_dps"})
             return
@@ -230,12 +265,15 @@ class MavlinkSource:
                 raise ValueError(f"{key}: must be a finite number")
         self.mav.send_guidance_setpoints(setpoints)
 
-    def load_mission(self, waypoints: Sequence[Sequence[float]], guidance: dict[str, Any]) -> Future:
+    def load_mission(self, waypoints: Sequence[Sequence[float]], guidance: dict[str, Any]) -> Future | None:
         from control.guidance import GuidanceConfig, checked_waypoints
 
         checked_waypoints(waypoints)
         update = _guidance_update(guidance)
         _checked_guidance(GuidanceConfig, update, "guidance")  # before anything is sent
+        if self.ground is not None:  # kept here, nothing uploaded
+            self.ground.load(waypoints, update)
+            return None
         params = updates_as_params({"guidance": update}) if update else {}
         items = waypoint_items([list(map(float, w)) for w in waypoints], self.origin)
 
@@ -249,7 +287,10 @@ class MavlinkSource:
 
     def gains(self) -> dict[str, Any]:
         with self._lock:
-            return _gain_dict(self._params)
+            gains = _gain_dict(self._params)
+        if self.ground is not None:
+            gains["hlc"] = self.ground.config.model_dump()
+        return gains
 
     def update_gains(self, update: dict[str, Any]) -> Future:
         from control.gains import GainSet
@@ -262,11 +303,14 @@ class MavlinkSource:
             if not isinstance(hlc, dict):
                 raise ValueError(f"hlc: must be an object, got {hlc!r}")
             _checked_guidance(GuidanceConfig, hlc, "hlc")
-            update["guidance"] = hlc
+            if self.ground is None:
+                update["guidance"] = hlc
         params = updates_as_params(update)
 
         def apply() -> dict[str, Any]:
             self._set_params(params)
+            if self.ground is not None and hlc is not None:
+                self.ground.set_config(self.ground.config.updated(hlc))
             return self.gains()
         return self._run(apply)
 
@@ -285,9 +329,12 @@ class MavlinkSource:
         raise SourceError("a mavlink source has real wind: it cannot be set")
 
     def link(self) -> dict[str, Any]:
-        return {"kind": "mavlink", **self.mav.status()}
+        guidance = {"where": "vehicle"} if self.ground is None else self.ground.status()
+        return {"kind": "mavlink", **self.mav.status(), "guidance": guidance}
 
     def close(self) -> None:
+        if self.ground is not None:
+            self.ground.stop("session stopped")
         self._worker.shutdown(wait=False, cancel_futures=True)
         self.mav.close()
 
@@ -298,9 +345,10 @@ def _config(request: MavlinkSessionRequest) -> dict[str, Any]:
     return config
 
 
-def live_request(source: str) -> MavlinkSessionRequest:
-    """The session request of `serve --source mavlink:URL` (ValidationError naming a bad URL)."""
-    return MavlinkSessionRequest(url=source.removeprefix("mavlink:"))
+def live_request(source: str, guidance: str = "vehicle") -> MavlinkSessionRequest:
+    """The session request of `serve --source mavlink:URL [--guidance ground]` (ValidationError
+    naming a bad URL or guidance)."""
+    return MavlinkSessionRequest(url=source.removeprefix("mavlink:"), guidance=guidance)
 
 
 def mavlink_spec(tlog_dir: Path, origin: tuple[float, float, float] | None) -> SourceSpec:

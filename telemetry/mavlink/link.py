@@ -12,8 +12,9 @@ PARAM_VALUE ..., missing ones by PARAM_REQUEST_READ), `set_param` (PARAM_SET -> 
 echo), `upload_mission` / `download_mission` (mission protocol; a failed upload leaves the
 vehicle's old mission in place), `set_joystick` (MANUAL_CONTROL at `manual_rate_hz` while the
 operator's setpoints keep arriving), `send_guidance_setpoints` (SET_POSITION_TARGET_LOCAL_NED
-and SET_ATTITUDE_TARGET: LLC setpoints, e.g. from the ground station's guidance for a vehicle
-without its own).
+and SET_ATTITUDE_TARGET: LLC setpoints, e.g. from the operator) and `stream_guidance` (the same
+two messages at `guidance_rate_hz` from the timer, from the ground station's guidance for a
+vehicle without its own, while the link is up and the setpoints keep being updated).
 """
 
 from __future__ import annotations
@@ -43,6 +44,8 @@ HEARTBEAT_PERIOD_S = 1.0
 LINK_TIMEOUT_S = 3.0
 MANUAL_RATE_HZ = 20.0
 MANUAL_HOLD_S = 0.5  # stop MANUAL_CONTROL this long after the operator's last setpoint
+GUIDANCE_RATE_HZ = 20.0
+GUIDANCE_HOLD_S = 0.5  # stop streaming the guidance's setpoints this long after its last update
 COMMAND_TIMEOUT_S = 1.0
 COMMAND_RETRIES = 3
 TIMER_PERIOD_S = 0.01
@@ -65,6 +68,12 @@ ATTITUDE_TARGET_RATES_IGNORED = (
 def real32(value: float) -> float:
     """A REAL32 parameter value as the decimal it was set from (0.0199999996 -> 0.02)."""
     return float(f"{value:.7g}")
+
+
+def _check_setpoint_keys(setpoints: dict[str, float]) -> None:
+    unknown = set(setpoints) - set(GUIDANCE_SETPOINTS)
+    if unknown:
+        raise ValueError(f"unknown setpoint(s) {sorted(unknown)}; known: {', '.join(GUIDANCE_SETPOINTS)}")
 
 
 class LinkError(Exception):
@@ -107,6 +116,7 @@ class MavlinkLink:
                  on_sample: Callable[[dict[str, Any]], None] | None = None,
                  on_event: Callable[[dict[str, Any]], None] | None = None,
                  link_timeout_s: float = LINK_TIMEOUT_S, manual_rate_hz: float = MANUAL_RATE_HZ,
+                 guidance_rate_hz: float = GUIDANCE_RATE_HZ,
                  stream_rates_hz: dict[int, float] | None = None) -> None:
         self.url = url
         self.baud = baud
@@ -115,6 +125,7 @@ class MavlinkLink:
         self.secret_key = secret_key
         self.link_timeout_s = link_timeout_s
         self.manual_period_s = 1.0 / manual_rate_hz
+        self.guidance_period_s = 1.0 / guidance_rate_hz
         self.stream_rates_hz = dict(DEFAULT_RATES_HZ if stream_rates_hz is None else stream_rates_hz)
         self.stream_rates_hz.pop(M.MAVLINK_MSG_ID_HEARTBEAT, None)
         self.decoder = SampleDecoder(vehicle_system=vehicle_system, origin=origin)
@@ -125,6 +136,7 @@ class MavlinkLink:
         self.link_losses = 0
         self.read_errors = 0
         self.manual_sent = 0
+        self.guidance_sent = 0
         self.last_heartbeat: float | None = None
         self._conn: Any = None
         self._send_lock = threading.Lock()
@@ -134,6 +146,8 @@ class MavlinkLink:
         self._threads: list[threading.Thread] = []
         self._manual: dict[str, int] | None = None
         self._manual_at = 0.0
+        self._guidance: dict[str, float] | None = None
+        self._guidance_at = 0.0
         self._opened_at = 0.0
 
     # -- life cycle -----------------------------------------------------------------------
@@ -187,6 +201,7 @@ class MavlinkLink:
             "signing": self.secret_key is not None,
             "counters": {**self.decoder.counters.as_dict(), "read_errors": self.read_errors,
                          "manual_control_sent": self.manual_sent,
+                         "guidance_setpoints_sent": self.guidance_sent,
                          "signed_rejected": signing.reject_count if signing else 0},
         }
 
@@ -277,7 +292,7 @@ class MavlinkLink:
 
     # -- the timer: heartbeat, link loss, MANUAL_CONTROL -----------------------------------
     def _timer_loop(self) -> None:
-        next_heartbeat = next_manual = time.monotonic()
+        next_heartbeat = next_manual = next_guidance = time.monotonic()
         while not self._stop.wait(TIMER_PERIOD_S):
             now = time.monotonic()
             if now >= next_heartbeat:
@@ -292,6 +307,9 @@ class MavlinkLink:
             if now >= next_manual:
                 next_manual = max(next_manual + self.manual_period_s, now)
                 self._send_manual(now)
+            if now >= next_guidance:
+                next_guidance = max(next_guidance + self.guidance_period_s, now)
+                self._send_guidance(now)
 
     def _send_manual(self, now: float) -> None:
         fields = self._manual
@@ -301,6 +319,14 @@ class MavlinkLink:
             self.vehicle_system, fields["x"], fields["y"], fields["z"], fields["r"], 0, 0,
             fields["enabled_extensions"], fields["s"]))
         self.manual_sent += 1
+
+    def _send_guidance(self, now: float) -> None:
+        setpoints = self._guidance
+        if setpoints is None or now - self._guidance_at > GUIDANCE_HOLD_S or not self.link_ok \
+                or self.vehicle_system is None:
+            return
+        self.send_guidance_setpoints(setpoints)
+        self.guidance_sent += 1
 
     # -- commands -------------------------------------------------------------------------
     def request_streams(self) -> None:
@@ -438,14 +464,21 @@ class MavlinkLink:
         self._manual = manual_control_fields(setpoints)
         self._manual_at = time.monotonic()
 
+    def stream_guidance(self, setpoints: dict[str, float] | None) -> None:
+        """The ground guidance's latest setpoints (keys of GUIDANCE_SETPOINTS), sent by the timer
+        with `send_guidance_setpoints` at the fixed rate while the link is up and they keep being
+        updated (GUIDANCE_HOLD_S); None stops at once."""
+        if setpoints is not None:
+            _check_setpoint_keys(setpoints)
+        self._guidance_at = time.monotonic()
+        self._guidance = setpoints
+
     def send_guidance_setpoints(self, setpoints: dict[str, float]) -> None:
         """Low-level setpoints from the ground station (its guidance or its operator), for a vehicle's
         LLC: SET_POSITION_TARGET_LOCAL_NED carries height_m (z = -height), u_mps (vx in
         MAV_FRAME_BODY_OFFSET_NED), yaw_deg and yaw_rate_dps, each field flagged ignored when not
         given; SET_ATTITUDE_TARGET carries roll_deg and pitch_deg (with the yaw) when either is given."""
-        unknown = set(setpoints) - set(GUIDANCE_SETPOINTS)
-        if unknown:
-            raise ValueError(f"unknown setpoint(s) {sorted(unknown)}; known: {', '.join(GUIDANCE_SETPOINTS)}")
+        _check_setpoint_keys(setpoints)
         target = self._target()
         rad = math.pi / 180.0
         time_ms = int((time.monotonic() - self._opened_at) * 1e3) & 0xFFFFFFFF

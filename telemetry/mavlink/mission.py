@@ -115,15 +115,17 @@ class MissionServer:
     """The vehicle's side of the mission protocol (sans I/O: call `handle` and `poll`).
 
     `send(msg)` sends a message to the ground station; `on_mission(items)` is called when an
-    upload completes and the new mission replaces the old one.
+    upload completes and the new mission replaces the old one. With `uploads=False` (a vehicle
+    without guidance) every upload is refused with MAV_MISSION_UNSUPPORTED.
     """
 
     HANDLED = frozenset({"MISSION_COUNT", "MISSION_ITEM_INT", "MISSION_ITEM", "MISSION_REQUEST_LIST",
                          "MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK", "MISSION_CLEAR_ALL"})
 
     def __init__(self, send: Callable[[Any], None], on_mission: Callable[[list[MissionItem]], None],
-                 *, timeout_s: float = TIMEOUT_S, retries: int = RETRIES) -> None:
+                 *, timeout_s: float = TIMEOUT_S, retries: int = RETRIES, uploads: bool = True) -> None:
         self.send = send
+        self.uploads = uploads
         self.on_mission = on_mission
         self.timeout_s = timeout_s
         self.retries = retries
@@ -173,6 +175,9 @@ class MissionServer:
     # -- upload ---------------------------------------------------------------------------
     def _start_upload(self, peer: tuple[int, int], count: int, now: float) -> None:
         self._peer = peer
+        if not self.uploads:
+            self._fail(peer, M.MAV_MISSION_UNSUPPORTED)
+            return
         if count == 0:
             self._staging = None
             self._commit([])

@@ -5,6 +5,8 @@ included) and answers the ground station: parameters (PARAM_REQUEST_LIST / _READ
 every answer a PARAM_VALUE), missions (mission.MissionServer), modes (MAV_CMD_DO_SET_MODE and
 SET_MODE), MAV_CMD_SET_MESSAGE_INTERVAL, MANUAL_CONTROL (joystick setpoints, see manual.py) and
 SET_POSITION_TARGET_LOCAL_NED / SET_ATTITUDE_TARGET (setpoints from a ground station's guidance).
+With `missions=False` (a vehicle without guidance) mission uploads are refused
+(MISSION_ACK MAV_MISSION_UNSUPPORTED) and AUTOPILOT_VERSION does not claim MISSION_INT.
 It is single-threaded and non-blocking: call `poll(now)` and `send_telemetry(sample, tick)` from
 the vehicle's loop. The flight itself is reached through the `VehicleHandlers` callbacks.
 
@@ -53,7 +55,7 @@ class VehicleEndpoint:
 
     def __init__(self, url: str, handlers: VehicleHandlers, *, origin: tuple[float, float, float],
                  system: int = VEHICLE_SYSTEM_ID, component: int = VEHICLE_COMPONENT_ID,
-                 secret_key: bytes | None = None, baud: int = 57600) -> None:
+                 secret_key: bytes | None = None, baud: int = 57600, missions: bool = True) -> None:
         self.handlers = handlers
         self.conn = mavutil.mavlink_connection(url, baud=baud, source_system=system,
                                                source_component=component, dialect="common",
@@ -64,9 +66,9 @@ class VehicleEndpoint:
                                     allow_unsigned_callback=lambda mav, msg_id: False)
         self.system = system
         self.streamer = TelemetryStreamer(origin=origin)
-        self.missions = MissionServer(self.send, handlers.mission)
-        self.counts = {"commands": 0, "bad_data": 0, "manual_control": 0, "param_set": 0,
-                       "param_refused": 0, "mode_refused": 0}
+        self.missions = MissionServer(self.send, handlers.mission, uploads=missions)
+        self.counts = {"commands": 0, "bad_data": 0, "manual_control": 0, "position_target": 0,
+                       "attitude_target": 0, "param_set": 0, "param_refused": 0, "mode_refused": 0}
 
     def close(self) -> None:
         self.conn.close()
@@ -186,9 +188,11 @@ class VehicleEndpoint:
         return M.MAV_RESULT_DENIED
 
     def _autopilot_version(self) -> None:
-        capabilities = (M.MAV_PROTOCOL_CAPABILITY_MISSION_INT | M.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
+        capabilities = (M.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
                         | M.MAV_PROTOCOL_CAPABILITY_MAVLINK2 | M.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
                         | M.MAV_PROTOCOL_CAPABILITY_SET_ATTITUDE_TARGET)
+        if self.missions.uploads:
+            capabilities |= M.MAV_PROTOCOL_CAPABILITY_MISSION_INT
         self.send(M.MAVLink_autopilot_version_message(
             capabilities, 0, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0, 0, 0))
 
@@ -199,6 +203,7 @@ class VehicleEndpoint:
             self.handlers.setpoints(setpoints, now)
 
     def _position_target(self, msg: Any, now: float) -> None:
+        self.counts["position_target"] += 1
         setpoints = {}
         if not msg.type_mask & M.POSITION_TARGET_TYPEMASK_Z_IGNORE:
             setpoints["height_m"] = -msg.z
@@ -212,6 +217,7 @@ class VehicleEndpoint:
             self.handlers.setpoints(setpoints, now)
 
     def _attitude_target(self, msg: Any, now: float) -> None:
+        self.counts["attitude_target"] += 1
         if msg.type_mask & M.ATTITUDE_TARGET_TYPEMASK_ATTITUDE_IGNORE:
             return
         roll, pitch, _ = quaternion_to_euler(*msg.q)  # yaw travels in SET_POSITION_TARGET_LOCAL_NED

@@ -26,8 +26,8 @@ REPO = Path(__file__).resolve().parents[2]
 WAYPOINTS = [[0.0, 0.0, -2.0], [40.0, 0.0, -3.0], [40.0, 40.0, -3.0]]
 
 
-def start_sitl(port: int) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-m", "server.cli", "sitl", "--mavlink", f"udpout:127.0.0.1:{port}"],
+def start_sitl(port: int, *extra: str) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "server.cli", "sitl", "--mavlink", f"udpout:127.0.0.1:{port}", *extra],
                             cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
