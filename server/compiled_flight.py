@@ -36,7 +36,7 @@ NO_LOG = np.zeros((1, 0, len(LOG_FIELDS)))
 _N_PLANT = len(PLANT_FIELDS)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def log_row(row, t, x, act, wrench, wind, truth, setp, cmd, gstate, waypoint_mode):
     """One closed-loop sample in LOG_FIELDS order (as FlightController.sample() and
     Airship.fields() give it; NaN for a blank cell)."""
@@ -59,7 +59,7 @@ def log_row(row, t, x, act, wrench, wind, truth, setp, cmd, gstate, waypoint_mod
     row[j + 16] = gstate[GS_TARGET] if waypoint_mode else nan
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _accumulate(acc, meas, setp, cmd, gstate, waypoint_mode, t, dt):
     """Add one tick to a run's metric accumulators."""
     for i in range(4):
@@ -83,30 +83,40 @@ def _accumulate(acc, meas, setp, cmd, gstate, waypoint_mode, t, dt):
         acc[A_XT_N] += 1.0
 
 
+@njit(cache=True, _nrt=False)
+def _control_tick(k, t, dt, sub, xg, ag, wrg, wg, cmds, cmd_cols, llc_params, llcs, setps, gcfg,
+                  gstates, waypoints, waypoint_mode, accs, meas, log):
+    """One controller tick of every airship of a group: measure, guide, control, accumulate and
+    log; the commands into `cmd_cols` (8 x n). Compiled without reference counting: the
+    per-airship row views it makes would otherwise cost more than the controller."""
+    for i in range(xg.shape[1]):
+        m = meas[i]
+        measure_truth(xg[:, i], m)
+        if waypoint_mode:
+            guidance_step(gcfg, gstates[i], waypoints, m, dt, setps[i])
+        llc_step(llc_params, llcs[i], m, setps[i], dt, cmds[i])
+        for j in range(8):
+            cmd_cols[j, i] = cmds[i, j]
+        _accumulate(accs[i], m, setps[i], cmds[i], gstates[i], waypoint_mode, t, dt)
+        if log.shape[1]:
+            log_row(log[i, k], t, xg[:, i], ag[:, i], wrg[:, i], wg[k * sub, :, i], m,
+                    setps[i], cmds[i], gstates[i], waypoint_mode)
+
+
 @njit(cache=True)
 def fly_group(n_ticks, t0, dt, sub, winds, x, act, wrench, cmds, sc, inv_mass, j_a, positions,
-               llc_params, llcs, setps, gcfg, gstates, waypoints, waypoint_mode, accs, meas, log):
+              llc_params, llcs, setps, gcfg, gstates, waypoints, waypoint_mode, accs, meas, log):
     """`fly_ticks` for one group of airships, in one thread (a single airship flies here directly,
-    without starting the thread pool). The group's plant columns are
-    copied into contiguous arrays for the flight (the integrator's loops vectorise only on
-    contiguous rows) and back at the end."""
+    without starting the thread pool). The group's plant columns are copied into contiguous
+    arrays for the flight (the integrator's loops vectorise only on contiguous rows) and back
+    at the end."""
     n = x.shape[1]
     xg, ag, wg = np.ascontiguousarray(x), np.ascontiguousarray(act), np.ascontiguousarray(winds)
     wrg, cmd_cols, work = np.ascontiguousarray(wrench), np.empty((8, n)), np.zeros((WORK_ROWS, n))
     for k in range(n_ticks):
         t = t0 + k * dt
-        for i in range(n):
-            m = meas[i]
-            measure_truth(xg[:, i], m)
-            if waypoint_mode:
-                guidance_step(gcfg, gstates[i], waypoints, m, dt, setps[i])
-            llc_step(llc_params, llcs[i], m, setps[i], dt, cmds[i])
-            for j in range(8):
-                cmd_cols[j, i] = cmds[i, j]
-            _accumulate(accs[i], m, setps[i], cmds[i], gstates[i], waypoint_mode, t, dt)
-            if log.shape[1]:
-                log_row(log[i, k], t, xg[:, i], ag[:, i], wrg[:, i], wg[k * sub, :, i], m,
-                        setps[i], cmds[i], gstates[i], waypoint_mode)
+        _control_tick(k, t, dt, sub, xg, ag, wrg, wg, cmds, cmd_cols, llc_params, llcs, setps, gcfg,
+                      gstates, waypoints, waypoint_mode, accs, meas, log)
         advance(xg, ag, cmd_cols, dt / sub, sub, wg[k * sub:(k + 1) * sub + 1], sc, inv_mass, j_a,
                 positions, work, wrg)
     x[:, :] = xg
