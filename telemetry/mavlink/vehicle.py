@@ -213,6 +213,8 @@ class VehicleEndpoint:
             setpoints["yaw_deg"] = msg.yaw * DEG
         if not msg.type_mask & M.POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE:
             setpoints["yaw_rate_dps"] = msg.yaw_rate * DEG
+        elif "yaw_deg" in setpoints:
+            setpoints["yaw_rate_dps"] = None  # a yaw without a yaw rate: back to the yaw loop
         if setpoints:
             self.handlers.setpoints(setpoints, now)
 

@@ -117,6 +117,21 @@ def test_joystick_streams_manual_control_at_a_fixed_rate(linked):
     assert len(vehicle.setpoints) == count  # the operator stopped: so does MANUAL_CONTROL
 
 
+def test_guidance_setpoints_arrive_and_a_yaw_without_rate_selects_the_yaw_loop(linked):
+    link, vehicle, _, _ = linked
+    link.send_guidance_setpoints({"height_m": 4.0, "u_mps": 1.0, "yaw_rate_dps": 20.0})
+    assert wait_until(lambda: any("yaw_rate_dps" in s for _, s in vehicle.setpoints))
+    rate = next(s for _, s in vehicle.setpoints if "yaw_rate_dps" in s)
+    assert rate == pytest.approx({"height_m": 4.0, "u_mps": 1.0, "yaw_rate_dps": 20.0})
+    vehicle.setpoints.clear()
+    link.send_guidance_setpoints({"height_m": 4.0, "yaw_deg": 30.0, "pitch_deg": 5.0})
+    assert wait_until(lambda: len(vehicle.setpoints) >= 2)
+    position = next(s for _, s in vehicle.setpoints if "height_m" in s)
+    assert position["yaw_deg"] == pytest.approx(30.0) and position["yaw_rate_dps"] is None
+    attitude = next(s for _, s in vehicle.setpoints if "pitch_deg" in s)
+    assert attitude == pytest.approx({"roll_deg": 0.0, "pitch_deg": 5.0}, abs=1e-4)  # float32 q
+
+
 def test_link_loss_and_recovery(udp_pair):
     vehicle_url, gcs_url = udp_pair
     events = []
