@@ -4,7 +4,13 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
+
+# Our linear algebra is 3x3 and 6x6: OpenBLAS's worker threads would only spin after each call
+# and take CPU from the simulator's own threads (about 5 % of a Monte Carlo run). Set before
+# numpy is imported; an explicit setting wins.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 # Sub-command name -> the module that defines it with `register(subparsers)` (setting `func`).
 # Only the invoked command's module is imported, so a headless run does not load the server.
