@@ -18,6 +18,7 @@ import math
 import numpy as np
 
 from control.jit import kernel
+from control.kinematics import atan2
 from control.layout import L_HEIGHT, L_PITCH, L_ROLL, L_SPEED, L_YAW, L_YAW_RATE, N_LOOPS
 
 # LOOP_SIGN[loop, i]: sign of the loop's output on thruster i+1; LOOP_AXIS[loop]: 0 forward, 1 up.
@@ -60,7 +61,7 @@ def allocate(forward: float, up: float, thrust_max: float) -> tuple[float, float
     forward part is delivered. T is then limited to [0, thrust_max] keeping the direction.
     """
     if up >= 0.0:
-        alpha = math.atan2(forward, up + 0.0)  # + 0.0 turns -0.0 into 0.0 (atan2 -> pi)
+        alpha = atan2(forward, up + 0.0)  # + 0.0 turns -0.0 into 0.0 (atan2 -> pi)
         thrust = math.sqrt(forward * forward + up * up)  # hypot, without its slow overflow guard
     else:
         alpha = math.pi / 2.0 if forward >= 0.0 else -math.pi / 2.0

@@ -30,7 +30,7 @@ from control.guidance_laws import (
     to_track_frame, track_rotation, wayline_angles, yaw_setpoint_rate,
 )
 from control.jit import kernel
-from control.kinematics import wrap_angle
+from control.kinematics import atan2, wrap_angle
 from control.layout import (
     G_A, G_B, G_CHI_MAX, G_ETA_MAX, G_KP_CHI, G_KP_ETA, G_KP_H, G_LAW, G_LOOKAHEAD,
     G_MIN_GROUND_SPEED, G_PHI_D, G_PSI_RATE_MAX, G_SWITCH_RADIUS, G_THETA_MAX,
@@ -188,7 +188,7 @@ def _hover(cfg: np.ndarray, gstate: np.ndarray, wp: np.ndarray, meas: np.ndarray
     if beyond <= 0.0:
         gstate[GS_U_D] = 0.0
         return
-    error = wrap_angle(math.atan2(de, dn) - gstate[GS_PSI_D])
+    error = wrap_angle(atan2(de, dn) - gstate[GS_PSI_D])
     gstate[GS_PSI_D] = rate_limited(gstate[GS_PSI_D], error / dt, cfg[G_PSI_RATE_MAX], dt)
     gstate[GS_U_D] = min(cfg[G_U_D], cfg[G_KP_H] * beyond) * max(math.cos(error), 0.0)
 

@@ -8,7 +8,7 @@ from __future__ import annotations
 import math
 
 from control.jit import kernel
-from control.kinematics import wrap_angle
+from control.kinematics import atan2, wrap_angle
 
 
 @kernel
@@ -22,8 +22,8 @@ def ghost_setpoints(target_n: float, target_e: float, target_d: float, n: float,
     """
     dn, de, dd = target_n - n, target_e - e, target_d - d
     horizontal = math.sqrt(dn * dn + de * de)
-    psi = math.atan2(de, dn) if horizontal > 1e-9 else psi_hold
-    return psi, math.atan2(-dd, horizontal), -target_d
+    psi = atan2(de, dn) if horizontal > 1e-9 else psi_hold
+    return psi, atan2(-dd, horizontal), -target_d
 
 
 @kernel
@@ -37,8 +37,8 @@ def course_angles(vn: float, ve: float, vd: float, yaw: float, pitch: float,
     """
     horizontal_sq = vn * vn + ve * ve
     min_sq = min_speed * min_speed
-    chi = math.atan2(ve, vn) if horizontal_sq >= min_sq else yaw
-    eta = math.atan2(-vd, math.sqrt(horizontal_sq)) if horizontal_sq + vd * vd >= min_sq else pitch
+    chi = atan2(ve, vn) if horizontal_sq >= min_sq else yaw
+    eta = atan2(-vd, math.sqrt(horizontal_sq)) if horizontal_sq + vd * vd >= min_sq else pitch
     return chi, eta
 
 
@@ -46,7 +46,7 @@ def course_angles(vn: float, ve: float, vd: float, yaw: float, pitch: float,
 def wayline_angles(dn: float, de: float, dd: float) -> tuple[float, float, float]:
     """Heading chi_t, climb angle eta_t and length of a wayline from its NED extent (Fig 3-14)."""
     horizontal = math.hypot(dn, de)
-    return math.atan2(de, dn), math.atan2(-dd, horizontal), math.hypot(horizontal, dd)
+    return atan2(de, dn), atan2(-dd, horizontal), math.hypot(horizontal, dd)
 
 
 @kernel
