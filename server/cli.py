@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import gc
 import importlib
 import os
 import sys
@@ -22,6 +23,11 @@ COMMANDS = {
     "sitl": "server.commands.sitl",
     "validate": "server.commands.validate",
 }
+
+# Short-lived batch commands run without Python's cyclic garbage collector: they make little
+# cyclic garbage, and its passes over the many objects numba creates while importing and loading
+# its cached kernels cost about 70 ms of a 0.75 s `simulate` run.
+BATCH_COMMANDS = {"simulate", "montecarlo", "validate"}
 
 
 class _Parser(argparse.ArgumentParser):
@@ -45,6 +51,8 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     only = argv[0] if argv and argv[0] in COMMANDS else None
+    if only in BATCH_COMMANDS:
+        gc.disable()
     args = build_parser(only).parse_args(argv)
     return int(args.func(args) or 0)
 
