@@ -6,14 +6,18 @@ import { counters } from "./telemetry.js";
 
 const MODE_LABEL = { idle: "idle", manual: "manual", closed_loop: "closed loop", frozen: "frozen", waypoint: "waypoint" };
 
-/** The controller that acts in each mode (Fig 4-2's "active controller"). */
-export function activeController(mode, guidance) {
+/** The controller that acts in each mode (Fig 4-2's "active controller"); `where` is "ground"
+ * when the ground station's guidance flies a MAVLink vehicle by setpoints. */
+export function activeController(mode, guidance, where) {
   switch (mode) {
     case "idle": return "thrusters idle";
     case "manual": return "open loop: constant thrust";
     case "closed_loop": return "LLC: five PID loops";
     case "frozen": return "frozen thrusts (averaged)";
-    case "waypoint": return `HLC ${guidance === "ghost" ? "ghost-vehicle" : "dynamics-based"} guidance + LLC`;
+    case "waypoint": {
+      const law = `HLC ${guidance === "ghost" ? "ghost-vehicle" : "dynamics-based"} guidance`;
+      return where === "ground" ? `${law} here, by setpoints + vehicle's LLC` : `${law} + LLC`;
+    }
     default: return "";
   }
 }
@@ -60,19 +64,21 @@ function renderMode(sample) {
   const mode = sample?.mode ?? state.session?.mode ?? null;
   $("current-mode").textContent = mode ? (MODE_LABEL[mode] ?? mode) : "-";
   for (const b of document.querySelectorAll("#mode-buttons button")) b.classList.toggle("active", b.dataset.mode === mode);
-  $("active-controller").textContent = activeController(mode, state.flown?.guidance);
+  $("active-controller").textContent = activeController(mode, state.flown?.guidance,
+                                                        state.session?.link?.guidance?.where);
 }
 
 export function initSession() {
   $("source-kind").addEventListener("change", () => {
     const mav = $("source-kind").value === "mavlink";
     $("mavlink-url").hidden = !mav;
+    $("mavlink-guidance").hidden = !mav;
     $("sim-preset").hidden = mav;
     $("sim-sensors").hidden = mav;
   });
   $("btn-connect").addEventListener("click", (e) => guarded(e.target, async () => {
     const body = $("source-kind").value === "mavlink"
-      ? { source: "mavlink", url: $("mavlink-url").value.trim() }
+      ? { source: "mavlink", url: $("mavlink-url").value.trim(), guidance: $("mavlink-guidance").value }
       : { source: "sim", preset: $("sim-preset").value, sensors: $("sim-sensors").value };
     await api.startSession(body);
     toast("Session started");
