@@ -274,14 +274,7 @@ class FlightController:
     def tick(self, meas: np.ndarray, t: float) -> np.ndarray:
         """One control tick at time t [s]: the command float64[CMD_SIZE] for measurement `meas`
         (float64[MEAS_SIZE], layout M_*)."""
-        meas = np.asarray(meas, dtype=np.float64)
-        if meas.shape != (MEAS_SIZE,) or not np.all(np.isfinite(meas)):
-            raise ValueError(f"meas: need {MEAS_SIZE} finite numbers (control.layout M_*)")
-        t = _finite("t", t)
-        if self._t is not None and t < self._t:
-            raise ValueError(f"t: {t:g} s is before the previous tick at {self._t:g} s")
-        dt = self._dt_s if self._t is None else min(max(t - self._t, 1e-3), _MAX_DT_S)
-        self._t = t
+        meas, dt = self._start_tick(meas, t)
         cmd = np.zeros(CMD_SIZE)
         if self._mode in _CLOSED:
             self._closed_tick(meas, t, dt, cmd)
@@ -291,16 +284,26 @@ class FlightController:
         self._cmd = cmd
         return cmd.copy()
 
+    def _start_tick(self, meas: np.ndarray, t: float) -> tuple[np.ndarray, float]:
+        """Check a tick's input and advance the clock: (measurement array, dt)."""
+        meas = np.asarray(meas, dtype=np.float64)
+        if meas.shape != (MEAS_SIZE,) or not np.all(np.isfinite(meas)):
+            raise ValueError(f"meas: need {MEAS_SIZE} finite numbers (control.layout M_*)")
+        t = _finite("t", t)
+        if self._t is not None and t < self._t:
+            raise ValueError(f"t: {t:g} s is before the previous tick at {self._t:g} s")
+        dt = self._dt_s if self._t is None else min(max(t - self._t, 1e-3), _MAX_DT_S)
+        self._t = t
+        return meas, dt
+
     def _closed_tick(self, meas: np.ndarray, t: float, dt: float, cmd: np.ndarray) -> None:
+        # The setpoints to capture are the operator's (closed_loop): none in waypoint, where
+        # the guidance writes them, so capturing first keeps the tick's order of effects.
+        self._capture_setpoints(meas)
         if self._mode == "waypoint":
             target, done = int(self._gstate[GS_TARGET]), self._gstate[GS_DONE] != 0.0
             guidance_step(self._gcfg, self._gstate, self._waypoints, meas, dt, self._setp)
             self._waypoint_events(target, done, meas, t)
-        if self._capture:
-            measured = self._measured_setpoints(meas)
-            for key in self._capture:
-                self._setp[SETPOINTS[key]] = measured[key]
-            self._capture = set()
         if self._engage:
             llc_engage(self._params, self._llc, meas, self._setp, self._cmd)
             self._engage = False
@@ -308,6 +311,26 @@ class FlightController:
                 and t - self._stream_t > self._failsafe_timeout_s:
             self._enter_failsafe(meas, t)
         llc_step(self._params, self._llc, meas, self._setp, dt, cmd)
+
+    def _capture_setpoints(self, meas: np.ndarray) -> None:
+        """Set the setpoints that start from the measured state (entering closed_loop)."""
+        if self._capture:
+            measured = self._measured_setpoints(meas)
+            for key in self._capture:
+                self._setp[SETPOINTS[key]] = measured[key]
+            self._capture = set()
+
+    def begin_external_tick(self, meas: np.ndarray, t: float) -> bool:
+        """The Python part of a closed_loop or waypoint tick at time t whose kernels a batch runner
+        steps in compiled code (guidance_step, then llc_engage when this returns True, then
+        llc_step; see `kernel_state`): the clock and the setpoints captured from `meas`. No
+        streamed setpoints or events: call `ticked_externally` after the compiled ticks."""
+        if self._mode not in _CLOSED:
+            raise ValueError(f"mode: external ticks fly closed_loop or waypoint, not {self._mode}")
+        meas, _ = self._start_tick(meas, t)
+        self._capture_setpoints(meas)
+        engage, self._engage = self._engage, False
+        return engage
 
     def kernel_state(self) -> KernelState:
         """The arrays the compiled kernels step (live views, not copies), for batch runners that

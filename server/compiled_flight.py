@@ -15,7 +15,7 @@ from numba import njit, prange
 from control.guidance import guidance_step
 from control.kinematics import wrap_angle
 from control.layout import GS_DONE, GS_TARGET, GS_YT, GS_ZT, S_HEIGHT, S_PITCH, S_ROLL, S_U, S_YAW, S_YAW_RATE
-from control.llc import llc_step
+from control.llc import llc_engage, llc_step
 from sim.dynamics import WORK_ROWS, advance
 from sim.plant import PLANT_FIELDS, measure_truth, plant_sample
 
@@ -85,15 +85,18 @@ def _accumulate(acc, meas, setp, cmd, gstate, waypoint_mode, t, dt):
 
 @njit(cache=True, _nrt=False)
 def _control_tick(k, t, dt, sub, xg, ag, wrg, wg, cmds, cmd_cols, llc_params, llcs, setps, gcfg,
-                  gstates, waypoints, waypoint_mode, accs, meas, log):
-    """One controller tick of every airship of a group: measure, guide, control, accumulate and
-    log; the commands into `cmd_cols` (8 x n). Compiled without reference counting: the
-    per-airship row views it makes would otherwise cost more than the controller."""
+                  gstates, waypoints, waypoint_mode, engage, accs, meas, log):
+    """One controller tick of every airship of a group: measure, guide, (engage the LLC, on the
+    tick that enters the mode), control, accumulate and log; the commands into `cmd_cols`
+    (8 x n). Compiled without reference counting: the per-airship row views it makes would
+    otherwise cost more than the controller."""
     for i in range(xg.shape[1]):
         m = meas[i]
         measure_truth(xg[:, i], m)
         if waypoint_mode:
             guidance_step(gcfg, gstates[i], waypoints, m, dt, setps[i])
+        if engage and k == 0:
+            llc_engage(llc_params, llcs[i], m, setps[i], cmds[i])
         llc_step(llc_params, llcs[i], m, setps[i], dt, cmds[i])
         for j in range(8):
             cmd_cols[j, i] = cmds[i, j]
@@ -105,7 +108,7 @@ def _control_tick(k, t, dt, sub, xg, ag, wrg, wg, cmds, cmd_cols, llc_params, ll
 
 @njit(cache=True)
 def fly_group(n_ticks, t0, dt, sub, winds, x, act, wrench, cmds, sc, inv_mass, j_a, positions,
-              llc_params, llcs, setps, gcfg, gstates, waypoints, waypoint_mode, accs, meas, log):
+              llc_params, llcs, setps, gcfg, gstates, waypoints, waypoint_mode, engage, accs, meas, log):
     """`fly_ticks` for one group of airships, in one thread (a single airship flies here directly,
     without starting the thread pool). The group's plant columns are copied into contiguous
     arrays for the flight (the integrator's loops vectorise only on contiguous rows) and back
@@ -116,7 +119,7 @@ def fly_group(n_ticks, t0, dt, sub, winds, x, act, wrench, cmds, sc, inv_mass, j
     for k in range(n_ticks):
         t = t0 + k * dt
         _control_tick(k, t, dt, sub, xg, ag, wrg, wg, cmds, cmd_cols, llc_params, llcs, setps, gcfg,
-                      gstates, waypoints, waypoint_mode, accs, meas, log)
+                      gstates, waypoints, waypoint_mode, engage, accs, meas, log)
         advance(xg, ag, cmd_cols, dt / sub, sub, wg[k * sub:(k + 1) * sub + 1], sc, inv_mass, j_a,
                 positions, work, wrg)
     x[:, :] = xg
@@ -126,9 +129,12 @@ def fly_group(n_ticks, t0, dt, sub, winds, x, act, wrench, cmds, sc, inv_mass, j
 
 @njit(cache=True, parallel=True)
 def fly_ticks(n_ticks, t0, dt, sub, winds, x, act, wrench, cmds, sc, inv_mass, j_a, positions,
-              llc_params, llcs, setps, gcfg, gstates, waypoints, waypoint_mode, accs, meas, log, groups):
+              llc_params, llcs, setps, gcfg, gstates, waypoints, waypoint_mode, engage, accs, meas, log,
+              groups):
     """Fly every airship n_ticks closed-loop controller ticks (guidance in the waypoint mode,
     LLC, plant), accumulating metrics and, when `log` has rows, logging LOG_FIELDS per tick.
+    With `engage` the first tick is the one that enters the mode (FlightController.
+    begin_external_tick said so): the LLC engages from `cmds`, the previous command.
 
     Plant arrays hold one airship per column (sim.dynamics); controller arrays one per row
     (`cmds` N x 8, `meas` N x 12 scratch). The airships fly in `groups` independent groups,
@@ -138,7 +144,6 @@ def fly_ticks(n_ticks, t0, dt, sub, winds, x, act, wrench, cmds, sc, inv_mass, j
     for g in prange(groups):
         lo, hi = g * n // groups, (g + 1) * n // groups
         fly_group(n_ticks, t0, dt, sub, winds[:, :, lo:hi], x[:, lo:hi], act[:, lo:hi], wrench[:, lo:hi],
-                   cmds[lo:hi],
-                   sc, inv_mass, j_a, positions, llc_params, llcs[lo:hi], setps[lo:hi], gcfg,
-                   gstates[lo:hi], waypoints, waypoint_mode, accs[lo:hi], meas[lo:hi],
-                   log[lo:hi] if log.shape[1] else log)
+                  cmds[lo:hi], sc, inv_mass, j_a, positions, llc_params, llcs[lo:hi], setps[lo:hi], gcfg,
+                  gstates[lo:hi], waypoints, waypoint_mode, engage, accs[lo:hi], meas[lo:hi],
+                  log[lo:hi] if log.shape[1] else log)

@@ -44,14 +44,16 @@ class SimFlight:
         return self.sensors.measure(self.t, self.airship.truth() if truth is None else truth)
 
     def fly_compiled(self, n: int) -> np.ndarray:
-        """n closed-loop ticks in compiled code (ideal sensors, no events): LOG_FIELDS rows."""
+        """n closed-loop ticks in compiled code (ideal sensors, no events): LOG_FIELDS rows.
+        The first may be the one that enters the mode."""
+        engage = self.controller.begin_external_tick(self.airship.truth(), self.t)
         ks, ship, m = self.controller.kernel_state(), self.airship, self.airship.model
         log = np.empty((1, n, len(LOG_FIELDS)))
         sub = substeps(self.dt)
         fly_group(n, self.t, self.dt, sub, ship.wind.block(n * sub), ship.X, ship.A, ship.wrench,
                   ks.cmd[None], m.scalars, m.inv_mass, m.j_a, m.positions,
                   ks.params, ks.llc[None], ks.setp[None], ks.gcfg, ks.gstate[None], ks.waypoints,
-                  ks.waypoint_mode, np.zeros((1, N_ACC)), np.empty((1, 12)), log)
+                  ks.waypoint_mode, engage, np.zeros((1, N_ACC)), np.empty((1, 12)), log)
         self.t += n * self.dt
         self.controller.ticked_externally(self.t - self.dt)
         return log[0]

@@ -87,27 +87,30 @@ def fly_montecarlo(scenario: Scenario, draws: WindDraws,
     sub, m = substeps(dt, batch.step_s), batch.model
     meas = np.empty(12)
     for index, phase in enumerate(scenario.phases):
-        t = starts[index] * dt
-        for fc in controllers:
-            apply_phase(fc, phase, t)
-        cmds = np.empty((runs, 8))
-        for i, fc in enumerate(controllers):  # the phase's first tick: mode entry, in Python
-            measure_truth(batch.X[:, i], meas)
-            cmds[i] = fc.tick(meas, t)
-        batch.advance(cmds, dt)
-        states = [fc.kernel_state() for fc in controllers]
+        start, end = starts[index], starts[index + 1]
         closed = phase.mode in ("closed_loop", "waypoint")
+        cmds, engage = np.empty((runs, 8)), False
+        for i, fc in enumerate(controllers):  # mode entry through each airship's controller
+            apply_phase(fc, phase, start * dt)
+            measure_truth(batch.X[:, i], meas)
+            if closed:  # the entry tick's kernels run compiled, below; all airships alike
+                engage = fc.begin_external_tick(meas, start * dt)
+                cmds[i] = fc.kernel_state().cmd  # the previous command, for the LLC's engage
+            else:
+                cmds[i] = fc.tick(meas, start * dt)
+        states = [fc.kernel_state() for fc in controllers]
         llcs, setps = np.stack([s.llc for s in states]), np.stack([s.setp for s in states])
         gstates = np.stack([s.gstate for s in states])
         scratch = np.empty((runs, 12))
-        k, end = starts[index] + 1, starts[index + 1]
+        k = start
         while k < end:
             n = min(end - k, int(CHUNK_S / dt))
             if closed:
                 fly_ticks(n, k * dt, dt, sub, wind.block(n * sub), batch.X, batch.A, batch.wrench, cmds,
                           m.scalars, m.inv_mass, m.j_a, m.positions,
                           states[0].params, llcs, setps, states[0].gcfg, gstates, states[0].waypoints,
-                          states[0].waypoint_mode, acc, scratch, NO_LOG, numba.get_num_threads())
+                          states[0].waypoint_mode, engage and k == start, acc, scratch, NO_LOG,
+                          numba.get_num_threads())
             else:
                 for _ in range(n):
                     batch.advance(cmds, dt)

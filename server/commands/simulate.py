@@ -71,7 +71,7 @@ class Progress:
 
 
 def compiled_phase(scenario: Scenario, index: int) -> bool:
-    """Whether a phase can fly in compiled code after its entry tick: a closed-loop phase with
+    """Whether a phase can fly in compiled code, its entry tick included: a closed-loop phase with
     ideal sensors that no frozen phase follows (the frozen mode averages the logged commands)."""
     following = scenario.phases[index + 1].mode if index + 1 < len(scenario.phases) else None
     return (scenario.sensors == "ideal" and scenario.phases[index].mode in ("closed_loop", "waypoint")
@@ -93,7 +93,7 @@ def run(scenario: Scenario, quiet: bool = True) -> tuple[np.ndarray, list[str], 
         k, end = bounds[index], bounds[index + 1]
         fast = compiled_phase(scenario, index)
         while k < end:
-            if fast and k > bounds[index]:
+            if fast:
                 n = min(end - k, chunk)
                 values[k:k + n, LOG_COLUMNS] = flight.fly_compiled(n)
                 modes.extend([phase.mode] * n)
