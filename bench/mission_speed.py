@@ -1,6 +1,6 @@
 """Controller-suite speed: the Table 3-2 mission (0.83 m/s wind from the north, dynamic guidance).
 
-Prints, in one run:
+Prints, in one run (each command timed as a whole process, the median of REPEATS runs):
   - `airship-gs simulate` of the mission end to end with its CSV, in x real time;
   - JSBSim's c172x stepped at 100 Hz for the same simulated time (the yardstick), and the ratio;
   - `airship-gs montecarlo` of the same mission with N runs, in airship-seconds per wall second.
@@ -21,11 +21,18 @@ from bench.sim_speed import jsbsim_speed
 MISSION = Path(__file__).resolve().parent.parent / "scenarios" / "table-3-2-north-wind.json"
 
 
-def timed(cmd: list[str]) -> float:
-    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)  # warm the compile cache
-    start = time.perf_counter()
+REPEATS = 5
+
+
+def timed(cmd: list[str]) -> list[float]:
+    """Wall times of REPEATS runs of `cmd`, sorted, after one that warms the compile cache."""
     subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
-    return time.perf_counter() - start
+    times = []
+    for _ in range(REPEATS):
+        start = time.perf_counter()
+        subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
+        times.append(time.perf_counter() - start)
+    return sorted(times)
 
 
 def main() -> None:
@@ -40,11 +47,14 @@ def main() -> None:
         montecarlo = timed([*cli, "montecarlo", str(MISSION), "--runs", str(args.runs), "--seed", "1",
                             "--wind-speed", "0:1.5", "--wind-from", "0:360", "--gust", "0:0.3", "--quiet"])
     jsb = jsbsim_speed(duration)
-    print(f"mission: {mission['name']}, {duration:g} s")
-    print(f"airship-gs simulate + CSV:  {duration / simulate:9.0f} x real time ({duration / simulate / jsb:4.2f} x JSBSim)")
-    print(f"JSBSim c172x at 100 Hz:     {jsb:9.0f} x real time")
-    print(f"montecarlo, N = {args.runs}:     {args.runs * duration / montecarlo:9.0f} airship-seconds per wall second "
-          f"(whole command, start-up included)")
+    median = REPEATS // 2
+    print(f"mission: {mission['name']}, {duration:g} s; medians of {REPEATS} runs (range), whole commands")
+    print(f"airship-gs simulate + CSV:  {duration / simulate[median]:9.0f} x real time "
+          f"({duration / simulate[-1]:.0f}-{duration / simulate[0]:.0f}; {duration / simulate[median] / jsb:4.2f} x JSBSim)")
+    print(f"JSBSim c172x at 100 Hz:     {jsb:9.0f} x real time (in process)")
+    work = args.runs * duration
+    print(f"montecarlo, N = {args.runs}:     {work / montecarlo[median]:9.0f} airship-seconds per wall second "
+          f"({work / montecarlo[-1]:.0f}-{work / montecarlo[0]:.0f}; start-up included)")
 
 
 if __name__ == "__main__":
