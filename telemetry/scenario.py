@@ -1,7 +1,8 @@
 """Scenario documents (shared/spec/scenario-format.md): strict models and `load_scenario`.
 
 A scenario fully describes a headless flight: preset and parameter overrides, controller gain
-overrides, sensors, wind, initial state and a timeline of phases. Everything is validated
+overrides, sensors, wind, initial state and a timeline of phases (plus, our addition, the wind
+ranges of Monte Carlo runs). Everything is validated
 before anything runs; `load_scenario` raises `ScenarioError` whose message is one line naming
 the key path and the problem, e.g. ``phases[1].thrust_n: expected 4 values, got 3``.
 Angles are in degrees here, as in the file; the runner converts them.
@@ -13,7 +14,7 @@ import bisect
 import math
 from typing import Annotated, Any, Literal, Union
 
-from pydantic import BeforeValidator, Field, ValidationError, model_validator
+from pydantic import AfterValidator, BeforeValidator, Field, ValidationError, model_validator
 from pydantic_core import PydanticCustomError
 
 from sim.params import PRESETS, ParamError, load_params
@@ -112,6 +113,27 @@ class Wind(StrictModel):
     gust: Gust | None = None
 
 
+def _range(item: Any) -> Any:
+    """A [lo, hi] pair with lo <= hi."""
+
+    def ordered(value: list[float]) -> tuple[float, float]:
+        if value[0] > value[1]:
+            raise ValueError(f"expected [lo, hi] with lo <= hi, got {value}")
+        return value[0], value[1]
+
+    return Annotated[fixed_list(item, 2), AfterValidator(ordered)]
+
+
+class MonteCarloRanges(StrictModel):
+    """Uniform ranges `airship-gs montecarlo` draws each run's wind from (this project's
+    addition to the format; `simulate` ignores it). A range left out holds the `wind` value;
+    the command's --wind-speed, --wind-from and --gust override these."""
+
+    wind_speed_mps: _range(NonNegativeFloat) | None = None
+    wind_from_deg: _range(float) | None = None
+    gust_sigma_mps: _range(NonNegativeFloat) | None = None
+
+
 class Initial(StrictModel):
     """Initial state fields of the log (the rest 0); `height_m` or `down_m`, not both."""
 
@@ -202,6 +224,7 @@ class Scenario(StrictModel):
     wind: Wind = Wind()
     initial: Initial = Initial()
     phases: Annotated[list[Phase], Field(min_length=1)]
+    montecarlo: MonteCarloRanges = MonteCarloRanges()
 
     @model_validator(mode="after")
     def _check_timeline_and_params(self) -> Scenario:

@@ -38,11 +38,12 @@ def command(args: argparse.Namespace) -> int:
     except UsageError as exc:
         sys.stderr.write(f"airship-gs montecarlo: {exc}\n")
         return 2
-    wind = scenario.wind
-    speed = args.wind_speed or (wind.speed_mps, wind.speed_mps)
-    from_deg = args.wind_from or (wind.from_deg, wind.from_deg)
+    wind, ranges = scenario.wind, scenario.montecarlo
     sigma = wind.gust.sigma_mps if wind.gust else 0.0
-    draws = WindDraws.uniform(args.runs, args.seed, speed, from_deg, args.gust or (sigma, sigma))
+    speed = args.wind_speed or ranges.wind_speed_mps or (wind.speed_mps, wind.speed_mps)
+    from_deg = args.wind_from or ranges.wind_from_deg or (wind.from_deg, wind.from_deg)
+    gust = args.gust or ranges.gust_sigma_mps or (sigma, sigma)
+    draws = WindDraws.uniform(args.runs, args.seed, speed, from_deg, gust)
     bar = None
     if not args.quiet:
         from tqdm import tqdm
@@ -83,9 +84,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.add_argument("scenario", help="scenario JSON file, or - for stdin")
     parser.add_argument("--runs", type=int, default=100, help="number of flights (default 100)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the wind draws")
-    parser.add_argument("--wind-speed", type=value_range, metavar="LO:HI", help="steady wind speed range, m/s")
-    parser.add_argument("--wind-from", type=value_range, metavar="LO:HI", help="wind from-direction range, deg")
-    parser.add_argument("--gust", type=value_range, metavar="LO:HI", help="Dryden gust intensity range, m/s")
+    parser.add_argument("--wind-speed", type=value_range, metavar="LO:HI",
+                        help="steady wind speed range, m/s (default: the scenario's montecarlo "
+                             "range, else its wind)")
+    parser.add_argument("--wind-from", type=value_range, metavar="LO:HI",
+                        help="wind from-direction range, deg (default: as for --wind-speed)")
+    parser.add_argument("--gust", type=value_range, metavar="LO:HI",
+                        help="Dryden gust intensity range, m/s (default: as for --wind-speed)")
     parser.add_argument("--csv", type=Path, help="write the per-run metrics here")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     parser.set_defaults(func=command)

@@ -52,6 +52,24 @@ def test_same_seed_same_draws_and_metrics(tmp_path):
     assert a.read_text() == b.read_text()
 
 
+def test_the_scenario_holds_the_ranges_and_the_command_overrides_them(tmp_path):
+    ranged = {**SHORT_MISSION, "duration_s": 12,
+              "montecarlo": {"wind_speed_mps": [0.2, 0.4], "wind_from_deg": [90, 180]}}
+    out = tmp_path / "mc.csv"
+    assert montecarlo(tmp_path, "--runs", "8", "--csv", str(out), "--quiet", scenario=ranged).returncode == 0
+    speed, from_deg, gust = np.loadtxt(out, delimiter=",", skiprows=1)[:, 1:4].T
+    assert np.all((speed >= 0.2) & (speed <= 0.4)) and np.ptp(speed) > 0
+    assert np.all((from_deg >= 90) & (from_deg <= 180)) and np.all(gust == 0)  # no gust range: the wind's
+    assert montecarlo(tmp_path, "--runs", "8", "--wind-speed", "1:1", "--csv", str(out), "--quiet",
+                      scenario=ranged).returncode == 0
+    speed, from_deg = np.loadtxt(out, delimiter=",", skiprows=1)[:, 1:3].T
+    assert np.all(speed == 1.0) and np.all((from_deg >= 90) & (from_deg <= 180))
+    bad = {**ranged, "montecarlo": {"wind_speed_mps": [0.4, 0.2]}}
+    proc = montecarlo(tmp_path, "--runs", "2", scenario=bad)
+    assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1
+    assert "montecarlo.wind_speed_mps" in proc.stderr and "lo <= hi" in proc.stderr
+
+
 def test_bad_arguments_exit_2_with_one_line(tmp_path):
     proc = montecarlo(tmp_path, "--runs", "3", "--wind-speed", "2:1")
     assert proc.returncode == 2 and "--wind-speed" in proc.stderr
