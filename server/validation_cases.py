@@ -516,6 +516,27 @@ def departure_deg(log: FlightLog, column: str, t0: float, t1: float) -> float:
     return float(np.max(np.abs(angle - angle[0])))
 
 
+V6_CG_DEPTHS_M = (0.05, 0.02)  # the sweep behind the pitch discrepancy (r_cg z is assumed)
+
+
+def with_cg_depth(scenario: dict[str, Any], z_m: float) -> dict[str, Any]:
+    """`scenario` with the CG `z_m` below the CB (its x and y as configured)."""
+    x, y, _ = load_params(scenario.get("preset", "mk2")).r_cg
+    return {**scenario, "params": {**scenario.get("params", {}), "r_cg": [x, y, z_m]}}
+
+
+def cg_depth_sweep() -> list[str]:
+    """What other CG depths do to V6's pitch and to the LLC pitch step."""
+    out = []
+    for z in V6_CG_DEPTHS_M:
+        pitch = departure_deg(fly(with_cg_depth(V6_SCENARIO, z)), "pitch_deg", V6_FREEZE_S,
+                              V6_FREEZE_S + V6_WATCH_S)
+        step = step_response(*_pitch_step(fly(with_cg_depth(LLC_SCENARIO, z))))
+        out.append(f"z_cg = {z:g} m: pitch departs {pitch:.1f} deg; the LLC pitch step overshoots "
+                   f"{100 * step.overshoot:.0f} % and settles in {step.settling_s:.1f} s")
+    return out
+
+
 def v6() -> Outcome:
     log = fly(V6_SCENARIO)
     p = log.params
@@ -531,7 +552,7 @@ def v6() -> Outcome:
              f" N m and |M_z| {np.abs(eq_4_12[after, 2]).max():.3f} N m",
              f"pitch restoring stiffness m g z_cg = {p.mass * p.g * p.r_cg[2]:.2f} N m/rad against "
              f"the Munk pitch stiffness (m22 - m11) u^2 = {(p.m22 - p.m11):.2f} N m/rad at 1 m/s "
-             f"(z_cg = {p.r_cg[2]:g} m is assumed, mk2-parameters.md)"]
+             f"(z_cg = {p.r_cg[2]:g} m is assumed, mk2-parameters.md)", *cg_depth_sweep()]
     return Outcome(f"departure in 30 s: yaw {yaw:.1f} deg, pitch {pitch:.1f} deg; eq 4.12 "
                    f"matches the model to {mismatch:.1e} N m",
                    [Check("yaw departure within 30 s of freezing", yaw, lo=V6_DEPARTURE_DEG, unit="deg"),
@@ -672,9 +693,14 @@ LLC_SCENARIO = {
 }
 
 
+def _pitch_step(log: FlightLog) -> tuple[np.ndarray, np.ndarray, float, float, float, float]:
+    """The arguments of `step_response` for the LLC scenario's pitch step."""
+    return log.t, log["pitch_deg"], LLC_STEP_S, 0.0, LLC_STEP_DEG, LLC_HOLD_S
+
+
 def llc_step() -> Outcome:
     log = fly(LLC_SCENARIO)
-    step = step_response(log.t, log["pitch_deg"], LLC_STEP_S, 0.0, LLC_STEP_DEG, LLC_HOLD_S)
+    step = step_response(*_pitch_step(log))
     return Outcome(f"{LLC_STEP_DEG:g} deg pitch step: settles (5 %) in {step.settling_s:.1f} s, "
                    f"overshoot {100 * step.overshoot:.0f} %, final error {step.final_error:.3f} deg",
                    [Check("settling time into 5 % of the step", step.settling_s, hi=10.0, unit="s"),

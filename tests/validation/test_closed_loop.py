@@ -22,10 +22,11 @@ KNOWN_DISCREPANCIES = {
     ("V6", "pitch departure within 30 s of freezing"):
         "the assumed CG depth r_cg z = 0.10 m (mk2-parameters.md) gives m g z_cg = 6.3 N m/rad of "
         "pendulum stiffness against the Munk pitch stiffness (m22 - m11) u^2 = 4.0 N m/rad at "
-        "1 m/s, so pitch stays stable (0.7 deg). Swept: z_cg 0.05 / 0.04 m depart 1.1 / 1.8 deg "
-        "(the hull's cross-flow drag kills w faster than the Munk moment grows); 0.02 m departs "
-        "12 deg but then the LLC pitch step overshoots 48 % and settles in 10.8 s, and the "
-        "open-loop drop falls at 1.85 m/s: no CG depth reproduces every case",
+        "1 m/s, so pitch stays stable (0.7 deg). The sweep in V6's report notes: z_cg 0.05 m "
+        "departs 1.1 deg (the hull's cross-flow drag kills w faster than the Munk moment grows) "
+        "and already takes the LLC pitch step to 36 % overshoot; 0.02 m departs 12 deg, but the "
+        "step overshoots 48 % and settles in 10.8 s, and the open-loop drop falls at 1.85 m/s: "
+        "no CG depth reproduces every case",
     ("V7", "dynamic guidance: largest cross-track overshoot at the turns"):
         "3.9 m at the turns (thesis < 3 m) with the Table 3-1 and 4-9 gains: at 1 m/s and the "
         "15 deg/s yaw-rate limit the finless hull side-slips up to 0.7 m/s through the turn, and "
