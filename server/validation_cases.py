@@ -582,6 +582,15 @@ def completion_check(law: str, log: FlightLog) -> Check:
                  0.0, MISSION_S, "s")
 
 
+def crab_at_switches(log: FlightLog) -> list[float]:
+    """Heading minus course [deg] (positive: the nose right of the ground track) at each switch
+    to the next wayline: the sideslip the airship carries into each turn."""
+    target = np.nan_to_num(log["wp_index"], nan=-1.0)
+    switches = np.nonzero((np.diff(target) > 0) & (target[:-1] >= 1))[0] + 1
+    course = np.degrees(np.arctan2(log["ve_mps"], log["vn_mps"]))
+    return [float(angle_difference_deg(log["yaw_deg"][i], course[i])) for i in switches]
+
+
 def v7() -> Outcome:
     logs = fly_both_laws(0.0)
     dynamic = turn_overshoots(logs["dynamic"], TABLE_3_2)
@@ -592,6 +601,10 @@ def v7() -> Outcome:
              "both laws turn at the 15 deg/s psi_d rate limit; the finless hull side-slips through "
              f"the turns (|v| up to {np.abs(logs['dynamic']['v_mps'][flying]).max():.2f} m/s with "
              "the dynamic law)",
+             "heading minus course at the switches into those turns (dynamic; the turns are to "
+             "the left): " + ", ".join(f"{c:+.1f}" for c in crab_at_switches(logs["dynamic"]))
+             + " deg; the sideslip of each turn, damped only by the quadratic cross-flow drag, "
+             "is still decaying at the next",
              f"ghost guidance (sec 3.3.1.1): largest overshoot {max(ghost):.2f} m beside the "
              "thesis' about 6 m (not tuned)"]
     return Outcome(f"dynamic {max(dynamic):.2f} m, ghost {max(ghost):.2f} m at the turns",

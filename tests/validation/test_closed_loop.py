@@ -31,9 +31,9 @@ KNOWN_DISCREPANCIES = {
         "3.9 m at the turns (thesis < 3 m) with the Table 3-1 and 4-9 gains: at 1 m/s and the "
         "15 deg/s yaw-rate limit the finless hull side-slips up to 0.7 m/s through the turn, and "
         "its sideslip, damped only by App. B's quadratic cross-flow drag, takes ~30 s to die, so "
-        "the 40 m legs end with the nose 6-9 deg off the course; the turns entered with the nose "
-        "outside overshoot most (2.4, 3.5, 3.9 m). Eq 3.13-3.20 are implemented as printed (the "
-        "ghost law overshoots 2.7 m, thesis 6 m)",
+        "the 40 m legs end with the nose 6-10 deg off the course (V7's report notes); the turns "
+        "entered with the nose outside overshoot most (2.4, 3.5, 3.9 m). Eq 3.13-3.20 are "
+        "implemented as printed (the ghost law overshoots 2.7 m, thesis 6 m)",
 }
 
 
