@@ -79,7 +79,9 @@ def fly_montecarlo(scenario: Scenario, draws: WindDraws,
     wind = Wind(draws.speed_mps, draws.from_deg, draws.gust_sigma_mps, n=runs, seed=scenario.seed,
                 step_s=min(dt, MONTECARLO_STEP_S))
     batch = AirshipBatch(params, wind, scenario.initial.given())
-    controllers = [FlightController(gains, thrust_max_n=params.thrust_max, dt_s=dt) for _ in range(runs)]
+    # no frozen phases, so no command history to keep (a 60 s one per airship costs 0.1 s per 1,000)
+    controllers = [FlightController(gains, thrust_max_n=params.thrust_max, dt_s=dt, history_s=dt)
+                   for _ in range(runs)]
     acc = np.zeros((runs, N_ACC))
     acc[:, A_DONE_T] = np.nan
     total_ticks = int(math.floor(scenario.duration_s / dt + 1e-9)) + 1
