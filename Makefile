@@ -19,13 +19,20 @@ $(TSTAMP): pyproject.toml $(STAMP)
 	$(BIN)/pip install -q -e '.[test,bench]'
 	touch $@
 
-run: $(STAMP)
+# The kernels `simulate` calls from Python, compiled ahead of time for this CPU (lazyjit): rebuilt
+# whenever a source changes (a stale build is never used).
+NATIVE  := build/native/manifest.json
+
+$(NATIVE): $(STAMP) $(shell find lazyjit sim control telemetry server -name '*.py')
+	$(BIN)/python -m server.native_build
+
+run: $(STAMP) $(NATIVE)
 	$(BIN)/airship-gs serve
 
-test: $(TSTAMP)
+test: $(TSTAMP) $(NATIVE)
 	$(BIN)/python -m pytest -q
 
-bench: $(TSTAMP)
+bench: $(TSTAMP) $(NATIVE)
 	$(BIN)/python -m bench.sim_speed
 	$(BIN)/python -m bench.mission_speed
 	$(BIN)/python -m bench.ws_fanout
@@ -51,7 +58,7 @@ test: $(WEBSTAMP) browser
 bench: $(WEBSTAMP) browser
 
 clean: clean-cache
-	rm -rf $(VENV) out artifacts
+	rm -rf $(VENV) out artifacts build
 
 # numba caches compiled kernels per source file and does not notice a changed callee in another
 # file: after editing a kernel in sim/ or control/, drop the caches.

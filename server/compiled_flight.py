@@ -10,7 +10,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+
+from lazyjit import njit, prange
 
 from control.guidance import guidance_step
 from control.kinematics import wrap_angle

@@ -11,11 +11,11 @@ import math
 from dataclasses import dataclass
 from typing import Callable
 
-import numba
 import numpy as np
 
 from control.controller import FlightController
 from control.gains import GainSet
+from lazyjit import numba
 from server.compiled_flight import (
     CHUNK_S, N_ACC, NO_LOG, A_DONE_T, A_ENERGY, A_XT_MAX, A_XT_N, A_XT_SUM2, A_ATT_MAX, fly_ticks,
 )
@@ -112,7 +112,7 @@ def fly_montecarlo(scenario: Scenario, draws: WindDraws,
                           m.scalars, m.inv_mass, m.j_a, m.positions,
                           states[0].params, llcs, setps, states[0].gcfg, gstates, states[0].waypoints,
                           states[0].waypoint_mode, engage and k == start, acc, scratch, NO_LOG,
-                          numba.get_num_threads())
+                          numba().get_num_threads())
             else:
                 for _ in range(n):
                     batch.advance(cmds, dt)

@@ -17,9 +17,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import llvmlite.binding as llvm
 import numpy as np
-from numba import njit, prange
+
+from lazyjit import llvm_option, njit, prange
 
 from sim.forces import (
     gravity_buoyancy,
@@ -56,7 +56,7 @@ WORK_ROWS = W_DRIVE + N_DRIVE
 # address ranges for overlap (its default gives up, and the loops stay scalar).
 for _option in ("-runtime-memory-check-threshold=100000", "-memory-check-merge-threshold=100000",
                 "-vectorize-memory-check-threshold=100000"):
-    llvm.set_option("", _option)
+    llvm_option(_option)
 
 # Indices into the packed scalar vector of a Model.
 (P_M, P_MD, P_G, P_A11, P_A22, P_RX, P_RY, P_RZ, P_KN, P_KA, P_XP, P_KOMEGA,

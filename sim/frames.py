@@ -10,7 +10,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+from lazyjit import njit
 
 
 def rotation_ned_to_body(roll: float, pitch: float, yaw: float) -> np.ndarray:

@@ -9,9 +9,9 @@ from __future__ import annotations
 import math
 from typing import Mapping
 
-import numba
 import numpy as np
-from numba import njit
+
+from lazyjit import njit, numba
 
 from sim.dynamics import N_ACT, N_STATE, WORK_ROWS, Model, advance, advance_groups, build_model
 from sim.frames import body_to_ned_matrix, euler_to_quaternion, quaternion_to_euler
@@ -154,7 +154,7 @@ class AirshipBatch:
         self.X = np.tile(x0[:, None], (1, n))
         self.A = np.tile(a0[:, None], (1, n))
         self.wrench = np.zeros((6, n))
-        self.threads = min(n, threads or numba.get_num_threads())
+        self.threads = min(n, threads or numba().get_num_threads())
 
     def __len__(self) -> int:
         return self.X.shape[1]

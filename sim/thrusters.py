@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
+from lazyjit import njit
 
 
 @njit(cache=True, fastmath=True, inline="always")

@@ -16,7 +16,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+from lazyjit import njit
 
 FT = 0.3048
 MIN_ADVECTION_MPS = 1.0

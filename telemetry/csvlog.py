@@ -19,7 +19,8 @@ from pathlib import Path
 from typing import Any, BinaryIO
 
 import numpy as np
-from numba import njit
+
+from lazyjit import njit
 
 from telemetry.columns import COLUMNS, INTEGER_COLUMNS, TEXT_COLUMNS
 
@@ -246,7 +247,7 @@ class _RowFormatter:
         if len(texts) != len(self.text_columns):
             raise ValueError(f"expected text for {', '.join(self.text_columns) or 'no columns'}")
         codes = self._codes(texts, n)
-        table = np.frombuffer(b"".join(self._cells) or b"\0", dtype=np.uint8)
+        table = np.frombuffer(bytearray(b"".join(self._cells) or b"\0"), dtype=np.uint8)
         offsets = np.cumsum([0] + [len(c) for c in self._cells], dtype=np.int64)
         longest = max((len(c) for c in self._cells), default=0)
         rows = min(n, CHUNK_ROWS)

@@ -1,0 +1,102 @@
+"""`python -m server.native_build [DIR]`: compile the kernels a headless flight calls from Python
+ahead of time (numba.pycc), so that `airship-gs simulate` runs without importing numba.
+
+Run by `make` at setup and whenever a source changes (a stale build is never used: see
+`lazyjit.load_native`). The module is built for this machine's CPU, into build/native/ by
+default, with a manifest: its exports, their argument types and the digest of every source
+file it was compiled from. A numba without pycc leaves an empty manifest (numba runs everything).
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import sys
+import tempfile
+from pathlib import Path
+
+from lazyjit import MANIFEST, NATIVE_DIR, ROOT, Kernel, numba, source_digest
+
+MODULE = "airship_gs_native"
+_A1, _A2, _A3 = "f8[::1]", "f8[:,::1]", "f8[:,:,::1]"
+
+
+def exports() -> dict[Kernel, str]:
+    """The kernels `simulate` calls from Python, with the signature each is built for."""
+    from control.guidance import guidance_reset
+    from control.llc import llc_reset
+    from server.compiled_flight import fly_group
+    from sim.frames import euler_to_quaternion
+    from sim.plant import measure_truth
+    from telemetry.csvlog import _format_block
+    return {
+        fly_group: f"void(i8, f8, f8, i8, {_A3}, {_A2}, {_A2}, {_A2}, {_A2}, {_A1}, {_A2}, {_A1}, {_A2}, "
+                   f"{_A1}, {_A2}, {_A2}, {_A1}, {_A2}, {_A2}, b1, b1, {_A2}, {_A2}, {_A3})",
+        measure_truth: f"void({_A1}, {_A1})",
+        euler_to_quaternion: "UniTuple(f8, 4)(f8, f8, f8)",
+        llc_reset: f"void({_A1}, {_A1})",
+        guidance_reset: f"void({_A1})",
+        _format_block: f"i8({_A2}, i8[::1], i8[:, ::1], u1[::1], i8[::1], u1[::1])",
+    }
+
+
+def argument_spec(signature: str) -> list[dict]:
+    """The argument types of a numba signature string, as `lazyjit.NativeKernel` checks them."""
+    types = numba().core.types
+    spec = []
+    for arg in numba().core.sigutils.normalize_signature(signature)[0]:
+        if isinstance(arg, types.Array):
+            spec.append({"kind": "array", "dtype": str(arg.dtype), "ndim": arg.ndim})
+        elif isinstance(arg, types.Boolean):
+            spec.append({"kind": "bool"})
+        else:
+            spec.append({"kind": "int" if isinstance(arg, types.Integer) else "float"})
+    return spec
+
+
+def export_name(kernel: Kernel) -> str:
+    return kernel.name.replace(".", "__")
+
+
+def project_sources() -> list[str]:
+    """The project's source files imported so far (what the exports were compiled from)."""
+    files = set()
+    for module in list(sys.modules.values()):
+        path = Path(getattr(module, "__file__", None) or "/").resolve()
+        if path.suffix == ".py" and path.is_relative_to(ROOT) and ".venv" not in path.parts:
+            files.add(path.relative_to(ROOT).as_posix())
+    return sorted(files)
+
+
+def build(directory: Path) -> dict:
+    """Compile the exports into `directory` and write its manifest; returns the manifest."""
+    table = exports()
+    manifest = {"module": MODULE, "file": "", "numba": numba().__version__, "exports": {},
+                "sources": project_sources()}
+    manifest["digest"] = source_digest(manifest["sources"])
+    directory.mkdir(parents=True, exist_ok=True)
+    try:
+        from numba.pycc import CC
+    except ImportError:
+        print("native_build: this numba has no pycc; simulate will use numba's JIT", file=sys.stderr)
+    else:
+        with tempfile.TemporaryDirectory() as tmp:
+            cc = CC(MODULE)
+            cc.output_dir, cc.target_cpu, cc.verbose = tmp, "host", False
+            for kernel, signature in table.items():
+                cc.export(export_name(kernel), signature)(kernel.py_func)
+            cc.compile()
+            built = next(Path(tmp).glob(f"{MODULE}*"))
+            for old in directory.glob(f"{MODULE}*"):
+                old.unlink()
+            shutil.copy(built, directory / built.name)
+        manifest["file"] = built.name
+        manifest["exports"] = {k.name: {"export": export_name(k), "args": argument_spec(s)}
+                               for k, s in table.items()}
+    (directory / MANIFEST).write_text(json.dumps(manifest, indent=1))
+    return manifest
+
+
+if __name__ == "__main__":
+    done = build(Path(sys.argv[1]) if len(sys.argv) > 1 else NATIVE_DIR)
+    print(f"native_build: {len(done['exports'])} kernels built ahead of time")

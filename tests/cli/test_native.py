@@ -1,0 +1,71 @@
+"""The kernels built ahead of time (server.native_build, run by `make`): `simulate` flies on them
+without importing numba, bit for bit as numba's JIT flies, and nothing stale or mistyped reaches them."""
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import lazyjit
+from sim.plant import measure_truth
+
+ROOT = Path(__file__).resolve().parents[2]
+MISSION = ROOT / "scenarios" / "table-3-2-north-wind.json"
+RUN = ("import sys\n"
+       "from server.cli import main\n"
+       "code = main(['simulate', sys.argv[1], '--csv', sys.argv[2], '--quiet'])\n"
+       "print('numba imported' if 'numba' in sys.modules else 'numba not imported')\n"
+       "sys.exit(code)\n")
+
+
+def simulate(out: Path, native: bool) -> str:
+    env = {**os.environ, "AIRSHIP_GS_NATIVE": "1" if native else "0"}
+    proc = subprocess.run([sys.executable, "-c", RUN, str(MISSION), str(out)], env=env, cwd=ROOT,
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    return proc.stdout.strip()
+
+
+def test_the_build_is_current():
+    exports = lazyjit.load_native(lazyjit.NATIVE_DIR)
+    assert measure_truth.name in exports, "build/native is missing or stale: run make"
+
+
+def test_simulate_flies_without_numba_bit_for_bit_as_numba(tmp_path):
+    assert simulate(tmp_path / "native.csv", native=True) == "numba not imported"
+    assert simulate(tmp_path / "jit.csv", native=False) == "numba imported"
+    native, jit = (tmp_path / "native.csv").read_bytes(), (tmp_path / "jit.csv").read_bytes()
+    assert native.count(b"\n") == 10_002  # header and 200 s at 50 Hz
+    assert native == jit
+
+
+def test_a_build_older_than_its_sources_is_not_used(tmp_path):
+    shutil.copytree(lazyjit.NATIVE_DIR, tmp_path / "native")
+    assert lazyjit.load_native(tmp_path / "native")
+    manifest_path = tmp_path / "native" / lazyjit.MANIFEST
+    manifest = json.loads(manifest_path.read_text())
+    manifest["digest"] = lazyjit.source_digest(manifest["sources"][1:])  # as if a file had changed
+    manifest_path.write_text(json.dumps(manifest))
+    assert lazyjit.load_native(tmp_path / "native") == {}
+
+
+def test_arguments_the_export_was_not_built_for_go_to_numba():
+    native = lazyjit.load_native(lazyjit.NATIVE_DIR)[measure_truth.name]
+    x = np.zeros((13, 2))
+    x[:, 0] = [1, 2, -3, np.cos(0.3), 0, 0, np.sin(0.3), 1, 0, 0, 0, 0, 0.1]
+    out = np.empty(12)
+    readonly = np.zeros(13)
+    readonly.flags.writeable = False
+    assert native.accepts((x[:, 0].copy(), out))
+    assert not native.accepts((x[:, 0], out))                      # a strided column
+    assert not native.accepts((x[:, 0].astype(np.float32), out))  # another dtype
+    assert not native.accepts((readonly, out))
+    assert not native.accepts((x[:, 0].copy(),))
+    measure_truth(x[:, 0], out)  # the strided column: numba's dispatcher runs it
+    assert out[:3].tolist() == [1, 2, -3]
+    assert out[8] == pytest.approx(0.6)  # yaw of the quaternion (cos 0.3, 0, 0, sin 0.3)
