@@ -22,6 +22,7 @@ import importlib.util
 import json
 import os
 import sys
+import threading
 from pathlib import Path
 from typing import Any, Callable
 
@@ -30,6 +31,7 @@ NATIVE_DIR = ROOT / "build" / "native"
 MANIFEST = "manifest.json"
 
 _llvm_options: list[str] = []
+_lock = threading.RLock()  # a server's warm-up thread and its event loop may both reach a kernel first
 
 
 def numba() -> Any:
@@ -55,8 +57,8 @@ def _apply_llvm_options() -> None:
 
 
 class _Prange:
-    """Stands for numba.prange in a kernel's module until numba is imported (numba recognises
-    prange by identity, so `numba()` puts the real one in its place)."""
+    """Stands for numba.prange in a kernel's module until the first dispatcher is made (numba
+    recognises prange by identity, so `_install_prange` then puts the real one in its place)."""
 
 
 prange: Any = _Prange()
@@ -86,9 +88,11 @@ class Kernel:
     def dispatcher(self) -> Any:
         """The numba dispatcher (numba imported, and the kernel registered with it, on first use)."""
         if self._dispatcher is None:
-            if isinstance(prange, _Prange):
-                _install_prange()
-            self._dispatcher = numba().njit(**self._options)(self.py_func)
+            with _lock:
+                if isinstance(prange, _Prange):
+                    _install_prange()
+                if self._dispatcher is None:
+                    self._dispatcher = numba().njit(**self._options)(self.py_func)
         return self._dispatcher
 
     @property
@@ -171,9 +175,15 @@ def load_native(directory: Path) -> dict[str, NativeKernel]:
             for name, e in manifest["exports"].items()}
 
 
-@functools.cache
+_native: dict[str, NativeKernel] | None = None
+
+
 def native_kernels() -> dict[str, NativeKernel]:
     """This process's ahead-of-time kernels (loaded once; none with AIRSHIP_GS_NATIVE=0)."""
-    if os.environ.get("AIRSHIP_GS_NATIVE", "1") == "0":
-        return {}
-    return load_native(NATIVE_DIR)
+    global _native
+    if _native is None:
+        with _lock:
+            if _native is None:
+                off = os.environ.get("AIRSHIP_GS_NATIVE", "1") == "0"
+                _native = {} if off else load_native(NATIVE_DIR)
+    return _native
