@@ -4,7 +4,8 @@ ahead of time (numba.pycc), so that `airship-gs simulate` runs without importing
 Run by `make` at setup and whenever a source changes (a stale build is never used: see
 `lazyjit.load_native`). The module is built for this machine's CPU, into build/native/ by
 default, with a manifest: its exports, their argument types and the digest of every source
-file it was compiled from. A numba without pycc leaves an empty manifest (numba runs everything).
+file it was compiled from. Where nothing can be built (a numba without pycc, no C compiler) the
+manifest lists no exports, and numba's JIT runs everything.
 """
 
 from __future__ import annotations
@@ -75,26 +76,32 @@ def build(directory: Path) -> dict:
                 "sources": project_sources()}
     manifest["digest"] = source_digest(manifest["sources"])
     directory.mkdir(parents=True, exist_ok=True)
+    for old in directory.glob(f"{MODULE}*"):
+        old.unlink()
     try:
-        from numba.pycc import CC
-    except ImportError:
-        print("native_build: this numba has no pycc; simulate will use numba's JIT", file=sys.stderr)
+        manifest["file"] = compile_module(table, directory)
+    except Exception as exc:  # no pycc in this numba, no C compiler, ...: numba's JIT does it all
+        print(f"native_build: nothing built ahead of time ({type(exc).__name__}: {exc}); "
+              "simulate will use numba's JIT", file=sys.stderr)
     else:
-        with tempfile.TemporaryDirectory() as tmp:
-            cc = CC(MODULE)
-            cc.output_dir, cc.target_cpu, cc.verbose = tmp, "host", False
-            for kernel, signature in table.items():
-                cc.export(export_name(kernel), signature)(kernel.py_func)
-            cc.compile()
-            built = next(Path(tmp).glob(f"{MODULE}*"))
-            for old in directory.glob(f"{MODULE}*"):
-                old.unlink()
-            shutil.copy(built, directory / built.name)
-        manifest["file"] = built.name
         manifest["exports"] = {k.name: {"export": export_name(k), "args": argument_spec(s)}
                                for k, s in table.items()}
     (directory / MANIFEST).write_text(json.dumps(manifest, indent=1))
     return manifest
+
+
+def compile_module(table: dict[Kernel, str], directory: Path) -> str:
+    """Compile `table`'s kernels into one extension module in `directory`; its file name."""
+    from numba.pycc import CC
+    with tempfile.TemporaryDirectory() as tmp:
+        cc = CC(MODULE)
+        cc.output_dir, cc.target_cpu, cc.verbose = tmp, "host", False
+        for kernel, signature in table.items():
+            cc.export(export_name(kernel), signature)(kernel.py_func)
+        cc.compile()
+        built = next(Path(tmp).glob(f"{MODULE}*"))
+        shutil.copy(built, directory / built.name)
+    return built.name
 
 
 if __name__ == "__main__":

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 import lazyjit
+from server import native_build
 from sim.plant import measure_truth
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -69,3 +70,12 @@ def test_arguments_the_export_was_not_built_for_go_to_numba():
     measure_truth(x[:, 0], out)  # the strided column: numba's dispatcher runs it
     assert out[:3].tolist() == [1, 2, -3]
     assert out[8] == pytest.approx(0.6)  # yaw of the quaternion (cos 0.3, 0, 0, sin 0.3)
+
+
+def test_where_nothing_can_be_built_numba_runs_everything(tmp_path, monkeypatch, capsys):
+    def no_compiler(table, directory):
+        raise OSError("no C compiler")
+    monkeypatch.setattr(native_build, "compile_module", no_compiler)
+    manifest = native_build.build(tmp_path)
+    assert manifest["exports"] == {} and lazyjit.load_native(tmp_path) == {}
+    assert "nothing built ahead of time (OSError: no C compiler)" in capsys.readouterr().err
