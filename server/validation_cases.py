@@ -503,10 +503,19 @@ def v5() -> Outcome:
 
 # ----- V6 Munk moment -----------------------------------------------------------------------------
 V6_FREEZE_S, V6_WATCH_S, V6_DEPARTURE_DEG = 60.0, 30.0, 10.0
-V6_SCENARIO = hover_scenario(
-    "V6 1 m/s forward, then frozen thrusts (sec 4.2.8)", V6_FREEZE_S + V6_WATCH_S, 4.0,
-    later=[closed_loop(20.0, u_mps=1.0),
-           {"at_s": V6_FREEZE_S, "mode": "frozen", "average_s": 10.0}])
+# Sec 4.2.8's second simulation: the IMU offsets it found by trial and error (roll +1, pitch +4 deg).
+V6_TEST2_SETPOINTS = {"roll_deg": 1.0, "pitch_deg": 4.0}
+
+
+def v6_scenario(**setpoints: float) -> dict[str, Any]:
+    """Hover, then 1 m/s forward (with `setpoints`), then the thrusts frozen at their 10 s average."""
+    return hover_scenario(
+        "V6 1 m/s forward, then frozen thrusts (sec 4.2.8)", V6_FREEZE_S + V6_WATCH_S, 4.0,
+        later=[closed_loop(20.0, u_mps=1.0, **setpoints),
+               {"at_s": V6_FREEZE_S, "mode": "frozen", "average_s": 10.0}])
+
+
+V6_SCENARIO = v6_scenario()
 
 
 def departure_deg(log: FlightLog, column: str, t0: float, t1: float) -> float:
@@ -525,9 +534,14 @@ def with_cg_depth(scenario: dict[str, Any], z_m: float) -> dict[str, Any]:
     return {**scenario, "params": {**scenario.get("params", {}), "r_cg": [x, y, z_m]}}
 
 
-def cg_depth_sweep() -> list[str]:
-    """What other CG depths do to V6's pitch and to the LLC pitch step."""
-    out = []
+def v6_pitch_evidence() -> list[str]:
+    """What the thesis' second set of initial conditions and other CG depths do to V6's pitch
+    (and the CG depths to the LLC pitch step)."""
+    test2 = fly(v6_scenario(**V6_TEST2_SETPOINTS))
+    end = V6_FREEZE_S + V6_WATCH_S
+    out = [f"with sec 4.2.8's second initial conditions (roll_d +1, pitch_d +4 deg before the "
+           f"freeze): yaw departs {departure_deg(test2, 'yaw_deg', V6_FREEZE_S, end):.1f} deg, pitch "
+           f"{departure_deg(test2, 'pitch_deg', V6_FREEZE_S, end):.1f} deg"]
     for z in V6_CG_DEPTHS_M:
         pitch = departure_deg(fly(with_cg_depth(V6_SCENARIO, z)), "pitch_deg", V6_FREEZE_S,
                               V6_FREEZE_S + V6_WATCH_S)
@@ -552,7 +566,7 @@ def v6() -> Outcome:
              f" N m and |M_z| {np.abs(eq_4_12[after, 2]).max():.3f} N m",
              f"pitch restoring stiffness m g z_cg = {p.mass * p.g * p.r_cg[2]:.2f} N m/rad against "
              f"the Munk pitch stiffness (m22 - m11) u^2 = {(p.m22 - p.m11):.2f} N m/rad at 1 m/s "
-             f"(z_cg = {p.r_cg[2]:g} m is assumed, mk2-parameters.md)", *cg_depth_sweep()]
+             f"(z_cg = {p.r_cg[2]:g} m is assumed, mk2-parameters.md)", *v6_pitch_evidence()]
     return Outcome(f"departure in 30 s: yaw {yaw:.1f} deg, pitch {pitch:.1f} deg; eq 4.12 "
                    f"matches the model to {mismatch:.1e} N m",
                    [Check("yaw departure within 30 s of freezing", yaw, lo=V6_DEPARTURE_DEG, unit="deg"),

@@ -22,7 +22,8 @@ KNOWN_DISCREPANCIES = {
     ("V6", "pitch departure within 30 s of freezing"):
         "the assumed CG depth r_cg z = 0.10 m (mk2-parameters.md) gives m g z_cg = 6.3 N m/rad of "
         "pendulum stiffness against the Munk pitch stiffness (m22 - m11) u^2 = 4.0 N m/rad at "
-        "1 m/s, so pitch stays stable (0.7 deg). The sweep in V6's report notes: z_cg 0.05 m "
+        "1 m/s, so pitch stays stable (0.7 deg; 3.2 deg from sec 4.2.8's second initial "
+        "conditions, roll +1 and pitch +4 deg). The sweep in V6's report notes: z_cg 0.05 m "
         "departs 1.1 deg (the hull's cross-flow drag kills w faster than the Munk moment grows) "
         "and already takes the LLC pitch step to 36 % overshoot; 0.02 m departs 12 deg, but the "
         "step overshoots 48 % and settles in 10.8 s, and the open-loop drop falls at 1.85 m/s: "
