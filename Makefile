@@ -19,11 +19,14 @@ $(TSTAMP): pyproject.toml $(STAMP)
 	$(BIN)/pip install -q -e '.[test,bench]'
 	touch $@
 
-# The kernels `simulate` calls from Python, compiled ahead of time for this CPU (lazyjit): rebuilt
-# whenever a source changes (a stale build is never used).
+# What a short command spends starting: the kernels `simulate` calls from Python, compiled ahead
+# of time for this CPU (lazyjit; rebuilt whenever a source changes, a stale build is never used),
+# and our sources' bytecode (Python would otherwise compile them at every start where
+# PYTHONDONTWRITEBYTECODE is set).
 NATIVE  := build/native/manifest.json
 
 $(NATIVE): $(STAMP) $(shell find lazyjit sim control telemetry server -name '*.py')
+	$(BIN)/python -m compileall -q lazyjit sim control telemetry server
 	$(BIN)/python -m server.native_build
 
 run: $(STAMP) $(NATIVE)
