@@ -31,29 +31,32 @@ NATIVE_DIR = ROOT / "build" / "native"
 MANIFEST = "manifest.json"
 
 _llvm_options: list[str] = []
+_llvm_options_applied = 0  # how many of them LLVM has been given
 _lock = threading.RLock()  # a server's warm-up thread and its event loop may both reach a kernel first
 
 
 def numba() -> Any:
-    """The numba module, imported on first use (with the LLVM options asked for so far)."""
-    loaded = "numba" in sys.modules
+    """The numba module, imported on first use, with the LLVM options asked for so far."""
     import numba as module
-    if not loaded:
-        _apply_llvm_options()
+    _apply_llvm_options()
     return module
 
 
 def llvm_option(option: str) -> None:
-    """An LLVM command-line option for every kernel compiled in this process (set when numba loads)."""
+    """An LLVM command-line option for every kernel compiled in this process (given to LLVM at
+    once if numba is loaded, else when it is)."""
     _llvm_options.append(option)
     if "numba" in sys.modules:
         _apply_llvm_options()
 
 
 def _apply_llvm_options() -> None:
-    import llvmlite.binding as llvm
-    for option in _llvm_options:
-        llvm.set_option("", option)
+    global _llvm_options_applied
+    if _llvm_options_applied < len(_llvm_options):
+        import llvmlite.binding as llvm
+        for option in _llvm_options[_llvm_options_applied:]:
+            llvm.set_option("", option)
+        _llvm_options_applied = len(_llvm_options)
 
 
 class _Prange:
