@@ -11,12 +11,11 @@ import math
 
 import numpy as np
 
-from lazyjit import njit, prange
-
 from control.guidance import guidance_step
 from control.kinematics import wrap_angle
 from control.layout import GS_DONE, GS_TARGET, GS_YT, GS_ZT, S_HEIGHT, S_PITCH, S_ROLL, S_U, S_YAW, S_YAW_RATE
 from control.llc import llc_engage, llc_step
+from lazyjit import njit, prange
 from sim.dynamics import WORK_ROWS, advance
 from sim.plant import PLANT_FIELDS, measure_truth, plant_sample
 

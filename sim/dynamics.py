@@ -20,7 +20,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from lazyjit import llvm_option, njit, prange
-
 from sim.forces import (
     gravity_buoyancy,
     hull_viscous,

@@ -12,7 +12,6 @@ from typing import Mapping
 import numpy as np
 
 from lazyjit import njit, numba
-
 from sim.dynamics import N_ACT, N_STATE, WORK_ROWS, Model, advance, advance_groups, build_model
 from sim.frames import body_to_ned_matrix, euler_to_quaternion, quaternion_to_euler
 from sim.params import Params
