@@ -587,6 +587,21 @@ def mission_scenario(law: str, wind_mps: float) -> dict[str, Any]:
                        {"at_s": 10.0, "mode": "waypoint", "guidance": law, "waypoints": TABLE_3_2}]}
 
 
+V7_SWITCH_RADII_M = (5.0, 6.0)  # the sweep behind V7's discrepancy (Ch. 3 does not give its radius)
+
+
+def switch_radius_sweep() -> str:
+    """The dynamic law's overshoot at each turn with other wayline switch radii."""
+    runs = []
+    for radius in V7_SWITCH_RADII_M:
+        document = mission_scenario("dynamic", 0.0)
+        document["phases"][1]["hlc"] = {"switch_radius_m": radius}
+        overshoots = turn_overshoots(fly(document), TABLE_3_2)
+        runs.append(f"{radius:g} m: " + ", ".join(f"{x:.2f}" for x in overshoots) + " m")
+    return ("with other switch radii (Ch. 3 does not give the radius of its simulation; 4 m is "
+            "the flight tests', sec 4.3), the dynamic law overshoots the turns by " + "; ".join(runs))
+
+
 def fly_both_laws(wind_mps: float) -> dict[str, FlightLog]:
     return {law: fly(mission_scenario(law, wind_mps)) for law in ("dynamic", "ghost")}
 
@@ -620,7 +635,7 @@ def v7() -> Outcome:
              + " deg; the sideslip of each turn, damped only by the quadratic cross-flow drag, "
              "is still decaying at the next",
              f"ghost guidance (sec 3.3.1.1): largest overshoot {max(ghost):.2f} m beside the "
-             "thesis' about 6 m (not tuned)"]
+             "thesis' about 6 m (not tuned)", switch_radius_sweep()]
     return Outcome(f"dynamic {max(dynamic):.2f} m, ghost {max(ghost):.2f} m at the turns",
                    [Check("dynamic guidance: largest cross-track overshoot at the turns",
                           max(dynamic), hi=3.0, unit="m"),
