@@ -20,7 +20,8 @@ $(TSTAMP): pyproject.toml $(STAMP)
 	touch $@
 
 # What a short command spends starting: the kernels `simulate` calls from Python, compiled ahead
-# of time for this CPU (lazyjit; rebuilt whenever a source changes, a stale build is never used),
+# of time for this CPU (lazyjit; checked whenever a source changes and rebuilt when one it was
+# compiled from has: a stale build is never used),
 # and our sources' bytecode (Python would otherwise compile them at every start where
 # PYTHONDONTWRITEBYTECODE is set).
 NATIVE  := build/native/manifest.json

@@ -1,8 +1,8 @@
 """`python -m server.native_build [DIR]`: compile the kernels a headless flight calls from Python
 ahead of time (numba.pycc), so that `airship-gs simulate` runs without importing numba.
 
-Run by `make` at setup and whenever a source changes (a stale build is never used: see
-`lazyjit.load_native`). The module is built for this machine's CPU, into build/native/ by
+Run by `make` at setup and whenever a source changes; it rebuilds only when a source the build
+was compiled from, or numba, has changed (a stale build is never used: see `lazyjit.load_native`). The module is built for this machine's CPU, into build/native/ by
 default, with a manifest: its exports, their argument types and the digest of every source
 file it was compiled from. Where nothing can be built (a numba without pycc, no C compiler) the
 manifest lists no exports, and numba's JIT runs everything.
@@ -10,13 +10,14 @@ manifest lists no exports, and numba's JIT runs everything.
 
 from __future__ import annotations
 
+import importlib.metadata
 import json
 import shutil
 import sys
 import tempfile
 from pathlib import Path
 
-from lazyjit import MANIFEST, NATIVE_DIR, ROOT, Kernel, numba, source_digest
+from lazyjit import MANIFEST, NATIVE_DIR, ROOT, Kernel, load_native, numba, source_digest
 
 MODULE = "airship_gs_native"
 _A1, _A2, _A3 = "f8[::1]", "f8[:,::1]", "f8[:,:,::1]"
@@ -104,6 +105,21 @@ def compile_module(table: dict[Kernel, str], directory: Path) -> str:
     return built.name
 
 
+def is_current(directory: Path) -> bool:
+    """Whether `directory` holds a build of today's sources by this numba (nothing to rebuild:
+    `make` runs this after any source change, most of which do not touch the kernels)."""
+    try:
+        manifest = json.loads((directory / MANIFEST).read_text())
+    except (OSError, ValueError):
+        return False
+    return manifest.get("numba") == importlib.metadata.version("numba") and bool(load_native(directory))
+
+
 if __name__ == "__main__":
-    done = build(Path(sys.argv[1]) if len(sys.argv) > 1 else NATIVE_DIR)
-    print(f"native_build: {len(done['exports'])} kernels built ahead of time")
+    target = Path(sys.argv[1]) if len(sys.argv) > 1 else NATIVE_DIR
+    if is_current(target):
+        (target / MANIFEST).touch()  # for make
+        print("native_build: up to date")
+    else:
+        done = build(target)
+        print(f"native_build: {len(done['exports'])} kernels built ahead of time")

@@ -47,12 +47,13 @@ def test_simulate_flies_without_numba_bit_for_bit_as_numba(tmp_path):
 
 def test_a_build_older_than_its_sources_is_not_used(tmp_path):
     shutil.copytree(lazyjit.NATIVE_DIR, tmp_path / "native")
-    assert lazyjit.load_native(tmp_path / "native")
+    assert lazyjit.load_native(tmp_path / "native") and native_build.is_current(tmp_path / "native")
     manifest_path = tmp_path / "native" / lazyjit.MANIFEST
     manifest = json.loads(manifest_path.read_text())
     manifest["digest"] = lazyjit.source_digest(manifest["sources"][1:])  # as if a file had changed
     manifest_path.write_text(json.dumps(manifest))
     assert lazyjit.load_native(tmp_path / "native") == {}
+    assert not native_build.is_current(tmp_path / "native")  # make rebuilds it
 
 
 def test_arguments_the_export_was_not_built_for_go_to_numba():
