@@ -2,7 +2,8 @@
 ahead of time (numba.pycc), so that `airship-gs simulate` runs without importing numba.
 
 Run by `make` at setup and whenever a source changes; it rebuilds only when a source the build
-was compiled from, or numba, has changed (a stale build is never used: see `lazyjit.load_native`). The module is built for this machine's CPU, into build/native/ by
+was compiled from, or numba, has changed (a stale build is never used: see
+`lazyjit.load_native`). The module is built for this machine's CPU, into build/native/ by
 default, with a manifest: its exports, their argument types and the digest of every source
 file it was compiled from. Where nothing can be built (a numba without pycc, no C compiler) the
 manifest lists no exports, and numba's JIT runs everything.
