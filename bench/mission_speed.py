@@ -2,7 +2,7 @@
 
 Prints, in one run (each command timed as a whole process, the median of REPEATS runs):
   - `airship-gs simulate` of the mission end to end with its CSV, in x real time (and whether
-    it ran on the kernels built ahead of time, `lazyjit`);
+    it and `montecarlo` ran on the kernels built ahead of time, `lazyjit`);
   - JSBSim's c172x stepped at 100 Hz for the same simulated time (the yardstick), and the ratio;
   - `airship-gs montecarlo` of the same mission with N runs, in airship-seconds per wall second.
 """
@@ -53,8 +53,8 @@ def main() -> None:
     print(f"mission: {mission['name']}, {duration:g} s; medians of {REPEATS} runs (range), whole commands")
     print(f"airship-gs simulate + CSV:  {duration / simulate[median]:9.0f} x real time "
           f"({duration / simulate[-1]:.0f}-{duration / simulate[0]:.0f}; {duration / simulate[median] / jsb:4.2f} x JSBSim)")
-    native = ("on: simulate imports no numba" if lazyjit.load_native(lazyjit.NATIVE_DIR)
-              else "OFF, no current build (make): simulate loads numba")
+    native = ("on: simulate and montecarlo import no numba" if lazyjit.load_native(lazyjit.NATIVE_DIR)
+              else "OFF, no current build (make): both load numba")
     print(f"  (ahead-of-time kernels {native})")
     print(f"JSBSim c172x at 100 Hz:     {jsb:9.0f} x real time (in process)")
     work = args.runs * duration

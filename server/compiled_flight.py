@@ -8,6 +8,7 @@ compiled loop, accumulating Monte Carlo metrics and, optionally, logging every s
 from __future__ import annotations
 
 import math
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
@@ -15,7 +16,7 @@ from control.guidance import guidance_step
 from control.kinematics import wrap_angle
 from control.layout import GS_DONE, GS_TARGET, GS_YT, GS_ZT, S_HEIGHT, S_PITCH, S_ROLL, S_U, S_YAW, S_YAW_RATE
 from control.llc import llc_engage, llc_step
-from lazyjit import njit, prange
+from lazyjit import njit
 from sim.dynamics import WORK_ROWS, advance
 from sim.plant import PLANT_FIELDS, measure_truth, plant_sample
 
@@ -106,13 +107,12 @@ def _control_tick(k, t, dt, sub, xg, ag, wrg, wg, cmds, cmd_cols, llc_params, ll
                     setps[i], cmds[i], gstates[i], waypoint_mode)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def fly_group(n_ticks, t0, dt, sub, winds, x, act, wrench, cmds, sc, inv_mass, j_a, positions,
               llc_params, llcs, setps, gcfg, gstates, waypoints, waypoint_mode, engage, accs, meas, log):
-    """`fly_ticks` for one group of airships, in one thread (a single airship flies here directly,
-    without starting the thread pool). The group's plant columns are copied into contiguous
-    arrays for the flight (the integrator's loops vectorise only on contiguous rows) and back
-    at the end."""
+    """`fly_ticks` for one group of airships, in the calling thread, without the GIL (a single
+    airship flies here directly). Plant arrays that are not contiguous are flown as contiguous
+    copies (the integrator's loops vectorise only on contiguous rows) and copied back."""
     n = x.shape[1]
     xg, ag, wg = np.ascontiguousarray(x), np.ascontiguousarray(act), np.ascontiguousarray(winds)
     wrg, cmd_cols, work = np.ascontiguousarray(wrench), np.empty((8, n)), np.zeros((WORK_ROWS, n))
@@ -127,23 +127,31 @@ def fly_group(n_ticks, t0, dt, sub, winds, x, act, wrench, cmds, sc, inv_mass, j
     wrench[:, :] = wrg
 
 
-@njit(cache=True, parallel=True)
-def fly_ticks(n_ticks, t0, dt, sub, winds, x, act, wrench, cmds, sc, inv_mass, j_a, positions,
-              llc_params, llcs, setps, gcfg, gstates, waypoints, waypoint_mode, engage, accs, meas, log,
-              groups):
+def fly_ticks(groups: int, n_ticks: int, t0: float, dt: float, sub: int, winds: np.ndarray,
+              x: np.ndarray, act: np.ndarray, wrench: np.ndarray, cmds: np.ndarray, sc: np.ndarray,
+              inv_mass: np.ndarray, j_a: np.ndarray, positions: np.ndarray, llc_params: np.ndarray,
+              llcs: np.ndarray, setps: np.ndarray, gcfg: np.ndarray, gstates: np.ndarray,
+              waypoints: np.ndarray, waypoint_mode: bool, engage: bool, accs: np.ndarray,
+              meas: np.ndarray) -> None:
     """Fly every airship n_ticks closed-loop controller ticks (guidance in the waypoint mode,
-    LLC, plant), accumulating metrics and, when `log` has rows, logging LOG_FIELDS per tick.
-    With `engage` the first tick is the one that enters the mode (FlightController.
-    begin_external_tick said so): the LLC engages from `cmds`, the previous command.
+    LLC, plant), accumulating metrics. With `engage` the first tick is the one that enters the
+    mode (FlightController.begin_external_tick said so): the LLC engages from `cmds`, the
+    previous command.
 
     Plant arrays hold one airship per column (sim.dynamics); controller arrays one per row
-    (`cmds` N x 8, `meas` N x 12 scratch). The airships fly in `groups` independent groups,
-    one thread each.
+    (`cmds` N x 8, `meas` N x 12 scratch). The airships fly in `groups` independent groups of
+    columns, one thread each: `fly_group` releases the GIL, built ahead of time or by numba.
     """
     n = x.shape[1]
-    for g in prange(groups):
-        lo, hi = g * n // groups, (g + 1) * n // groups
-        fly_group(n_ticks, t0, dt, sub, winds[:, :, lo:hi], x[:, lo:hi], act[:, lo:hi], wrench[:, lo:hi],
-                  cmds[lo:hi], sc, inv_mass, j_a, positions, llc_params, llcs[lo:hi], setps[lo:hi], gcfg,
-                  gstates[lo:hi], waypoints, waypoint_mode, engage, accs[lo:hi], meas[lo:hi],
-                  log[lo:hi] if log.shape[1] else log)
+
+    def fly(lo: int, hi: int) -> None:
+        cols = slice(lo, hi)
+        xg, ag, wrg = (np.ascontiguousarray(a[:, cols]) for a in (x, act, wrench))
+        fly_group(n_ticks, t0, dt, sub, np.ascontiguousarray(winds[:, :, cols]), xg, ag, wrg, cmds[cols],
+                  sc, inv_mass, j_a, positions, llc_params, llcs[cols], setps[cols], gcfg,
+                  gstates[cols], waypoints, waypoint_mode, engage, accs[cols], meas[cols], NO_LOG)
+        x[:, cols], act[:, cols], wrench[:, cols] = xg, ag, wrg
+
+    bounds = [(g * n // groups, (g + 1) * n // groups) for g in range(groups)]
+    with ThreadPoolExecutor(groups) as pool:
+        list(pool.map(fly, *zip(*bounds)))

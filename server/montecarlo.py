@@ -15,9 +15,8 @@ import numpy as np
 
 from control.controller import FlightController
 from control.gains import GainSet
-from lazyjit import numba
 from server.compiled_flight import (
-    CHUNK_S, N_ACC, NO_LOG, A_DONE_T, A_ENERGY, A_XT_MAX, A_XT_N, A_XT_SUM2, A_ATT_MAX, fly_ticks,
+    CHUNK_S, N_ACC, A_DONE_T, A_ENERGY, A_XT_MAX, A_XT_N, A_XT_SUM2, A_ATT_MAX, fly_ticks,
 )
 from server.phases import apply_phase
 from sim.params import load_params
@@ -94,7 +93,7 @@ def fly_montecarlo(scenario: Scenario, draws: WindDraws,
         cmds, engage = np.empty((runs, 8)), False
         for i, fc in enumerate(controllers):  # mode entry through each airship's controller
             apply_phase(fc, phase, start * dt)
-            measure_truth(batch.X[:, i], meas)
+            measure_truth(np.ascontiguousarray(batch.X[:, i]), meas)
             if closed:  # the entry tick's kernels run compiled, below; all airships alike
                 engage = fc.begin_external_tick(meas, start * dt)
                 cmds[i] = fc.kernel_state().cmd  # the previous command, for the LLC's engage
@@ -108,11 +107,10 @@ def fly_montecarlo(scenario: Scenario, draws: WindDraws,
         while k < end:
             n = min(end - k, int(CHUNK_S / dt))
             if closed:
-                fly_ticks(n, k * dt, dt, sub, wind.block(n * sub), batch.X, batch.A, batch.wrench, cmds,
-                          m.scalars, m.inv_mass, m.j_a, m.positions,
+                fly_ticks(batch.threads, n, k * dt, dt, sub, wind.block(n * sub), batch.X, batch.A, batch.wrench,
+                          cmds, m.scalars, m.inv_mass, m.j_a, m.positions,
                           states[0].params, llcs, setps, states[0].gcfg, gstates, states[0].waypoints,
-                          states[0].waypoint_mode, engage and k == start, acc, scratch, NO_LOG,
-                          numba().get_num_threads())
+                          states[0].waypoint_mode, engage and k == start, acc, scratch)
             else:
                 for _ in range(n):
                     batch.advance(cmds, dt)

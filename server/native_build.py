@@ -1,5 +1,7 @@
 """`python -m server.native_build [DIR]`: compile the kernels a headless flight calls from Python
-ahead of time (numba.pycc), so that `airship-gs simulate` runs without importing numba.
+ahead of time (numba.pycc), so that `airship-gs simulate` and `montecarlo` run without
+importing numba. The exports release the GIL (as `nogil=True` kernels do), so Monte Carlo flies
+its groups of airships in threads.
 
 Run by `make` at setup and whenever a source changes; it rebuilds only when a source the build
 was compiled from, or numba, has changed (a stale build is never used: see
@@ -11,12 +13,14 @@ manifest lists no exports, and numba's JIT runs everything.
 
 from __future__ import annotations
 
+import contextlib
 import importlib.metadata
 import json
 import shutil
 import sys
 import tempfile
 from pathlib import Path
+from typing import Any, Iterator
 
 from lazyjit import MANIFEST, NATIVE_DIR, ROOT, Kernel, load_native, numba, source_digest
 
@@ -25,12 +29,14 @@ _A1, _A2, _A3 = "f8[::1]", "f8[:,::1]", "f8[:,:,::1]"
 
 
 def exports() -> dict[Kernel, str]:
-    """The kernels `simulate` calls from Python, with the signature each is built for."""
+    """The kernels `simulate` and `montecarlo` call from Python, with the signature each is
+    built for."""
     from control.guidance import guidance_reset
     from control.llc import llc_reset
     from server.compiled_flight import fly_group
     from sim.frames import euler_to_quaternion
     from sim.plant import measure_truth
+    from sim.wind import _add_interpolated, _gust_samples
     from telemetry.csvlog import _format_block
     return {
         fly_group: f"void(i8, f8, f8, i8, {_A3}, {_A2}, {_A2}, {_A2}, {_A2}, {_A1}, {_A2}, {_A1}, {_A2}, "
@@ -39,6 +45,8 @@ def exports() -> dict[Kernel, str]:
         euler_to_quaternion: "UniTuple(f8, 4)(f8, f8, f8)",
         llc_reset: f"void({_A1}, {_A1})",
         guidance_reset: f"void({_A1})",
+        _gust_samples: f"void({_A2}, {_A3}, {_A2}, {_A2}, {_A3}, {_A3})",
+        _add_interpolated: f"void({_A3}, i8, i8, {_A3})",
         _format_block: f"i8({_A2}, i8[::1], i8[:, ::1], u1[::1], i8[::1], u1[::1])",
     }
 
@@ -94,8 +102,8 @@ def build(directory: Path) -> dict:
 
 def compile_module(table: dict[Kernel, str], directory: Path) -> str:
     """Compile `table`'s kernels into one extension module in `directory`; its file name."""
-    from numba.pycc import CC
-    with tempfile.TemporaryDirectory() as tmp:
+    from numba.pycc import CC, compiler
+    with tempfile.TemporaryDirectory() as tmp, _releasing_the_gil(compiler):
         cc = CC(MODULE)
         cc.output_dir, cc.target_cpu, cc.verbose = tmp, "host", False
         for kernel, signature in table.items():
@@ -104,6 +112,24 @@ def compile_module(table: dict[Kernel, str], directory: Path) -> str:
         built = next(Path(tmp).glob(f"{MODULE}*"))
         shutil.copy(built, directory / built.name)
     return built.name
+
+
+@contextlib.contextmanager
+def _releasing_the_gil(compiler: Any) -> Iterator[None]:
+    """Make pycc's Python wrappers release the GIL around each call (pycc has no option for
+    it; it compiles every export with a fresh `Flags()`, whose `release_gil` is nogil's)."""
+    plain = compiler.Flags
+
+    def flags() -> Any:
+        made = plain()
+        made.release_gil = True
+        return made
+
+    compiler.Flags = flags
+    try:
+        yield
+    finally:
+        compiler.Flags = plain
 
 
 def is_current(directory: Path) -> bool:

@@ -7,11 +7,12 @@ under the 50 Hz controller tick, and report their state in flight-log field name
 from __future__ import annotations
 
 import math
+import os
 from typing import Mapping
 
 import numpy as np
 
-from lazyjit import njit, numba
+from lazyjit import njit
 from sim.dynamics import N_ACT, N_STATE, WORK_ROWS, Model, advance, advance_groups, build_model
 from sim.frames import body_to_ned_matrix, euler_to_quaternion, quaternion_to_euler
 from sim.params import Params
@@ -153,7 +154,7 @@ class AirshipBatch:
         self.X = np.tile(x0[:, None], (1, n))
         self.A = np.tile(a0[:, None], (1, n))
         self.wrench = np.zeros((6, n))
-        self.threads = min(n, threads or numba().get_num_threads())
+        self.threads = min(n, threads or len(os.sched_getaffinity(0)))  # default: one per core
 
     def __len__(self) -> int:
         return self.X.shape[1]

@@ -77,3 +77,20 @@ def test_bad_arguments_exit_2_with_one_line(tmp_path):
                                           {"at_s": 10, "mode": "frozen", "average_s": 5}]}
     proc = montecarlo(tmp_path, "--runs", "2", scenario=frozen)
     assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1
+
+
+def test_the_metrics_do_not_depend_on_how_many_threads_fly_them(monkeypatch):
+    """The airships fly in one group of columns per core, one thread each; each airship's flight
+    is its own, so 1 or 3 groups give the same metrics bit for bit."""
+    import sim.plant
+    from server.montecarlo import WindDraws, fly_montecarlo
+    from telemetry.scenario import parse_scenario
+
+    scenario = parse_scenario(SHORT_MISSION)
+    draws = WindDraws.uniform(7, 4, (0.0, 1.0), (0.0, 360.0), (0.0, 0.2))
+    metrics = []
+    for cores in ({0}, {0, 1, 2}):
+        monkeypatch.setattr(sim.plant.os, "sched_getaffinity", lambda pid, cores=cores: cores)
+        metrics.append(fly_montecarlo(scenario, draws))
+    assert metrics[0].shape == (7, 6) and np.all(metrics[0][:, 0] == 1)
+    assert np.array_equal(metrics[0], metrics[1], equal_nan=True)

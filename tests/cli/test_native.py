@@ -1,5 +1,6 @@
-"""The kernels built ahead of time (server.native_build, run by `make`): `simulate` flies on them
-without importing numba, bit for bit as numba's JIT flies, and nothing stale or mistyped reaches them."""
+"""The kernels built ahead of time (server.native_build, run by `make`): `simulate` and `montecarlo`
+fly on them without importing numba, bit for bit as numba's JIT flies, and nothing stale or
+mistyped reaches them."""
 
 import json
 import os
@@ -19,17 +20,22 @@ ROOT = Path(__file__).resolve().parents[2]
 MISSION = ROOT / "scenarios" / "table-3-2-north-wind.json"
 RUN = ("import sys\n"
        "from server.cli import main\n"
-       "code = main(['simulate', sys.argv[1], '--csv', sys.argv[2], '--quiet'])\n"
+       "code = main(sys.argv[1:])\n"
        "print('numba imported' if 'numba' in sys.modules else 'numba not imported')\n"
        "sys.exit(code)\n")
 
 
-def simulate(out: Path, native: bool) -> str:
+def run(native: bool, *args: str) -> str:
+    """The last line of an `airship-gs` command's output: whether it imported numba."""
     env = {**os.environ, "AIRSHIP_GS_NATIVE": "1" if native else "0"}
-    proc = subprocess.run([sys.executable, "-c", RUN, str(MISSION), str(out)], env=env, cwd=ROOT,
+    proc = subprocess.run([sys.executable, "-c", RUN, *args], env=env, cwd=ROOT,
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
-    return proc.stdout.strip()
+    return proc.stdout.strip().splitlines()[-1]
+
+
+def simulate(out: Path, native: bool) -> str:
+    return run(native, "simulate", str(MISSION), "--csv", str(out), "--quiet")
 
 
 def test_the_build_is_current():
@@ -43,6 +49,18 @@ def test_simulate_flies_without_numba_bit_for_bit_as_numba(tmp_path):
     native, jit = (tmp_path / "native.csv").read_bytes(), (tmp_path / "jit.csv").read_bytes()
     assert native.count(b"\n") == 10_002  # header and 200 s at 50 Hz
     assert native == jit
+
+
+def test_montecarlo_flies_without_numba_bit_for_bit_as_numba(tmp_path):
+    """Its groups of airships fly in threads on the exports (which release the GIL), gusts
+    drawn by the exported wind kernels."""
+    def montecarlo(out: Path, native: bool) -> str:
+        return run(native, "montecarlo", str(MISSION), "--runs", "40", "--seed", "3", "--gust", "0:0.3",
+                   "--wind-speed", "0:1.5", "--wind-from", "0:360", "--csv", str(out), "--quiet")
+    assert montecarlo(tmp_path / "native.csv", native=True) == "numba not imported"
+    assert montecarlo(tmp_path / "jit.csv", native=False) == "numba imported"
+    native, jit = (tmp_path / "native.csv").read_text(), (tmp_path / "jit.csv").read_text()
+    assert native.count("\n") == 41 and native == jit
 
 
 def test_a_build_older_than_its_sources_is_not_used(tmp_path):
