@@ -56,7 +56,7 @@ class Vehicle(threading.Thread):
         sample.update(mode="closed_loop", wp_index=None, gps_sats=10)
         start = time.perf_counter()
         tick = 0
-        while (now := time.perf_counter()) - start < self.seconds:
+        while time.perf_counter() - start < self.seconds:
             sample["t_s"] = tick * 0.02
             sample["roll_deg"] = (tick % SLOTS) / SLOTS * 57.29577951308232
             for msg in self.streamer.messages(sample, tick):
