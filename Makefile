@@ -26,8 +26,8 @@ $(TSTAMP): pyproject.toml $(STAMP)
 # PYTHONDONTWRITEBYTECODE is set).
 NATIVE  := build/native/manifest.json
 
-$(NATIVE): $(STAMP) $(shell find lazyjit sim control telemetry server -name '*.py')
-	$(BIN)/python -m compileall -q lazyjit sim control telemetry server
+$(NATIVE): $(STAMP) $(shell find lazyjit kernelmath sim control telemetry server -name '*.py')
+	$(BIN)/python -m compileall -q lazyjit kernelmath sim control telemetry server
 	$(BIN)/python -m server.native_build
 
 run: $(STAMP) $(NATIVE)

@@ -18,7 +18,7 @@ from control.layout import GS_DONE, GS_TARGET, GS_YT, GS_ZT, S_HEIGHT, S_PITCH, 
 from control.llc import llc_engage, llc_step
 from lazyjit import njit
 from sim.dynamics import WORK_ROWS, advance
-from sim.plant import PLANT_FIELDS, measure_truth, plant_sample
+from sim.plant import PLANT_FIELDS, measure_columns, plant_sample
 
 CHUNK_S = 10.0
 CAPTURE_M = 1.0  # a wayline counts as captured once both cross-track errors are within this
@@ -86,14 +86,16 @@ def _accumulate(acc, meas, setp, cmd, gstate, waypoint_mode, t, dt):
 
 @njit(cache=True, _nrt=False)
 def _control_tick(k, t, dt, sub, xg, ag, wrg, wg, cmds, cmd_cols, llc_params, llcs, setps, gcfg,
-                  gstates, waypoints, waypoint_mode, engage, accs, meas, log):
-    """One controller tick of every airship of a group: measure, guide, (engage the LLC, on the
-    tick that enters the mode), control, accumulate and log; the commands into `cmd_cols`
-    (8 x n). Compiled without reference counting: the per-airship row views it makes would
-    otherwise cost more than the controller."""
+                  gstates, waypoints, waypoint_mode, engage, accs, meas, meas_cols, log):
+    """One controller tick of every airship of a group: measure (all at once, on SIMD lanes, into
+    `meas_cols` 12 x n), guide, (engage the LLC, on the tick that enters the mode), control,
+    accumulate and log; the commands into `cmd_cols` (8 x n). Compiled without reference
+    counting: the per-airship row views it makes would otherwise cost more than the controller."""
+    measure_columns(xg, meas_cols)
     for i in range(xg.shape[1]):
         m = meas[i]
-        measure_truth(xg[:, i], m)
+        for j in range(12):
+            m[j] = meas_cols[j, i]
         if waypoint_mode:
             guidance_step(gcfg, gstates[i], waypoints, m, dt, setps[i])
         if engage and k == 0:
@@ -116,10 +118,11 @@ def fly_group(n_ticks, t0, dt, sub, winds, x, act, wrench, cmds, sc, inv_mass, j
     n = x.shape[1]
     xg, ag, wg = np.ascontiguousarray(x), np.ascontiguousarray(act), np.ascontiguousarray(winds)
     wrg, cmd_cols, work = np.ascontiguousarray(wrench), np.empty((8, n)), np.zeros((WORK_ROWS, n))
+    meas_cols = np.empty((12, n))
     for k in range(n_ticks):
         t = t0 + k * dt
         _control_tick(k, t, dt, sub, xg, ag, wrg, wg, cmds, cmd_cols, llc_params, llcs, setps, gcfg,
-                      gstates, waypoints, waypoint_mode, engage, accs, meas, log)
+                      gstates, waypoints, waypoint_mode, engage, accs, meas, meas_cols, log)
         advance(xg, ag, cmd_cols, dt / sub, sub, wg[k * sub:(k + 1) * sub + 1], sc, inv_mass, j_a,
                 positions, work, wrg)
     x[:, :] = xg

@@ -11,6 +11,7 @@ import math
 
 import numpy as np
 
+from kernelmath import asin, atan2
 from lazyjit import njit
 
 
@@ -42,14 +43,12 @@ def euler_to_quaternion(roll: float, pitch: float, yaw: float) -> tuple[float, f
 
 @njit(cache=True, fastmath=True, inline="always")
 def quaternion_to_euler(q0: float, q1: float, q2: float, q3: float) -> tuple[float, float, float]:
-    """Z-Y-X Euler angles (roll, pitch, yaw) in rad of a unit quaternion; yaw in (-pi, pi]."""
-    roll = math.atan2(2.0 * (q0 * q1 + q2 * q3), 1.0 - 2.0 * (q1 * q1 + q2 * q2))
-    s = 2.0 * (q0 * q2 - q3 * q1)
-    pitch = math.asin(min(1.0, max(-1.0, s)))
-    yaw = math.atan2(2.0 * (q0 * q3 + q1 * q2), 1.0 - 2.0 * (q2 * q2 + q3 * q3))
-    if yaw <= -math.pi:
-        yaw += 2.0 * math.pi
-    return roll, pitch, yaw
+    """Z-Y-X Euler angles (roll, pitch, yaw) in rad of a unit quaternion; yaw in (-pi, pi].
+    Branch-free (kernelmath), so loops over airships measure them on SIMD lanes."""
+    roll = atan2(2.0 * (q0 * q1 + q2 * q3), 1.0 - 2.0 * (q1 * q1 + q2 * q2))
+    pitch = asin(min(1.0, max(-1.0, 2.0 * (q0 * q2 - q3 * q1))))
+    yaw = atan2(2.0 * (q0 * q3 + q1 * q2), 1.0 - 2.0 * (q2 * q2 + q3 * q3))
+    return roll, pitch, yaw + 2.0 * math.pi if yaw <= -math.pi else yaw
 
 
 @njit(cache=True, fastmath=True, inline="always")

@@ -53,17 +53,34 @@ def substeps(dt: float, step_s: float = PHYSICS_STEP_S) -> int:
     return max(1, math.ceil(dt / step_s - 1e-9))
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=True, inline="always", error_model="numpy")
+def truth(n: float, e: float, d: float, q0: float, q1: float, q2: float, q3: float, u: float,
+          v: float, w: float, p: float, q: float, r: float) -> tuple[float, ...]:
+    """The controller's 12-vector (north, east, down, vn, ve, vd, roll, pitch, yaw, p, q, r) of
+    the state's 13 values (position, attitude quaternion, body velocity and rates)."""
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = body_to_ned_matrix(q0, q1, q2, q3)
+    roll, pitch, yaw = quaternion_to_euler(q0, q1, q2, q3)
+    return (n, e, d, r00 * u + r01 * v + r02 * w, r10 * u + r11 * v + r12 * w,
+            r20 * u + r21 * v + r22 * w, roll, pitch, yaw, p, q, r)
+
+
+@njit(cache=True, error_model="numpy")
 def measure_truth(x: np.ndarray, out: np.ndarray) -> None:
-    """The controller's 12-vector (north, east, down, vn, ve, vd, roll, pitch, yaw, p, q, r) of x."""
-    r00, r01, r02, r10, r11, r12, r20, r21, r22 = body_to_ned_matrix(x[3], x[4], x[5], x[6])
-    u, v, w = x[7], x[8], x[9]
-    out[0], out[1], out[2] = x[0], x[1], x[2]
-    out[3] = r00 * u + r01 * v + r02 * w
-    out[4] = r10 * u + r11 * v + r12 * w
-    out[5] = r20 * u + r21 * v + r22 * w
-    out[6], out[7], out[8] = quaternion_to_euler(x[3], x[4], x[5], x[6])
-    out[9], out[10], out[11] = x[10], x[11], x[12]
+    """`truth` of one airship's state x into `out` (12)."""
+    values = truth(x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7], x[8], x[9], x[10], x[11], x[12])
+    for k in range(12):
+        out[k] = values[k]
+
+
+@njit(cache=True, error_model="numpy")
+def measure_columns(x: np.ndarray, out: np.ndarray) -> None:
+    """`truth` of every airship, one per column of x (13 x N), into the columns of `out`
+    (12 x N): a loop LLVM runs on SIMD lanes."""
+    for i in range(x.shape[1]):
+        values = truth(x[0, i], x[1, i], x[2, i], x[3, i], x[4, i], x[5, i], x[6, i], x[7, i],
+                       x[8, i], x[9, i], x[10, i], x[11, i], x[12, i])
+        for k in range(12):
+            out[k, i] = values[k]
 
 
 PLANT_FIELDS = (
