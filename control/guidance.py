@@ -30,7 +30,7 @@ from control.guidance_laws import (
     to_track_frame, track_rotation, wayline_angles, yaw_setpoint_rate,
 )
 from control.jit import kernel
-from control.kinematics import atan2, wrap_angle
+from control.kinematics import wrap_angle
 from control.layout import (
     G_A, G_B, G_CHI_MAX, G_ETA_MAX, G_KP_CHI, G_KP_ETA, G_KP_H, G_LAW, G_LOOKAHEAD,
     G_MIN_GROUND_SPEED, G_PHI_D, G_PSI_RATE_MAX, G_SWITCH_RADIUS, G_THETA_MAX,
@@ -40,6 +40,7 @@ from control.layout import (
     GSTATE_SIZE, LAW_DYNAMIC, LAW_GHOST, M_DOWN, M_EAST, M_NORTH, M_PITCH, M_VD, M_VE, M_VN, M_YAW, S_HEIGHT, S_PITCH, S_ROLL, S_U, S_YAW,
     S_YAW_RATE,
 )
+from kernelmath import atan2
 
 
 class GuidanceConfig(BaseModel):

@@ -8,7 +8,8 @@ from __future__ import annotations
 import math
 
 from control.jit import kernel
-from control.kinematics import atan2, wrap_angle
+from control.kinematics import wrap_angle
+from kernelmath import atan2
 
 
 @kernel

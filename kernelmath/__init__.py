@@ -2,7 +2,7 @@
 the value, so a loop over airships that calls them (inlined, compiled with
 error_model="numpy") is vectorised by LLVM, where libm's scalar calls and branches are not.
 
-Accurate to a few ulp for finite arguments, which is all the kernels pass them; NaN propagates.
+Within 2 ulp of libm for the arguments the kernels pass (finite ones); NaN propagates.
 Depends on nothing of this project: sim and control both use it.
 """
 
@@ -25,10 +25,12 @@ _TAN_PI_8 = 0.41421356237309503
 
 @lane
 def atan2(y: float, x: float) -> float:
-    """atan2(y, x) [rad] for finite x, y, within 2 ulp of libm's, signed zeros as IEEE says.
+    """atan2(y, x) [rad] within 2 ulp of libm's; signed zeros, one infinite argument and NaN as
+    IEEE says (both infinite: NaN).
 
     t = min(|x|, |y|) / max(|x|, |y|) is reduced about 1 when above tan(pi/8),
-    atan(t) = pi/4 + atan((t - 1)/(t + 1)), in one division; fdlibm's polynomial does the rest.
+    atan(t) = pi/4 + atan((t - 1)/(t + 1)), in one division; fdlibm's polynomial does the rest,
+    and the octant adds a multiple of pi/4.
     """
     ax, ay = abs(x), abs(y)
     big, small = max(ax, ay), min(ax, ay)
@@ -39,13 +41,16 @@ def atan2(y: float, x: float) -> float:
     a0, a1, a2, a3, a4, a5, a6, a7, a8, a9, a10 = _AT
     s1 = zz * (a0 + w * (a2 + w * (a4 + w * (a6 + w * (a8 + w * a10)))))
     s2 = w * (a1 + w * (a3 + w * (a5 + w * (a7 + w * a9))))
-    angle = ((z - z * (s1 + s2)) + (_PI_4_LO if reduce else 0.0)) + (_PI_4_HI if reduce else 0.0)
-    angle = (2.0 * _PI_4_HI - angle) + 2.0 * _PI_4_LO if ay > ax else angle
-    angle = (4.0 * _PI_4_HI - angle) + 4.0 * _PI_4_LO if math.copysign(1.0, x) < 0.0 else angle
-    return math.copysign(angle + 0.0 * (x + y), y)  # the 0.0 * (x + y) carries a NaN through
+    # the angle is k pi/4 -+ (z - z (s1 + s2)), by octant; k pi/4 is k (hi + lo), k*hi exact
+    steep, behind = ay > ax, math.copysign(1.0, x) < 0.0
+    sign = -1.0 if steep != behind else 1.0
+    k = (2.0 if steep else (4.0 if behind else 0.0)) + sign * (1.0 if reduce else 0.0)
+    angle = k * _PI_4_HI + (k * _PI_4_LO + sign * (z - z * (s1 + s2)))
+    return math.nan if x != x or y != y else math.copysign(angle, y)
 
 
 @lane
 def asin(s: float) -> float:
     """asin(s) [rad] for |s| <= 1: atan2(s, sqrt((1 - s)(1 + s)))."""
     return atan2(s, math.sqrt((1.0 - s) * (1.0 + s)))
+

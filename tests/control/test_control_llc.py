@@ -9,7 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from control.gains import GainSet
-from control.kinematics import atan2, wrap_angle
+from control.kinematics import wrap_angle
 from control.layout import (
     CMD_SIZE, L_HEIGHT, L_PITCH, L_SPEED, L_YAW, L_YAW_RATE, P_HOVER_TRIM, X_FILT, X_ITERM,
 )
@@ -37,19 +37,6 @@ def test_wrap_angle_range_and_identity(a):
     assert -math.pi < w <= math.pi
     turns = (a - w) / (2 * math.pi)
     assert turns == pytest.approx(round(turns), abs=1e-9)
-
-
-@settings(max_examples=500, deadline=None)
-@given(st.floats(-1e6, 1e6, allow_nan=False), st.floats(-1e6, 1e6, allow_nan=False))
-def test_atan2_is_within_2_ulp_of_libm(y, x):
-    assert abs(atan2(y, x) - math.atan2(y, x)) <= 2 * math.ulp(math.atan2(y, x))
-
-
-@pytest.mark.parametrize("y, x", [(0.0, 0.0), (-0.0, 0.0), (0.0, -0.0), (-0.0, -1.0), (1.0, 0.0),
-                                  (-1.0, -0.0), (math.inf, 1.0), (1.0, -math.inf), (math.nan, 1.0)])
-def test_atan2_keeps_libm_edge_cases(y, x):
-    assert math.copysign(1.0, atan2(y, x)) == math.copysign(1.0, math.atan2(y, x))
-    assert atan2(y, x) == math.atan2(y, x) or (math.isnan(y) and math.isnan(atan2(y, x)))
 
 
 def test_yaw_error_is_wrapped_across_180_deg():

@@ -1,0 +1,66 @@
+"""kernelmath: atan2 and asin within 2-3 ulp of libm, IEEE edge cases, and loops over them that
+LLVM runs on SIMD lanes."""
+
+import math
+import re
+
+import numba
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from kernelmath import asin, atan2
+from sim.plant import measure_columns
+
+
+def ulps(value: float, reference: float) -> float:
+    return abs(value - reference) / math.ulp(reference) if reference else abs(value) / math.ulp(1.0)
+
+
+@settings(max_examples=500, deadline=None)
+@given(st.floats(-1e6, 1e6, allow_nan=False), st.floats(-1e6, 1e6, allow_nan=False))
+def test_atan2_is_within_2_ulp_of_libm(y, x):
+    assert ulps(atan2(y, x), math.atan2(y, x)) <= 2.0
+
+
+@pytest.mark.parametrize("y, x", [(0.0, 0.0), (-0.0, 0.0), (0.0, -0.0), (-0.0, -0.0), (-0.0, -1.0),
+                                  (1.0, 0.0), (-1.0, -0.0), (math.inf, 1.0), (1.0, -math.inf),
+                                  (-1.0, math.inf), (1e-300, 1e300), (1e300, -1e-300)])
+def test_atan2_keeps_libm_edge_cases(y, x):
+    assert atan2(y, x) == math.atan2(y, x)
+    assert math.copysign(1.0, atan2(y, x)) == math.copysign(1.0, math.atan2(y, x))
+
+
+@pytest.mark.parametrize("y, x", [(math.nan, 1.0), (1.0, math.nan), (math.nan, math.nan)])
+def test_atan2_of_nan_is_nan(y, x):
+    assert math.isnan(atan2(y, x))
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.floats(-1.0, 1.0))
+def test_asin_is_within_3_ulp_of_libm(s):
+    assert ulps(asin(s), math.asin(s)) <= 3.0
+
+
+def atan2_and_asin_of_arrays(y, x, out):
+    for i in range(x.size):
+        out[i] = atan2(y[i], x[i]) + asin(0.25 * y[i])
+
+
+def packed_double_ops(func, *args) -> int:
+    """Packed-double instructions in the machine code of `func` compiled for `args` with
+    error_model="numpy" (afresh: numba shows no cached kernel's code)."""
+    kernel = numba.njit(error_model="numpy")(func)
+    kernel(*args)
+    return len(re.findall(r"\b\w+pd\s", kernel.inspect_asm(kernel.signatures[0])))
+
+
+def test_loops_over_them_run_on_simd_lanes():
+    """What they are for: no libm call or branch stops LLVM's loop vectoriser (packed-double
+    instructions), as in the airships' measurement loop (sim.plant)."""
+    y, x, out = np.linspace(-3, 3, 64), np.linspace(2, -2, 64), np.empty(64)
+    assert packed_double_ops(atan2_and_asin_of_arrays, y, x, out) > 20
+    np.testing.assert_allclose(out, np.arctan2(y, x) + np.arcsin(0.25 * y), rtol=0, atol=1e-15)
+    states = np.tile(np.r_[0, 0, 0, 1.0, np.zeros(9)][:, None], (1, 8))
+    assert packed_double_ops(measure_columns.py_func, states, np.empty((12, 8))) > 20
