@@ -67,4 +67,4 @@ clean: clean-cache
 # numba caches compiled kernels per source file and does not notice a changed callee in another
 # file: after editing a kernel in sim/ or control/, drop the caches.
 clean-cache:
-	find sim control server telemetry -name '*.nbi' -delete -o -name '*.nbc' -delete
+	find kernelmath sim control server telemetry tests -name '*.nbi' -delete -o -name '*.nbc' -delete
