@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 
-from control.jit import kernel
+from control.jit import lane_kernel
 from kernelmath import atan2
 from control.layout import L_HEIGHT, L_PITCH, L_ROLL, L_SPEED, L_YAW, L_YAW_RATE, N_LOOPS
 
@@ -33,7 +33,7 @@ LOOP_AXIS = np.zeros(N_LOOPS, dtype=np.int64)
 LOOP_AXIS[L_ROLL] = LOOP_AXIS[L_PITCH] = LOOP_AXIS[L_HEIGHT] = 1
 
 
-@kernel
+@lane_kernel
 def forward_demand(i: int, speed_out: float, yaw_out: float) -> float:
     """T_ix,u + T_ix,psi [N]: thruster i's forward (body x) demand, eq 3.1 plus its speed analogue.
 
@@ -42,7 +42,7 @@ def forward_demand(i: int, speed_out: float, yaw_out: float) -> float:
     return speed_out * LOOP_SIGN[L_SPEED, i] + yaw_out * LOOP_SIGN[L_YAW, i]
 
 
-@kernel
+@lane_kernel
 def up_demand(i: int, height_out: float, roll_out: float, pitch_out: float) -> float:
     """T_iz,h + T_iz,phi + T_iz,theta [N], counted positive UP: eq 3.2 plus its roll and pitch
     analogues (eq 3.2 and 3.4 mix 'up' and 'body z'; here z-demands are up-thrust)."""
@@ -50,7 +50,7 @@ def up_demand(i: int, height_out: float, roll_out: float, pitch_out: float) -> f
             + pitch_out * LOOP_SIGN[L_PITCH, i])
 
 
-@kernel
+@lane_kernel
 def allocate(forward: float, up: float, thrust_max: float) -> tuple[float, float, float, float]:
     """Thrust T [N] and servo angle alpha [rad] for a demand (forward, up), eq 3.3-3.4 with the
     signs fixed: alpha = atan2(forward, up), T = hypot(forward, up); returns (T, alpha,

@@ -6,10 +6,10 @@ from __future__ import annotations
 
 import math
 
-from control.jit import kernel
+from control.jit import kernel, lane_kernel
 
 
-@kernel
+@lane_kernel
 def wrap_angle(a: float) -> float:
     """Wrap an angle to (-pi, pi] [rad]."""
     if -math.pi < a <= math.pi:
@@ -17,7 +17,7 @@ def wrap_angle(a: float) -> float:
     return a - 2.0 * math.pi * math.ceil((a - math.pi) / (2.0 * math.pi))
 
 
-@kernel
+@lane_kernel
 def body_forward_speed(vn: float, ve: float, vd: float, sin_pitch: float, cos_pitch: float,
                        sin_yaw: float, cos_yaw: float) -> float:
     """Forward speed u [m/s]: the first row of R_i->b (eq 2.1), [c_theta c_psi, c_theta s_psi,
@@ -25,7 +25,7 @@ def body_forward_speed(vn: float, ve: float, vd: float, sin_pitch: float, cos_pi
     return cos_pitch * (cos_yaw * vn + sin_yaw * ve) - sin_pitch * vd
 
 
-@kernel
+@lane_kernel
 def euler_rates(sin_roll: float, cos_roll: float, sin_pitch: float, cos_pitch: float, p: float,
                 q: float, r: float) -> tuple[float, float, float]:
     """Z-Y-X Euler-angle rates (phi_dot, theta_dot, psi_dot) [rad/s] from the body rates.

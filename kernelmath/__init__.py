@@ -54,3 +54,31 @@ def asin(s: float) -> float:
     """asin(s) [rad] for |s| <= 1: atan2(s, sqrt((1 - s)(1 + s)))."""
     return atan2(s, math.sqrt((1.0 - s) * (1.0 + s)))
 
+
+
+# fdlibm's kernel polynomials of sin and cos on |r| <= pi/4 (k_sin.c, k_cos.c).
+_S = (-1.66666666666666324348e-01, 8.33333333332248946124e-03, -1.98412698298579493134e-04,
+      2.75573137070700676789e-06, -2.50507602534068634195e-08, 1.58969099521155010221e-10)
+_C = (4.16666666666666019037e-02, -1.38888888888741095749e-03, 2.48015872894767294178e-05,
+      -2.75573143513906633035e-07, 2.08757232129817482790e-09, -1.13596475577881948265e-11)
+# pi/2 in three parts (fdlibm's pio2_1, pio2_2, pio2_2t): k * the first is exact for |k| < 2^20.
+_PIO2_1, _PIO2_2, _PIO2_3 = 1.57079632673412561417e+00, 6.07710050630396597660e-11, 2.02226624879595063154e-21
+
+
+@lane
+def sincos(x: float) -> tuple[float, float]:
+    """(sin x, cos x) for |x| < 1e5 [rad], within 2 ulp (of 1 where the value nears 0): x = k pi/2
+    + r with |r| <= pi/4 (Cody and Waite's reduction), fdlibm's polynomials on r, the quadrant
+    k mod 4 by selection."""
+    k = math.floor(x * (2.0 / math.pi) + 0.5)
+    r = ((x - k * _PIO2_1) - k * _PIO2_2) - k * _PIO2_3
+    z = r * r
+    s1, s2, s3, s4, s5, s6 = _S
+    c1, c2, c3, c4, c5, c6 = _C
+    sin_r = r + r * z * (s1 + z * (s2 + z * (s3 + z * (s4 + z * (s5 + z * s6)))))
+    cos_r = (1.0 - 0.5 * z) + z * z * (c1 + z * (c2 + z * (c3 + z * (c4 + z * (c5 + z * c6)))))
+    quadrant = k - 4.0 * math.floor(0.25 * k)
+    odd = (quadrant == 1.0) | (quadrant == 3.0)
+    sin_x, cos_x = (cos_r, sin_r) if odd else (sin_r, cos_r)
+    return (-sin_x if quadrant >= 2.0 else sin_x,
+            -cos_x if (quadrant == 1.0) | (quadrant == 2.0) else cos_x)

@@ -14,8 +14,10 @@ import numpy as np
 
 from control.guidance import guidance_step
 from control.kinematics import wrap_angle
-from control.layout import GS_DONE, GS_TARGET, GS_YT, GS_ZT, S_HEIGHT, S_PITCH, S_ROLL, S_U, S_YAW, S_YAW_RATE
-from control.llc import llc_engage, llc_step
+from control.layout import (
+    GS_DONE, GS_TARGET, GS_YT, GS_ZT, MEAS_SIZE, S_HEIGHT, S_PITCH, S_ROLL, S_U, S_YAW, S_YAW_RATE, SETP_SIZE,
+)
+from control.llc import llc_engage_at, llc_step_columns
 from lazyjit import njit
 from sim.dynamics import WORK_ROWS, advance
 from sim.plant import PLANT_FIELDS, measure_columns, plant_sample
@@ -85,49 +87,60 @@ def _accumulate(acc, meas, setp, cmd, gstate, waypoint_mode, t, dt):
 
 
 @njit(cache=True, _nrt=False)
-def _control_tick(k, t, dt, sub, xg, ag, wrg, wg, cmds, cmd_cols, llc_params, llcs, setps, gcfg,
-                  gstates, waypoints, waypoint_mode, engage, accs, meas, meas_cols, log):
-    """One controller tick of every airship of a group: measure (all at once, on SIMD lanes, into
-    `meas_cols` 12 x n), guide, (engage the LLC, on the tick that enters the mode), control,
-    accumulate and log; the commands into `cmd_cols` (8 x n). Compiled without reference
-    counting: the per-airship row views it makes would otherwise cost more than the controller."""
+def _control_tick(k, t, dt, sub, xg, ag, wrg, wg, cmd_cols, llc_params, llc_cols, setps, setp_cols,
+                  gcfg, gstates, waypoints, waypoint_mode, engage, accs, meas, meas_cols, log):
+    """One controller tick of every airship of a group: measure, guide, (engage the LLC, on the
+    tick that enters the mode), control, accumulate and log.
+
+    The measurement, setpoints, LLC state and commands are held one airship per column
+    (`meas_cols`, `setp_cols`, `llc_cols`, `cmd_cols`: the previous commands in, this tick's
+    out), so the measurement and the LLC run on SIMD lanes; the guidance runs airship by
+    airship on rows (`meas`, `setps`, `gstates`). Compiled without reference counting: the
+    per-airship views it makes would otherwise cost more than the controller."""
+    n = xg.shape[1]
     measure_columns(xg, meas_cols)
-    for i in range(xg.shape[1]):
+    for i in range(n):
         m = meas[i]
-        for j in range(12):
+        for j in range(MEAS_SIZE):
             m[j] = meas_cols[j, i]
         if waypoint_mode:
             guidance_step(gcfg, gstates[i], waypoints, m, dt, setps[i])
+        for j in range(SETP_SIZE):
+            setp_cols[j, i] = setps[i, j]
         if engage and k == 0:
-            llc_engage(llc_params, llcs[i], m, setps[i], cmds[i])
-        llc_step(llc_params, llcs[i], m, setps[i], dt, cmds[i])
-        for j in range(8):
-            cmd_cols[j, i] = cmds[i, j]
-        _accumulate(accs[i], m, setps[i], cmds[i], gstates[i], waypoint_mode, t, dt)
+            llc_engage_at(llc_params, llc_cols, meas_cols, setp_cols, cmd_cols, i)
+    llc_step_columns(llc_params, llc_cols, meas_cols, setp_cols, dt, cmd_cols)
+    for i in range(n):
+        _accumulate(accs[i], meas[i], setps[i], cmd_cols[:, i], gstates[i], waypoint_mode, t, dt)
         if log.shape[1]:
-            log_row(log[i, k], t, xg[:, i], ag[:, i], wrg[:, i], wg[k * sub, :, i], m,
-                    setps[i], cmds[i], gstates[i], waypoint_mode)
+            log_row(log[i, k], t, xg[:, i], ag[:, i], wrg[:, i], wg[k * sub, :, i], meas[i],
+                    setps[i], cmd_cols[:, i], gstates[i], waypoint_mode)
 
 
 @njit(cache=True, nogil=True)
 def fly_group(n_ticks, t0, dt, sub, winds, x, act, wrench, cmds, sc, inv_mass, j_a, positions,
               llc_params, llcs, setps, gcfg, gstates, waypoints, waypoint_mode, engage, accs, meas, log):
     """`fly_ticks` for one group of airships, in the calling thread, without the GIL (a single
-    airship flies here directly). Plant arrays that are not contiguous are flown as contiguous
-    copies (the integrator's loops vectorise only on contiguous rows) and copied back."""
+    airship flies here directly). The plant and the LLC fly on contiguous arrays of one
+    airship per column (the loops over airships vectorise only on those), copied from the
+    arguments and back at the end."""
     n = x.shape[1]
     xg, ag, wg = np.ascontiguousarray(x), np.ascontiguousarray(act), np.ascontiguousarray(winds)
-    wrg, cmd_cols, work = np.ascontiguousarray(wrench), np.empty((8, n)), np.zeros((WORK_ROWS, n))
-    meas_cols = np.empty((12, n))
+    wrg, work = np.ascontiguousarray(wrench), np.zeros((WORK_ROWS, n))
+    cmd_cols, llc_cols = np.ascontiguousarray(cmds.T), np.ascontiguousarray(llcs.T)
+    meas_cols, setp_cols = np.empty((MEAS_SIZE, n)), np.empty((SETP_SIZE, n))
     for k in range(n_ticks):
         t = t0 + k * dt
-        _control_tick(k, t, dt, sub, xg, ag, wrg, wg, cmds, cmd_cols, llc_params, llcs, setps, gcfg,
-                      gstates, waypoints, waypoint_mode, engage, accs, meas, meas_cols, log)
+        _control_tick(k, t, dt, sub, xg, ag, wrg, wg, cmd_cols, llc_params, llc_cols, setps,
+                      setp_cols, gcfg, gstates, waypoints, waypoint_mode, engage, accs, meas,
+                      meas_cols, log)
         advance(xg, ag, cmd_cols, dt / sub, sub, wg[k * sub:(k + 1) * sub + 1], sc, inv_mass, j_a,
                 positions, work, wrg)
     x[:, :] = xg
     act[:, :] = ag
     wrench[:, :] = wrg
+    cmds[:, :] = cmd_cols.T
+    llcs[:, :] = llc_cols.T
 
 
 def fly_ticks(groups: int, n_ticks: int, t0: float, dt: float, sub: int, winds: np.ndarray,

@@ -1,4 +1,4 @@
-"""kernelmath: atan2 and asin within 2-3 ulp of libm, IEEE edge cases, and loops over them that
+"""kernelmath: atan2, asin and sincos within 2-3 ulp of libm, IEEE edge cases, and loops over them that
 LLVM runs on SIMD lanes."""
 
 import math
@@ -10,7 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from kernelmath import asin, atan2
+from kernelmath import asin, atan2, sincos
 from sim.plant import measure_columns
 
 
@@ -43,9 +43,19 @@ def test_asin_is_within_3_ulp_of_libm(s):
     assert ulps(asin(s), math.asin(s)) <= 3.0
 
 
+@settings(max_examples=500, deadline=None)
+@given(st.floats(-1e4, 1e4, allow_nan=False))
+def test_sincos_is_within_2_ulp_of_libm(x):
+    """Within 2 ulp of the value, or of 1 where the value nears 0 (as libm's own error is)."""
+    for value, reference in zip(sincos(x), (math.sin(x), math.cos(x))):
+        scale = math.ulp(1.0) if abs(reference) < 1e-3 else math.ulp(reference)
+        assert abs(value - reference) <= 2 * scale
+
+
 def atan2_and_asin_of_arrays(y, x, out):
     for i in range(x.size):
-        out[i] = atan2(y[i], x[i]) + asin(0.25 * y[i])
+        s, c = sincos(x[i])
+        out[i] = atan2(y[i], x[i]) + asin(0.25 * y[i]) + s * c
 
 
 def packed_double_ops(func, *args) -> int:
@@ -61,6 +71,7 @@ def test_loops_over_them_run_on_simd_lanes():
     instructions), as in the airships' measurement loop (sim.plant)."""
     y, x, out = np.linspace(-3, 3, 64), np.linspace(2, -2, 64), np.empty(64)
     assert packed_double_ops(atan2_and_asin_of_arrays, y, x, out) > 20
-    np.testing.assert_allclose(out, np.arctan2(y, x) + np.arcsin(0.25 * y), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(out, np.arctan2(y, x) + np.arcsin(0.25 * y) + np.sin(x) * np.cos(x),
+                               rtol=0, atol=1e-15)
     states = np.tile(np.r_[0, 0, 0, 1.0, np.zeros(9)][:, None], (1, 8))
     assert packed_double_ops(measure_columns.py_func, states, np.empty((12, 8))) > 20
