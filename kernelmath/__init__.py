@@ -3,6 +3,8 @@ the value, so a loop over airships that calls them (inlined, compiled with
 error_model="numpy") is vectorised by LLVM, where libm's scalar calls and branches are not.
 
 Within 2 ulp of libm for the arguments the kernels pass (finite ones); NaN propagates.
+Importing it also lets LLVM's vectoriser check many address ranges for overlap: the loops over
+airships read and write many rows of few arrays, and with its default limits they stay scalar.
 Depends on nothing of this project: sim and control both use it.
 """
 
@@ -10,7 +12,11 @@ from __future__ import annotations
 
 import math
 
-from lazyjit import njit
+from lazyjit import llvm_option, njit
+
+for _option in ("-runtime-memory-check-threshold=100000", "-memory-check-merge-threshold=100000",
+                "-vectorize-memory-check-threshold=100000"):
+    llvm_option(_option)
 
 lane = njit(cache=True, inline="always", error_model="numpy")
 
@@ -82,3 +88,27 @@ def sincos(x: float) -> tuple[float, float]:
     sin_x, cos_x = (cos_r, sin_r) if odd else (sin_r, cos_r)
     return (-sin_x if quadrant >= 2.0 else sin_x,
             -cos_x if (quadrant == 1.0) | (quadrant == 2.0) else cos_x)
+
+
+_LN2_HI, _LN2_LO = 6.93147180369123816490e-01, 1.90821492927058770002e-10  # fdlibm's ln 2
+_EXP = tuple(1.0 / math.factorial(k) for k in range(14))  # Taylor to r^13: below 5e-18 on |r| < 0.35
+
+
+@lane
+def exp(x: float) -> float:
+    """e^x within 1 ulp for |x| <= 708 (beyond, x is taken as +-708): x = k ln 2 + r with
+    |r| <= ln(2)/2, a Taylor polynomial for e^r, and 2^k as the product of the powers 2^(+-2^j)
+    that k's bits select (exact), in place of libm's bit manipulation."""
+    x = min(max(x, -708.0), 708.0)
+    k = math.floor(x * (1.0 / math.log(2.0)) + 0.5)
+    r = (x - k * _LN2_HI) - k * _LN2_LO
+    p = _EXP[13]
+    for c in _EXP[12::-1]:
+        p = p * r + c
+    scale = 2.0 if k >= 0.0 else 0.5
+    bits = abs(k)
+    for _ in range(10):  # |k| <= 1022 < 2^10
+        half = math.floor(0.5 * bits)
+        p = p * scale if bits - 2.0 * half == 1.0 else p
+        scale, bits = scale * scale, half
+    return p

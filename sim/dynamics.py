@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from lazyjit import llvm_option, njit, prange
+from lazyjit import njit, prange
 from sim.forces import (
     gravity_buoyancy,
     hull_viscous,
@@ -50,12 +50,6 @@ D_WRENCH, D_GYRO, D_WIND, D_WIND_ACC, N_DRIVE = 0, 6, 22, 25, 28
 # Rows of the work array: four RK4 stage derivatives, the stage state, the drive.
 W_STAGE, W_DRIVE = 4 * N_STATE, 5 * N_STATE
 WORK_ROWS = W_DRIVE + N_DRIVE
-
-# The loops over airships read many rows of few arrays: let LLVM's vectoriser check that many
-# address ranges for overlap (its default gives up, and the loops stay scalar).
-for _option in ("-runtime-memory-check-threshold=100000", "-memory-check-merge-threshold=100000",
-                "-vectorize-memory-check-threshold=100000"):
-    llvm_option(_option)
 
 # Indices into the packed scalar vector of a Model.
 (P_M, P_MD, P_G, P_A11, P_A22, P_RX, P_RY, P_RZ, P_KN, P_KA, P_XP, P_KOMEGA,

@@ -1,4 +1,4 @@
-"""kernelmath: atan2, asin and sincos within 2-3 ulp of libm, IEEE edge cases, and loops over them that
+"""kernelmath: atan2, asin, sincos and exp within 1-3 ulp of libm, IEEE edge cases, and loops over them that
 LLVM runs on SIMD lanes."""
 
 import math
@@ -10,7 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from kernelmath import asin, atan2, sincos
+from kernelmath import asin, atan2, exp, sincos
 from sim.plant import measure_columns
 
 
@@ -52,10 +52,21 @@ def test_sincos_is_within_2_ulp_of_libm(x):
         assert abs(value - reference) <= 2 * scale
 
 
+@settings(max_examples=500, deadline=None)
+@given(st.floats(-708.0, 708.0))
+def test_exp_is_within_1_ulp_of_libm(x):
+    assert ulps(exp(x), math.exp(x)) <= 1.0
+
+
+def test_exp_beyond_708_is_taken_at_708():
+    assert exp(-1000.0) == exp(-708.0) == pytest.approx(math.exp(-708.0), rel=1e-15)
+    assert exp(0.0) == 1.0
+
+
 def atan2_and_asin_of_arrays(y, x, out):
     for i in range(x.size):
         s, c = sincos(x[i])
-        out[i] = atan2(y[i], x[i]) + asin(0.25 * y[i]) + s * c
+        out[i] = atan2(y[i], x[i]) + asin(0.25 * y[i]) + s * c + exp(-x[i])
 
 
 def packed_double_ops(func, *args) -> int:
@@ -71,7 +82,7 @@ def test_loops_over_them_run_on_simd_lanes():
     instructions), as in the airships' measurement loop (sim.plant)."""
     y, x, out = np.linspace(-3, 3, 64), np.linspace(2, -2, 64), np.empty(64)
     assert packed_double_ops(atan2_and_asin_of_arrays, y, x, out) > 20
-    np.testing.assert_allclose(out, np.arctan2(y, x) + np.arcsin(0.25 * y) + np.sin(x) * np.cos(x),
-                               rtol=0, atol=1e-15)
+    np.testing.assert_allclose(out, np.arctan2(y, x) + np.arcsin(0.25 * y) + np.sin(x) * np.cos(x) + np.exp(-x),
+                               rtol=0, atol=4e-15)
     states = np.tile(np.r_[0, 0, 0, 1.0, np.zeros(9)][:, None], (1, 8))
     assert packed_double_ops(measure_columns.py_func, states, np.empty((12, 8))) > 20
