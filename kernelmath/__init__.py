@@ -41,7 +41,7 @@ def atan2(y: float, x: float) -> float:
     ax, ay = abs(x), abs(y)
     big, small = max(ax, ay), min(ax, ay)
     reduce = small > _TAN_PI_8 * big
-    z = (small - big if reduce else small) / (small + big if reduce else max(big, 1e-300))
+    z = (small - big if reduce else small) / (small + big if reduce else (big if big > 0.0 else 1.0))
     zz = z * z
     w = zz * zz
     a0, a1, a2, a3, a4, a5, a6, a7, a8, a9, a10 = _AT
