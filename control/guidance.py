@@ -4,6 +4,9 @@ the ghost-vehicle guidance (sec 3.3.1) as one numba kernel, plus its configurati
 Kernel signature (array layouts and units in control.layout):
     guidance_step(cfg f8[GCFG_SIZE], gstate f8[GSTATE_SIZE], waypoints f8[n, 3] (N, E, D in m),
                   meas f8[MEAS_SIZE], dt float [s], setp_out f8[SETP_SIZE]) -> None
+For many airships at once, `guidance_step_columns` takes gstate, meas and setp_out with one
+airship per column: the dynamics-based law then runs on SIMD lanes (the waypoint switches,
+the hover and the ghost law airship by airship).
 
 The first wayline runs from waypoint 0 to waypoint 1; the target moves to the next waypoint
 when the airship is within the switch radius of it (3-D distance), or once its along-track
@@ -29,7 +32,7 @@ from control.guidance_laws import (
     course_angles, ghost_setpoints, height_setpoint_rate, pitch_setpoint_rate, rate_limited,
     to_track_frame, track_rotation, wayline_angles, yaw_setpoint_rate,
 )
-from control.jit import kernel
+from control.jit import column, kernel, lane_kernel
 from control.kinematics import wrap_angle
 from control.layout import (
     G_A, G_B, G_CHI_MAX, G_ETA_MAX, G_KP_CHI, G_KP_ETA, G_KP_H, G_LAW, G_LOOKAHEAD,
@@ -118,144 +121,180 @@ def guidance_initial_state() -> np.ndarray:
 
 
 @kernel
-def _wayline(gstate: np.ndarray, waypoints: np.ndarray, target: int) -> None:
+def _wayline(gstates: np.ndarray, i: int, waypoints: np.ndarray, target: int) -> None:
     """Cache the geometry of the wayline ending at `target` (Fig 3-14, eq 3.10) in gstate."""
     dn = waypoints[target, 0] - waypoints[target - 1, 0]
     de = waypoints[target, 1] - waypoints[target - 1, 1]
     dd = waypoints[target, 2] - waypoints[target - 1, 2]
     chi_t, eta_t, length = wayline_angles(dn, de, dd)
-    gstate[GS_CHI_T], gstate[GS_ETA_T], gstate[GS_LENGTH] = chi_t, eta_t, length
+    gstates[GS_CHI_T, i], gstates[GS_ETA_T, i], gstates[GS_LENGTH, i] = chi_t, eta_t, length
     cc, sc, ce, se = track_rotation(chi_t, eta_t)
-    gstate[GS_ROT], gstate[GS_ROT + 1], gstate[GS_ROT + 2], gstate[GS_ROT + 3] = cc, sc, ce, se
+    gstates[GS_ROT, i], gstates[GS_ROT + 1, i] = cc, sc
+    gstates[GS_ROT + 2, i], gstates[GS_ROT + 3, i] = ce, se
     scale = 1.0 / length if length > 0.0 else 0.0
     for k in range(3):
-        gstate[GS_W0 + k] = waypoints[target - 1, k]
-    gstate[GS_DIR], gstate[GS_DIR + 1], gstate[GS_DIR + 2] = dn * scale, de * scale, dd * scale
-    gstate[GS_LINE] = target
+        gstates[GS_W0 + k, i] = waypoints[target - 1, k]
+    gstates[GS_DIR, i], gstates[GS_DIR + 1, i], gstates[GS_DIR + 2, i] = dn * scale, de * scale, dd * scale
+    gstates[GS_LINE, i] = target
 
 
-@kernel
-def _track_position(gstate: np.ndarray, meas: np.ndarray) -> tuple[float, float, float]:
+@lane_kernel
+def _track_position(gstates: np.ndarray, i: int, meas: np.ndarray) -> tuple[float, float, float]:
     """The airship in the active wayline's track frame, r_t = R (r_a - W_prev) (eq 3.11 fixed)."""
-    return to_track_frame(gstate[GS_ROT], gstate[GS_ROT + 1], gstate[GS_ROT + 2],
-                          gstate[GS_ROT + 3], meas[M_NORTH] - gstate[GS_W0],
-                          meas[M_EAST] - gstate[GS_W0 + 1], meas[M_DOWN] - gstate[GS_W0 + 2])
+    return to_track_frame(gstates[GS_ROT, i], gstates[GS_ROT + 1, i], gstates[GS_ROT + 2, i],
+                          gstates[GS_ROT + 3, i], meas[M_NORTH, i] - gstates[GS_W0, i],
+                          meas[M_EAST, i] - gstates[GS_W0 + 1, i], meas[M_DOWN, i] - gstates[GS_W0 + 2, i])
 
 
 @kernel
-def _switch_due(cfg: np.ndarray, gstate: np.ndarray, waypoints: np.ndarray, meas: np.ndarray,
-                target: int) -> bool:
+def _switch_due(cfg: np.ndarray, gstates: np.ndarray, i: int, waypoints: np.ndarray,
+                meas: np.ndarray, target: int) -> bool:
     """True when the cached wayline to `target` is done: within the switch radius of the
     target, past it along the track, or of zero length."""
-    x_t, _, _ = _track_position(gstate, meas)
-    dn = meas[M_NORTH] - waypoints[target, 0]
-    de = meas[M_EAST] - waypoints[target, 1]
-    dd = meas[M_DOWN] - waypoints[target, 2]
-    radius, length = cfg[G_SWITCH_RADIUS], gstate[GS_LENGTH]
+    x_t, _, _ = _track_position(gstates, i, meas)
+    dn = meas[M_NORTH, i] - waypoints[target, 0]
+    de = meas[M_EAST, i] - waypoints[target, 1]
+    dd = meas[M_DOWN, i] - waypoints[target, 2]
+    radius, length = cfg[G_SWITCH_RADIUS], gstates[GS_LENGTH, i]
     return length <= 1e-9 or dn * dn + de * de + dd * dd <= radius * radius or x_t >= length
 
 
 @kernel
-def _advance(cfg: np.ndarray, gstate: np.ndarray, waypoints: np.ndarray, meas: np.ndarray) -> None:
+def _advance(cfg: np.ndarray, gstates: np.ndarray, i: int, waypoints: np.ndarray,
+             meas: np.ndarray) -> None:
     """Move the target past reached (or passed, or zero-length) waylines; set GS_DONE at the end."""
     n = waypoints.shape[0]
-    target = int(gstate[GS_TARGET])
+    target = int(gstates[GS_TARGET, i])
     if target >= n:
-        gstate[GS_DONE], gstate[GS_TARGET] = 1.0, n - 1
+        gstates[GS_DONE, i], gstates[GS_TARGET, i] = 1.0, n - 1
         return
-    if gstate[GS_LINE] != target:
-        _wayline(gstate, waypoints, target)
-    while _switch_due(cfg, gstate, waypoints, meas, target):
+    if gstates[GS_LINE, i] != target:
+        _wayline(gstates, i, waypoints, target)
+    while _switch_due(cfg, gstates, i, waypoints, meas, target):
         target += 1
         if target >= n:
-            gstate[GS_DONE], gstate[GS_TARGET] = 1.0, n - 1
+            gstates[GS_DONE, i], gstates[GS_TARGET, i] = 1.0, n - 1
             return
-        _wayline(gstate, waypoints, target)
-    gstate[GS_TARGET] = target
+        _wayline(gstates, i, waypoints, target)
+    gstates[GS_TARGET, i] = target
 
 
 @kernel
-def _hover(cfg: np.ndarray, gstate: np.ndarray, wp: np.ndarray, meas: np.ndarray, dt: float) -> None:
+def _hover(cfg: np.ndarray, gstates: np.ndarray, i: int, wp: np.ndarray, meas: np.ndarray,
+           dt: float) -> None:
     """After the last waypoint, hover there: pitch to level, h_d to its height, and within the
     switch radius the heading held at zero speed; outside it (blown off by the wind), turn back
     toward the waypoint at the yaw-rate limit and fly back at K_P_h per metre beyond the radius,
     at most u_d, while heading toward it."""
-    theta_d = gstate[GS_THETA_D]
-    gstate[GS_THETA_D] = rate_limited(theta_d, -theta_d / dt, cfg[G_THETA_RATE_MAX], dt)
-    gstate[GS_H_D] += height_setpoint_rate(-wp[2], 0.0, gstate[GS_H_D], cfg[G_KP_H]) * dt
-    gstate[GS_XT] = gstate[GS_YT] = gstate[GS_ZT] = math.nan
-    dn, de = wp[0] - meas[M_NORTH], wp[1] - meas[M_EAST]
+    theta_d = gstates[GS_THETA_D, i]
+    gstates[GS_THETA_D, i] = rate_limited(theta_d, -theta_d / dt, cfg[G_THETA_RATE_MAX], dt)
+    gstates[GS_H_D, i] += height_setpoint_rate(-wp[2], 0.0, gstates[GS_H_D, i], cfg[G_KP_H]) * dt
+    gstates[GS_XT, i] = gstates[GS_YT, i] = gstates[GS_ZT, i] = math.nan
+    dn, de = wp[0] - meas[M_NORTH, i], wp[1] - meas[M_EAST, i]
     beyond = math.hypot(dn, de) - cfg[G_SWITCH_RADIUS]
     if beyond <= 0.0:
-        gstate[GS_U_D] = 0.0
+        gstates[GS_U_D, i] = 0.0
         return
-    error = wrap_angle(atan2(de, dn) - gstate[GS_PSI_D])
-    gstate[GS_PSI_D] = rate_limited(gstate[GS_PSI_D], error / dt, cfg[G_PSI_RATE_MAX], dt)
-    gstate[GS_U_D] = min(cfg[G_U_D], cfg[G_KP_H] * beyond) * max(math.cos(error), 0.0)
+    error = wrap_angle(atan2(de, dn) - gstates[GS_PSI_D, i])
+    gstates[GS_PSI_D, i] = rate_limited(gstates[GS_PSI_D, i], error / dt, cfg[G_PSI_RATE_MAX], dt)
+    gstates[GS_U_D, i] = min(cfg[G_U_D], cfg[G_KP_H] * beyond) * max(math.cos(error), 0.0)
 
 
 @kernel
-def _ghost(cfg: np.ndarray, gstate: np.ndarray, meas: np.ndarray, dt: float) -> None:
+def _ghost(cfg: np.ndarray, gstates: np.ndarray, i: int, meas: np.ndarray, dt: float) -> None:
     """Sec 3.3.1: chase a target point `lookahead` ahead of the closest point on the wayline
     (held at the target waypoint), with the dynamic law's rate limits and pitch limit."""
-    length = gstate[GS_LENGTH]
-    along = min(min(max(gstate[GS_XT], 0.0), length) + cfg[G_LOOKAHEAD], length)
+    length = gstates[GS_LENGTH, i]
+    along = min(min(max(gstates[GS_XT, i], 0.0), length) + cfg[G_LOOKAHEAD], length)
     psi_t, theta_t, h_t = ghost_setpoints(
-        gstate[GS_W0] + along * gstate[GS_DIR], gstate[GS_W0 + 1] + along * gstate[GS_DIR + 1],
-        gstate[GS_W0 + 2] + along * gstate[GS_DIR + 2], meas[M_NORTH], meas[M_EAST],
-        meas[M_DOWN], gstate[GS_PSI_D])
-    psi_d = gstate[GS_PSI_D]
-    gstate[GS_PSI_D] = rate_limited(psi_d, wrap_angle(psi_t - psi_d) / dt, cfg[G_PSI_RATE_MAX], dt)
-    theta_d = rate_limited(gstate[GS_THETA_D], (theta_t - gstate[GS_THETA_D]) / dt,
+        gstates[GS_W0, i] + along * gstates[GS_DIR, i], gstates[GS_W0 + 1, i] + along * gstates[GS_DIR + 1, i],
+        gstates[GS_W0 + 2, i] + along * gstates[GS_DIR + 2, i], meas[M_NORTH, i], meas[M_EAST, i],
+        meas[M_DOWN, i], gstates[GS_PSI_D, i])
+    psi_d = gstates[GS_PSI_D, i]
+    gstates[GS_PSI_D, i] = rate_limited(psi_d, wrap_angle(psi_t - psi_d) / dt, cfg[G_PSI_RATE_MAX], dt)
+    theta_d = rate_limited(gstates[GS_THETA_D, i], (theta_t - gstates[GS_THETA_D, i]) / dt,
                            cfg[G_THETA_RATE_MAX], dt)
-    gstate[GS_THETA_D] = min(max(theta_d, -cfg[G_THETA_MAX]), cfg[G_THETA_MAX])
-    gstate[GS_H_D] = h_t
+    gstates[GS_THETA_D, i] = min(max(theta_d, -cfg[G_THETA_MAX]), cfg[G_THETA_MAX])
+    gstates[GS_H_D, i] = h_t
+
+
+@lane_kernel
+def _dynamic(cfg: np.ndarray, gstates: np.ndarray, i: int, meas: np.ndarray, dt: float) -> None:
+    """Sec 3.3.2: integrate the psi_d, theta_d and h_d rates of eq 3.20, 3.23 and 3.26 (on the
+    wayline; after the last waypoint the hover has set them, and they are left alone)."""
+    vn, ve, vd = meas[M_VN, i], meas[M_VE, i], meas[M_VD, i]
+    eta_t, length = gstates[GS_ETA_T, i], gstates[GS_LENGTH, i]
+    chi, eta = course_angles(vn, ve, vd, meas[M_YAW, i], meas[M_PITCH, i], cfg[G_MIN_GROUND_SPEED])
+    chi_tilde, eta_hat = wrap_angle(chi - gstates[GS_CHI_T, i]), wrap_angle(eta - eta_t)
+    dx_dt, dy_dt, dz_dt = to_track_frame(gstates[GS_ROT, i], gstates[GS_ROT + 1, i],
+                                         gstates[GS_ROT + 2, i], gstates[GS_ROT + 3, i], vn, ve, vd)
+    x_t, y_t, z_t = gstates[GS_XT, i], gstates[GS_YT, i], gstates[GS_ZT, i]
+    psi_rate = yaw_setpoint_rate(y_t, dy_dt, chi_tilde, cfg[G_KP_CHI], cfg[G_CHI_MAX], cfg[G_A])
+    psi_d = rate_limited(gstates[GS_PSI_D, i], psi_rate, cfg[G_PSI_RATE_MAX], dt)
+    theta_rate = pitch_setpoint_rate(z_t, dz_dt, eta_hat, cfg[G_KP_ETA], cfg[G_ETA_MAX], cfg[G_B])
+    theta_d = rate_limited(gstates[GS_THETA_D, i], theta_rate, cfg[G_THETA_RATE_MAX], dt)
+    on_segment = (0.0 < x_t) & (x_t < length)
+    sin_eta_t = gstates[GS_ROT + 3, i]
+    h_line = -gstates[GS_W0 + 2, i] + min(max(x_t, 0.0), length) * sin_eta_t
+    h_line_rate = sin_eta_t * dx_dt if on_segment else 0.0
+    h_d = gstates[GS_H_D, i]
+    h_d += height_setpoint_rate(h_line, h_line_rate, h_d, cfg[G_KP_H]) * dt
+    flying = gstates[GS_DONE, i] == 0.0
+    gstates[GS_PSI_D, i] = psi_d if flying else gstates[GS_PSI_D, i]
+    gstates[GS_THETA_D, i] = (min(max(theta_d, -cfg[G_THETA_MAX]), cfg[G_THETA_MAX]) if flying
+                              else gstates[GS_THETA_D, i])
+    gstates[GS_H_D, i] = h_d if flying else gstates[GS_H_D, i]
 
 
 @kernel
-def _dynamic(cfg: np.ndarray, gstate: np.ndarray, meas: np.ndarray, dt: float) -> None:
-    """Sec 3.3.2: integrate the psi_d, theta_d and h_d rates of eq 3.20, 3.23 and 3.26."""
-    vn, ve, vd = meas[M_VN], meas[M_VE], meas[M_VD]
-    eta_t, length = gstate[GS_ETA_T], gstate[GS_LENGTH]
-    chi, eta = course_angles(vn, ve, vd, meas[M_YAW], meas[M_PITCH], cfg[G_MIN_GROUND_SPEED])
-    chi_tilde, eta_hat = wrap_angle(chi - gstate[GS_CHI_T]), wrap_angle(eta - eta_t)
-    dx_dt, dy_dt, dz_dt = to_track_frame(gstate[GS_ROT], gstate[GS_ROT + 1], gstate[GS_ROT + 2],
-                                         gstate[GS_ROT + 3], vn, ve, vd)
-    x_t, y_t, z_t = gstate[GS_XT], gstate[GS_YT], gstate[GS_ZT]
-    psi_rate = yaw_setpoint_rate(y_t, dy_dt, chi_tilde, cfg[G_KP_CHI], cfg[G_CHI_MAX], cfg[G_A])
-    gstate[GS_PSI_D] = rate_limited(gstate[GS_PSI_D], psi_rate, cfg[G_PSI_RATE_MAX], dt)
-    theta_rate = pitch_setpoint_rate(z_t, dz_dt, eta_hat, cfg[G_KP_ETA], cfg[G_ETA_MAX], cfg[G_B])
-    theta_d = rate_limited(gstate[GS_THETA_D], theta_rate, cfg[G_THETA_RATE_MAX], dt)
-    gstate[GS_THETA_D] = min(max(theta_d, -cfg[G_THETA_MAX]), cfg[G_THETA_MAX])
-    on_segment = 0.0 < x_t < length
-    sin_eta_t = gstate[GS_ROT + 3]
-    h_line = -gstate[GS_W0 + 2] + min(max(x_t, 0.0), length) * sin_eta_t
-    h_line_rate = sin_eta_t * dx_dt if on_segment else 0.0
-    gstate[GS_H_D] += height_setpoint_rate(h_line, h_line_rate, gstate[GS_H_D], cfg[G_KP_H]) * dt
+def _begin(cfg: np.ndarray, gstates: np.ndarray, i: int, waypoints: np.ndarray, meas: np.ndarray,
+           dt: float) -> None:
+    """A tick's work but the dynamic law's: setpoints from the measured state on the first tick,
+    the waypoint switches, then the hover after the last waypoint, or the track position and
+    the ghost law."""
+    if gstates[GS_FRESH, i] != 0.0:
+        gstates[GS_PSI_D, i] = meas[M_YAW, i]
+        gstates[GS_THETA_D, i] = min(max(meas[M_PITCH, i], -cfg[G_THETA_MAX]), cfg[G_THETA_MAX])
+        gstates[GS_H_D, i] = -meas[M_DOWN, i]
+        gstates[GS_FRESH, i] = 0.0
+    if gstates[GS_DONE, i] == 0.0:
+        _advance(cfg, gstates, i, waypoints, meas)
+    if gstates[GS_DONE, i] != 0.0:
+        _hover(cfg, gstates, i, waypoints[waypoints.shape[0] - 1], meas, dt)
+    else:
+        gstates[GS_XT, i], gstates[GS_YT, i], gstates[GS_ZT, i] = _track_position(gstates, i, meas)
+        if cfg[G_LAW] == LAW_GHOST:
+            _ghost(cfg, gstates, i, meas, dt)
+
+
+@lane_kernel
+def _setpoints(cfg: np.ndarray, gstates: np.ndarray, i: int, setps: np.ndarray) -> None:
+    """The LLC setpoints of the guidance state."""
+    setps[S_ROLL, i] = cfg[G_PHI_D]
+    setps[S_PITCH, i] = gstates[GS_THETA_D, i]
+    setps[S_YAW, i] = gstates[GS_PSI_D, i]
+    setps[S_U, i] = gstates[GS_U_D, i] if gstates[GS_DONE, i] != 0.0 else cfg[G_U_D]
+    setps[S_HEIGHT, i] = gstates[GS_H_D, i]
+    setps[S_YAW_RATE, i] = math.nan
+
+
+@kernel
+def guidance_step_columns(cfg: np.ndarray, gstates: np.ndarray, waypoints: np.ndarray,
+                          meas: np.ndarray, dt: float, setps: np.ndarray) -> None:
+    """One guidance tick of every airship, one per column of `gstates`, `meas` and `setps` (the
+    setpoints out): each step for all airships in turn, the dynamic law's on SIMD lanes."""
+    n = gstates.shape[1]
+    for i in range(n):
+        _begin(cfg, gstates, i, waypoints, meas, dt)
+    if cfg[G_LAW] != LAW_GHOST:
+        for i in range(n):
+            _dynamic(cfg, gstates, i, meas, dt)
+    for i in range(n):
+        _setpoints(cfg, gstates, i, setps)
 
 
 @kernel
 def guidance_step(cfg: np.ndarray, gstate: np.ndarray, waypoints: np.ndarray, meas: np.ndarray,
                   dt: float, setp_out: np.ndarray) -> None:
     """One guidance tick: the LLC setpoints for this measurement into setp_out."""
-    if gstate[GS_FRESH] != 0.0:
-        gstate[GS_PSI_D] = meas[M_YAW]
-        gstate[GS_THETA_D] = min(max(meas[M_PITCH], -cfg[G_THETA_MAX]), cfg[G_THETA_MAX])
-        gstate[GS_H_D] = -meas[M_DOWN]
-        gstate[GS_FRESH] = 0.0
-    if gstate[GS_DONE] == 0.0:
-        _advance(cfg, gstate, waypoints, meas)
-    if gstate[GS_DONE] != 0.0:
-        _hover(cfg, gstate, waypoints[waypoints.shape[0] - 1], meas, dt)
-    else:
-        gstate[GS_XT], gstate[GS_YT], gstate[GS_ZT] = _track_position(gstate, meas)
-        if cfg[G_LAW] == LAW_GHOST:
-            _ghost(cfg, gstate, meas, dt)
-        else:
-            _dynamic(cfg, gstate, meas, dt)
-    setp_out[S_ROLL] = cfg[G_PHI_D]
-    setp_out[S_PITCH] = gstate[GS_THETA_D]
-    setp_out[S_YAW] = gstate[GS_PSI_D]
-    setp_out[S_U] = gstate[GS_U_D] if gstate[GS_DONE] != 0.0 else cfg[G_U_D]
-    setp_out[S_HEIGHT] = gstate[GS_H_D]
-    setp_out[S_YAW_RATE] = math.nan
+    guidance_step_columns(cfg, column(gstate), waypoints, column(meas), dt, column(setp_out))

@@ -1,18 +1,19 @@
 """The guidance equations of sec 3.3, one numba function each (angles in rad, SI).
 
-Used by `control.guidance.guidance_step`; each function is a pure map of scalars.
+Used by `control.guidance.guidance_step`; each function is a pure map of scalars, branch-free
+and inlined, so that the loops over airships run them on SIMD lanes.
 """
 
 from __future__ import annotations
 
 import math
 
-from control.jit import kernel
+from control.jit import lane_kernel
 from control.kinematics import wrap_angle
-from kernelmath import atan2
+from kernelmath import atan2, exp
 
 
-@kernel
+@lane_kernel
 def ghost_setpoints(target_n: float, target_e: float, target_d: float, n: float, e: float,
                     d: float, psi_hold: float) -> tuple[float, float, float]:
     """Ghost-vehicle guidance, eq 3.5-3.7: (psi_d, theta_d, h_d) toward the target point.
@@ -27,7 +28,7 @@ def ghost_setpoints(target_n: float, target_e: float, target_d: float, n: float,
     return psi, atan2(-dd, horizontal), -target_d
 
 
-@kernel
+@lane_kernel
 def course_angles(vn: float, ve: float, vd: float, yaw: float, pitch: float,
                   min_speed: float) -> tuple[float, float]:
     """Horizontal and vertical course angles (chi, eta) from the ground velocity, eq 3.8-3.9.
@@ -43,21 +44,21 @@ def course_angles(vn: float, ve: float, vd: float, yaw: float, pitch: float,
     return chi, eta
 
 
-@kernel
+@lane_kernel
 def wayline_angles(dn: float, de: float, dd: float) -> tuple[float, float, float]:
     """Heading chi_t, climb angle eta_t and length of a wayline from its NED extent (Fig 3-14)."""
     horizontal = math.hypot(dn, de)
     return atan2(de, dn), atan2(-dd, horizontal), math.hypot(horizontal, dd)
 
 
-@kernel
+@lane_kernel
 def track_rotation(chi_t: float, eta_t: float) -> tuple[float, float, float, float]:
     """The sines and cosines that make up R_i->tr of eq 3.10: (cos chi_t, sin chi_t,
     cos eta_t, sin eta_t)."""
     return math.cos(chi_t), math.sin(chi_t), math.cos(eta_t), math.sin(eta_t)
 
 
-@kernel
+@lane_kernel
 def to_track_frame(cc: float, sc: float, ce: float, se: float, vn: float, ve: float,
                    vd: float) -> tuple[float, float, float]:
     """R_i->tr of eq 3.10 (given by `track_rotation`) applied to an NED vector.
@@ -69,14 +70,14 @@ def to_track_frame(cc: float, sc: float, ce: float, se: float, vn: float, ve: fl
     return (ce * along_horizontal - se * vd, -sc * vn + cc * ve, se * along_horizontal + ce * vd)
 
 
-@kernel
+@lane_kernel
 def _decay(x: float, k: float) -> float:
     """exp(-k*|x|/2): the exponential of eq 3.13/3.14, evaluated where it cannot overflow
     (both laws are odd and their slopes even in x)."""
-    return math.exp(-0.5 * k * abs(x))
+    return exp(-0.5 * k * abs(x))
 
 
-@kernel
+@lane_kernel
 def sigma(y_t: float, chi_max: float, a: float) -> float:
     """Commanded course relative to the wayline, eq 3.13:
     chi_max*(exp(-a*y/2) - 1)/(exp(-a*y/2) + 1): y_t > 0 (right of the line) commands a course
@@ -85,14 +86,14 @@ def sigma(y_t: float, chi_max: float, a: float) -> float:
     return -math.copysign(chi_max * (1.0 - e) / (1.0 + e), y_t)
 
 
-@kernel
+@lane_kernel
 def sigma_slope(y_t: float, chi_max: float, a: float) -> float:
     """d sigma / d y_t, eq 3.18: -a*chi_max*exp(-a*y/2)/(exp(-a*y/2) + 1)^2."""
     e = _decay(y_t, a)
     return -a * chi_max * e / ((e + 1.0) * (e + 1.0))
 
 
-@kernel
+@lane_kernel
 def mu(z_t: float, eta_max: float, b: float) -> float:
     """Commanded climb relative to the wayline, eq 3.14:
     -eta_max*(exp(-b*z/2) - 1)/(exp(-b*z/2) + 1): z_t > 0 (below the line, z down) commands
@@ -101,14 +102,14 @@ def mu(z_t: float, eta_max: float, b: float) -> float:
     return math.copysign(eta_max * (1.0 - e) / (1.0 + e), z_t)
 
 
-@kernel
+@lane_kernel
 def mu_slope(z_t: float, eta_max: float, b: float) -> float:
     """d mu / d z_t, the braces of eq 3.23: b*eta_max*exp(-b*z/2)/(exp(-b*z/2) + 1)^2."""
     e = _decay(z_t, b)
     return b * eta_max * e / ((e + 1.0) * (e + 1.0))
 
 
-@kernel
+@lane_kernel
 def yaw_setpoint_rate(y_t: float, dy_dt: float, chi_tilde: float, kp_chi: float,
                       chi_max: float, a: float) -> float:
     """psi_d rate [rad/s], eq 3.20: (d sigma/d y_t)*dy_t/dt + K_P_chi*(sigma(y_t) - chi_tilde).
@@ -119,7 +120,7 @@ def yaw_setpoint_rate(y_t: float, dy_dt: float, chi_tilde: float, kp_chi: float,
             + kp_chi * wrap_angle(sigma(y_t, chi_max, a) - chi_tilde))
 
 
-@kernel
+@lane_kernel
 def pitch_setpoint_rate(z_t: float, dz_dt: float, eta_hat: float, kp_eta: float,
                         eta_max: float, b: float) -> float:
     """theta_d rate [rad/s], eq 3.23: (d mu/d z_t)*dz_t/dt + K_P_eta*(mu(z_t) - eta_hat).
@@ -129,7 +130,7 @@ def pitch_setpoint_rate(z_t: float, dz_dt: float, eta_hat: float, kp_eta: float,
     return mu_slope(z_t, eta_max, b) * dz_dt + kp_eta * (mu(z_t, eta_max, b) - eta_hat)
 
 
-@kernel
+@lane_kernel
 def height_setpoint_rate(h_line: float, h_line_rate: float, h_d: float, kp_h: float) -> float:
     """h_d rate [m/s], eq 3.26 with its signs fixed: K_P_h*(h_line - h_d) + dh_line/dt.
 
@@ -139,7 +140,7 @@ def height_setpoint_rate(h_line: float, h_line_rate: float, h_d: float, kp_h: fl
     return kp_h * (h_line - h_d) + h_line_rate
 
 
-@kernel
+@lane_kernel
 def rate_limited(value: float, rate: float, max_rate: float, dt: float) -> float:
     """Integrate `value` by `rate` over dt with |rate| <= max_rate (eq 3.21, 3.24 with limits)."""
     return value + min(max(rate, -max_rate), max_rate) * dt

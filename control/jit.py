@@ -1,4 +1,4 @@
-"""The decorators of the controller kernels.
+"""The decorators of the controller kernels, and `column`.
 
 `kernel` is numba's njit with an on-disk cache and without the runtime's reference counting:
 the kernels never allocate, and the atomic reference-count updates numba otherwise makes on
@@ -9,10 +9,18 @@ are called from Python or from ordinary @njit code as usual; numba itself is imp
 one is first needed (lazyjit).
 
 `lane_kernel` is a `kernel` that numba inlines into its callers: the branch-free steps that the
-loops over airships run on SIMD lanes (`control.llc.llc_step_columns`).
+loops over airships run on SIMD lanes (`control.llc.llc_step_columns`,
+`control.guidance.guidance_step_columns`). `column` makes one airship's array the one column
+of such a many-airship array.
 """
 
 from lazyjit import njit
 
 kernel = njit(cache=True, _nrt=False, error_model="numpy")
 lane_kernel = njit(cache=True, _nrt=False, error_model="numpy", inline="always")
+
+
+@lane_kernel
+def column(a):
+    """A one-airship array as the one column of a many-airship array (a view)."""
+    return a.reshape((a.size, 1))

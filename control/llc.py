@@ -35,7 +35,7 @@ import math
 import numpy as np
 
 from control.allocation import LOOP_AXIS, LOOP_SIGN, allocate, forward_demand, up_demand
-from control.jit import kernel, lane_kernel
+from control.jit import column, kernel, lane_kernel
 from control.kinematics import body_forward_speed, euler_rates, lowpass_gain, wrap_angle
 from control.layout import (
     C_SERVO, C_THRUST, F_ATTITUDE, F_HEADING, F_HEIGHT, F_VELOCITY, L_HEIGHT, L_PITCH, L_ROLL,
@@ -74,12 +74,6 @@ def llc_initial_state(params: np.ndarray) -> np.ndarray:
     state = np.empty(LLC_STATE_SIZE)
     llc_reset(params, state)
     return state
-
-
-@lane_kernel
-def _column(a: np.ndarray) -> np.ndarray:
-    """A one-airship array as the one column of a many-airship array (a view)."""
-    return a.reshape((a.size, 1))
 
 
 @lane_kernel
@@ -292,7 +286,7 @@ def llc_step_columns(params: np.ndarray, states: np.ndarray, meas: np.ndarray, s
 def llc_step(params: np.ndarray, state: np.ndarray, meas: np.ndarray, setp: np.ndarray,
              dt: float, cmd_out: np.ndarray) -> None:
     """One LLC tick: measurement and setpoints in, thrust and servo commands out (cmd_out)."""
-    llc_step_columns(params, _column(state), _column(meas), _column(setp), dt, _column(cmd_out))
+    llc_step_columns(params, column(state), column(meas), column(setp), dt, column(cmd_out))
 
 
 @kernel
@@ -339,7 +333,7 @@ def llc_engage(params: np.ndarray, state: np.ndarray, meas: np.ndarray, setp: np
     up-thrusts, which no loop produces, is dropped. After zero thrust (idle), the i-terms are
     kept as they are (the height trim, or what "set i-terms" put there).
     """
-    llc_engage_at(params, _column(state), _column(meas), _column(setp), _column(prev_cmd), 0)
+    llc_engage_at(params, column(state), column(meas), column(setp), column(prev_cmd), 0)
 
 
 @kernel
@@ -348,7 +342,7 @@ def llc_retune(old_params: np.ndarray, new_params: np.ndarray, state: np.ndarray
     filtered derivative, the new gains give the same output as the old ones."""
     if state[X_FRESH] != 0.0:
         return
-    states = _column(state)
+    states = column(state)
     for loop in range(N_LOOPS):
         error = state[X_ERR + loop]
         shift = (_pd_part(old_params, states, 0, loop, error)

@@ -12,10 +12,10 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
-from control.guidance import guidance_step
+from control.guidance import guidance_step_columns
 from control.kinematics import wrap_angle
 from control.layout import (
-    GS_DONE, GS_TARGET, GS_YT, GS_ZT, MEAS_SIZE, S_HEIGHT, S_PITCH, S_ROLL, S_U, S_YAW, S_YAW_RATE, SETP_SIZE,
+    GS_DONE, GS_TARGET, GS_YT, GS_ZT, MEAS_SIZE, S_HEIGHT, S_PITCH, S_ROLL, S_U, S_YAW, S_YAW_RATE,
 )
 from control.llc import llc_engage_at, llc_step_columns
 from lazyjit import njit
@@ -87,53 +87,44 @@ def _accumulate(acc, meas, setp, cmd, gstate, waypoint_mode, t, dt):
 
 
 @njit(cache=True, _nrt=False)
-def _control_tick(k, t, dt, sub, xg, ag, wrg, wg, cmd_cols, llc_params, llc_cols, setps, setp_cols,
-                  gcfg, gstates, waypoints, waypoint_mode, engage, accs, meas, meas_cols, log):
+def _control_tick(k, t, dt, sub, xg, ag, wrg, wg, llc_params, llcs, setps, gcfg, gstates, waypoints,
+                  waypoint_mode, engage, accs, meas, cmds, log):
     """One controller tick of every airship of a group: measure, guide, (engage the LLC, on the
-    tick that enters the mode), control, accumulate and log.
-
-    The measurement, setpoints, LLC state and commands are held one airship per column
-    (`meas_cols`, `setp_cols`, `llc_cols`, `cmd_cols`: the previous commands in, this tick's
-    out), so the measurement and the LLC run on SIMD lanes; the guidance runs airship by
-    airship on rows (`meas`, `setps`, `gstates`). Compiled without reference counting: the
-    per-airship views it makes would otherwise cost more than the controller."""
-    n = xg.shape[1]
-    measure_columns(xg, meas_cols)
-    for i in range(n):
-        m = meas[i]
-        for j in range(MEAS_SIZE):
-            m[j] = meas_cols[j, i]
-        if waypoint_mode:
-            guidance_step(gcfg, gstates[i], waypoints, m, dt, setps[i])
-        for j in range(SETP_SIZE):
-            setp_cols[j, i] = setps[i, j]
-        if engage and k == 0:
-            llc_engage_at(llc_params, llc_cols, meas_cols, setp_cols, cmd_cols, i)
-    llc_step_columns(llc_params, llc_cols, meas_cols, setp_cols, dt, cmd_cols)
-    for i in range(n):
-        _accumulate(accs[i], meas[i], setps[i], cmd_cols[:, i], gstates[i], waypoint_mode, t, dt)
+    tick that enters the mode), control, accumulate and log. Every array holds one airship per
+    column (the measurement `meas`, setpoints, LLC and guidance states, and `cmds`: the previous
+    commands in, this tick's out), so the measurement, the dynamic guidance law and the LLC run
+    on SIMD lanes. Compiled without reference counting: the per-airship views it makes would
+    otherwise cost more than the controller."""
+    measure_columns(xg, meas)
+    if waypoint_mode:
+        guidance_step_columns(gcfg, gstates, waypoints, meas, dt, setps)
+    if engage and k == 0:
+        for i in range(xg.shape[1]):
+            llc_engage_at(llc_params, llcs, meas, setps, cmds, i)
+    llc_step_columns(llc_params, llcs, meas, setps, dt, cmds)
+    for i in range(xg.shape[1]):
+        _accumulate(accs[i], meas[:, i], setps[:, i], cmds[:, i], gstates[:, i], waypoint_mode, t, dt)
         if log.shape[1]:
-            log_row(log[i, k], t, xg[:, i], ag[:, i], wrg[:, i], wg[k * sub, :, i], meas[i],
-                    setps[i], cmd_cols[:, i], gstates[i], waypoint_mode)
+            log_row(log[i, k], t, xg[:, i], ag[:, i], wrg[:, i], wg[k * sub, :, i], meas[:, i],
+                    setps[:, i], cmds[:, i], gstates[:, i], waypoint_mode)
 
 
 @njit(cache=True, nogil=True)
 def fly_group(n_ticks, t0, dt, sub, winds, x, act, wrench, cmds, sc, inv_mass, j_a, positions,
-              llc_params, llcs, setps, gcfg, gstates, waypoints, waypoint_mode, engage, accs, meas, log):
+              llc_params, llcs, setps, gcfg, gstates, waypoints, waypoint_mode, engage, accs, log):
     """`fly_ticks` for one group of airships, in the calling thread, without the GIL (a single
-    airship flies here directly). The plant and the LLC fly on contiguous arrays of one
-    airship per column (the loops over airships vectorise only on those), copied from the
-    arguments and back at the end."""
+    airship flies here directly). The airships fly on contiguous arrays of one per column (the
+    loops over airships vectorise only on those), copied from the arguments (plant arrays one
+    per column, controller arrays one per row) and back at the end."""
     n = x.shape[1]
     xg, ag, wg = np.ascontiguousarray(x), np.ascontiguousarray(act), np.ascontiguousarray(winds)
-    wrg, work = np.ascontiguousarray(wrench), np.zeros((WORK_ROWS, n))
+    wrg, work, meas_cols = np.ascontiguousarray(wrench), np.zeros((WORK_ROWS, n)), np.empty((MEAS_SIZE, n))
     cmd_cols, llc_cols = np.ascontiguousarray(cmds.T), np.ascontiguousarray(llcs.T)
-    meas_cols, setp_cols = np.empty((MEAS_SIZE, n)), np.empty((SETP_SIZE, n))
+    setp_cols, gstate_cols = np.ascontiguousarray(setps.T), np.ascontiguousarray(gstates.T)
     for k in range(n_ticks):
         t = t0 + k * dt
-        _control_tick(k, t, dt, sub, xg, ag, wrg, wg, cmd_cols, llc_params, llc_cols, setps,
-                      setp_cols, gcfg, gstates, waypoints, waypoint_mode, engage, accs, meas,
-                      meas_cols, log)
+        _control_tick(k, t, dt, sub, xg, ag, wrg, wg, llc_params, llc_cols, setp_cols, gcfg,
+                      gstate_cols, waypoints, waypoint_mode, engage, accs, meas_cols, cmd_cols, log)
         advance(xg, ag, cmd_cols, dt / sub, sub, wg[k * sub:(k + 1) * sub + 1], sc, inv_mass, j_a,
                 positions, work, wrg)
     x[:, :] = xg
@@ -141,21 +132,22 @@ def fly_group(n_ticks, t0, dt, sub, winds, x, act, wrench, cmds, sc, inv_mass, j
     wrench[:, :] = wrg
     cmds[:, :] = cmd_cols.T
     llcs[:, :] = llc_cols.T
+    setps[:, :] = setp_cols.T
+    gstates[:, :] = gstate_cols.T
 
 
 def fly_ticks(groups: int, n_ticks: int, t0: float, dt: float, sub: int, winds: np.ndarray,
               x: np.ndarray, act: np.ndarray, wrench: np.ndarray, cmds: np.ndarray, sc: np.ndarray,
               inv_mass: np.ndarray, j_a: np.ndarray, positions: np.ndarray, llc_params: np.ndarray,
               llcs: np.ndarray, setps: np.ndarray, gcfg: np.ndarray, gstates: np.ndarray,
-              waypoints: np.ndarray, waypoint_mode: bool, engage: bool, accs: np.ndarray,
-              meas: np.ndarray) -> None:
+              waypoints: np.ndarray, waypoint_mode: bool, engage: bool, accs: np.ndarray) -> None:
     """Fly every airship n_ticks closed-loop controller ticks (guidance in the waypoint mode,
     LLC, plant), accumulating metrics. With `engage` the first tick is the one that enters the
     mode (FlightController.begin_external_tick said so): the LLC engages from `cmds`, the
     previous command.
 
     Plant arrays hold one airship per column (sim.dynamics); controller arrays one per row
-    (`cmds` N x 8, `meas` N x 12 scratch). The airships fly in `groups` independent groups of
+    (`cmds` N x 8). The airships fly in `groups` independent groups of
     columns, one thread each: `fly_group` releases the GIL, built ahead of time or by numba.
     """
     n = x.shape[1]
@@ -165,7 +157,7 @@ def fly_ticks(groups: int, n_ticks: int, t0: float, dt: float, sub: int, winds: 
         xg, ag, wrg = (np.ascontiguousarray(a[:, cols]) for a in (x, act, wrench))
         fly_group(n_ticks, t0, dt, sub, np.ascontiguousarray(winds[:, :, cols]), xg, ag, wrg, cmds[cols],
                   sc, inv_mass, j_a, positions, llc_params, llcs[cols], setps[cols], gcfg,
-                  gstates[cols], waypoints, waypoint_mode, engage, accs[cols], meas[cols], NO_LOG)
+                  gstates[cols], waypoints, waypoint_mode, engage, accs[cols], NO_LOG)
         x[:, cols], act[:, cols], wrench[:, cols] = xg, ag, wrg
 
     bounds = [(g * n // groups, (g + 1) * n // groups) for g in range(groups)]

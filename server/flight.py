@@ -53,7 +53,7 @@ class SimFlight:
         fly_group(n, self.t, self.dt, sub, ship.wind.block(n * sub), ship.X, ship.A, ship.wrench,
                   ks.cmd[None], m.scalars, m.inv_mass, m.j_a, m.positions,
                   ks.params, ks.llc[None], ks.setp[None], ks.gcfg, ks.gstate[None], ks.waypoints,
-                  ks.waypoint_mode, engage, np.zeros((1, N_ACC)), np.empty((1, 12)), log)
+                  ks.waypoint_mode, engage, np.zeros((1, N_ACC)), log)
         self.t += n * self.dt
         self.controller.ticked_externally(self.t - self.dt)
         return log[0]

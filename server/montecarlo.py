@@ -102,7 +102,6 @@ def fly_montecarlo(scenario: Scenario, draws: WindDraws,
         states = [fc.kernel_state() for fc in controllers]
         llcs, setps = np.stack([s.llc for s in states]), np.stack([s.setp for s in states])
         gstates = np.stack([s.gstate for s in states])
-        scratch = np.empty((runs, 12))
         k = start
         while k < end:
             n = min(end - k, int(CHUNK_S / dt))
@@ -110,7 +109,7 @@ def fly_montecarlo(scenario: Scenario, draws: WindDraws,
                 fly_ticks(batch.threads, n, k * dt, dt, sub, wind.block(n * sub), batch.X, batch.A, batch.wrench,
                           cmds, m.scalars, m.inv_mass, m.j_a, m.positions,
                           states[0].params, llcs, setps, states[0].gcfg, gstates, states[0].waypoints,
-                          states[0].waypoint_mode, engage and k == start, acc, scratch)
+                          states[0].waypoint_mode, engage and k == start, acc)
             else:
                 for _ in range(n):
                     batch.advance(cmds, dt)
