@@ -94,3 +94,15 @@ def test_the_metrics_do_not_depend_on_how_many_threads_fly_them(monkeypatch):
         metrics.append(fly_montecarlo(scenario, draws))
     assert metrics[0].shape == (7, 6) and np.all(metrics[0][:, 0] == 1)
     assert np.array_equal(metrics[0], metrics[1], equal_nan=True)
+
+
+def test_piped_into_head_it_stops_quietly(tmp_path):
+    """`airship-gs montecarlo ... | head -1`: no traceback when the reader goes (exit 141, as a
+    shell reports SIGPIPE)."""
+    path = tmp_path / "s.json"
+    path.write_text(json.dumps(SHORT_MISSION))
+    proc = subprocess.Popen([sys.executable, "-m", "server.cli", "montecarlo", str(path), "--runs", "2", "--quiet"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc.stdout.close()  # gone before the command prints
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 141 and err == b""
