@@ -39,7 +39,6 @@ LLC state  float64[LLC_STATE_SIZE]  (built by `control.llc.llc_initial_state`)
     X_U_PREV, X_R_PREV           u and r at the last tick (for differencing)
     X_FRESH                      1 until the first tick: filters start from the measurement
     X_YAW_RATE_ON                1 when the yaw-rate loop drove the x channel last tick
-    X_EXCESS + 2*i (+0 x, +1 z)  demanded minus delivered force of thruster i+1 [N] (anti-windup)
     X_LP_DT, X_LP_CUTOFF + f, X_LP_GAIN + f   cache of the filter blend factors for dt, cut-offs
 
 Guidance config  float64[GCFG_SIZE]  (built by `control.guidance.GuidanceConfig.to_array`)
@@ -95,8 +94,7 @@ X_U_PREV = X_OUT + N_LOOPS
 X_R_PREV = X_U_PREV + 1
 X_FRESH = X_R_PREV + 1
 X_YAW_RATE_ON = X_FRESH + 1
-X_EXCESS = X_YAW_RATE_ON + 1
-X_LP_DT = X_EXCESS + 2 * N_THRUSTERS
+X_LP_DT = X_YAW_RATE_ON + 1
 X_LP_CUTOFF = X_LP_DT + 1
 X_LP_GAIN = X_LP_CUTOFF + N_FILTERS
 LLC_STATE_SIZE = X_LP_GAIN + N_FILTERS

@@ -41,7 +41,7 @@ from control.layout import (
     C_SERVO, C_THRUST, F_ATTITUDE, F_HEADING, F_HEIGHT, F_VELOCITY, L_HEIGHT, L_PITCH, L_ROLL,
     L_SPEED, L_YAW, L_YAW_RATE, LLC_STATE_SIZE, M_DOWN, M_P, M_PITCH, M_Q, M_R, M_ROLL, M_VD,
     M_VE, M_VN, M_YAW, N_FILTERS, N_LOOPS, N_THRUSTERS, P_CUTOFF, P_GAIN, P_HOVER_TRIM, P_THRUST_MAX,
-    S_HEIGHT, S_PITCH, S_ROLL, S_U, S_YAW, S_YAW_RATE, T_D, T_I, T_P, X_ERR, X_EXCESS, X_FILT,
+    S_HEIGHT, S_PITCH, S_ROLL, S_U, S_YAW, S_YAW_RATE, T_D, T_I, T_P, X_ERR, X_FILT,
     X_FRESH, X_ITERM, X_LP_CUTOFF, X_LP_DT, X_LP_GAIN, X_OUT, X_R_PREV, X_U_PREV, X_YAW_RATE_ON,
 )
 from kernelmath import sincos
@@ -156,7 +156,7 @@ def _limited_iterm(params: np.ndarray, value: float) -> float:
 @lane_kernel
 def _winds_up(excess: tuple, loop: int, delta: float) -> bool:
     """True when adding `delta` to the loop's output pushes a saturated thruster further
-    (`excess`: the thrusters' demanded minus delivered forces, as X_EXCESS holds them)."""
+    (`excess`: each thruster's demanded minus delivered force, forward then up)."""
     axis = LOOP_AXIS[loop]
     winds = False
     for t in range(N_THRUSTERS):
@@ -219,18 +219,16 @@ def _hand_over(params: np.ndarray, states: np.ndarray, meas: np.ndarray, setps: 
 
 
 @lane_kernel
-def _thruster(params: np.ndarray, states: np.ndarray, cmds: np.ndarray, i: int, t: int,
+def _thruster(params: np.ndarray, cmds: np.ndarray, i: int, t: int,
               o_speed: float, o_x: float, o_height: float, o_roll: float,
               o_pitch: float) -> tuple[float, float]:
     """Thruster t's demands from the loops' outputs, allocated to its thrust and servo angle;
-    returns (and keeps) what it cannot deliver, forward and up, for the anti-windup."""
+    returns what it cannot deliver, forward and up, for the anti-windup."""
     fwd = forward_demand(t, o_speed, o_x)
     up = up_demand(t, o_height, o_roll, o_pitch)
     thrust, alpha, fwd_done, up_done = allocate(fwd, up, params[P_THRUST_MAX])
     cmds[C_THRUST + t, i] = thrust
     cmds[C_SERVO + t, i] = alpha
-    states[X_EXCESS + 2 * t, i] = fwd - fwd_done
-    states[X_EXCESS + 2 * t + 1, i] = up - up_done
     return fwd - fwd_done, up - up_done
 
 
@@ -249,12 +247,12 @@ def _command(params: np.ndarray, states: np.ndarray, meas: np.ndarray, setps: np
     o_x_differential = o_rate if yaw_rate_on else o_yaw
 
     # The four thrusters spelled out (a loop would stay rolled, and the airships' loop scalar);
-    # the excess forces and the errors go on in registers (re-read from the state, they would
-    # keep the loop off SIMD lanes).
-    x0, u0 = _thruster(params, states, cmds, i, 0, o_speed, o_x_differential, o_height, o_roll, o_pitch)
-    x1, u1 = _thruster(params, states, cmds, i, 1, o_speed, o_x_differential, o_height, o_roll, o_pitch)
-    x2, u2 = _thruster(params, states, cmds, i, 2, o_speed, o_x_differential, o_height, o_roll, o_pitch)
-    x3, u3 = _thruster(params, states, cmds, i, 3, o_speed, o_x_differential, o_height, o_roll, o_pitch)
+    # the excess forces and the errors go on in registers (stored and re-read, they would keep
+    # the loop off SIMD lanes).
+    x0, u0 = _thruster(params, cmds, i, 0, o_speed, o_x_differential, o_height, o_roll, o_pitch)
+    x1, u1 = _thruster(params, cmds, i, 1, o_speed, o_x_differential, o_height, o_roll, o_pitch)
+    x2, u2 = _thruster(params, cmds, i, 2, o_speed, o_x_differential, o_height, o_roll, o_pitch)
+    x3, u3 = _thruster(params, cmds, i, 3, o_speed, o_x_differential, o_height, o_roll, o_pitch)
     excess = (x0, u0, x1, u1, x2, u2, x3, u3)
 
     _integrate(params, states, i, L_ROLL, e_roll, excess, dt)
