@@ -2,7 +2,9 @@
 
 Every kernel in `control` works on plain float64 numpy arrays so that the same code runs
 for one live vehicle (called from Python at 50 Hz) and for N simulated airships (called from
-inside a numba-jitted loop). The arrays, their sizes and units, all SI:
+inside a numba-jitted loop; the `*_columns` kernels take N airships as the columns of
+SIZE x N arrays, the index constants then counting rows). The arrays, their sizes and units,
+all SI:
 
 measurement  float64[MEAS_SIZE]   what a live vehicle reports
     M_NORTH, M_EAST, M_DOWN      position of the CB in the local NED frame [m]
