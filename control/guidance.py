@@ -146,17 +146,22 @@ def _track_position(gstates: np.ndarray, i: int, meas: np.ndarray) -> tuple[floa
                           meas[M_EAST, i] - gstates[GS_W0 + 1, i], meas[M_DOWN, i] - gstates[GS_W0 + 2, i])
 
 
+@lane_kernel
+def _wayline_done(cfg: np.ndarray, gstates: np.ndarray, i: int, x_t: float, y_t: float,
+                  z_t: float) -> bool:
+    """True when the cached wayline is done for an airship at (x_t, y_t, z_t) in its track
+    frame: within the switch radius of its target (at (length, 0, 0)), past it along the
+    track, or of zero length."""
+    length, radius = gstates[GS_LENGTH, i], cfg[G_SWITCH_RADIUS]
+    dx = x_t - length
+    return length <= 1e-9 or dx * dx + y_t * y_t + z_t * z_t <= radius * radius or x_t >= length
+
+
 @kernel
-def _switch_due(cfg: np.ndarray, gstates: np.ndarray, i: int, waypoints: np.ndarray,
-                meas: np.ndarray, target: int) -> bool:
-    """True when the cached wayline to `target` is done: within the switch radius of the
-    target, past it along the track, or of zero length."""
-    x_t, _, _ = _track_position(gstates, i, meas)
-    dn = meas[M_NORTH, i] - waypoints[target, 0]
-    de = meas[M_EAST, i] - waypoints[target, 1]
-    dd = meas[M_DOWN, i] - waypoints[target, 2]
-    radius, length = cfg[G_SWITCH_RADIUS], gstates[GS_LENGTH, i]
-    return length <= 1e-9 or dn * dn + de * de + dd * dd <= radius * radius or x_t >= length
+def _switch_due(cfg: np.ndarray, gstates: np.ndarray, i: int, meas: np.ndarray) -> bool:
+    """`_wayline_done` at the measured position."""
+    x_t, y_t, z_t = _track_position(gstates, i, meas)
+    return _wayline_done(cfg, gstates, i, x_t, y_t, z_t)
 
 
 @kernel
@@ -170,7 +175,7 @@ def _advance(cfg: np.ndarray, gstates: np.ndarray, i: int, waypoints: np.ndarray
         return
     if gstates[GS_LINE, i] != target:
         _wayline(gstates, i, waypoints, target)
-    while _switch_due(cfg, gstates, i, waypoints, meas, target):
+    while _switch_due(cfg, gstates, i, meas):
         target += 1
         if target >= n:
             gstates[GS_DONE, i], gstates[GS_TARGET, i] = 1.0, n - 1
@@ -278,15 +283,32 @@ def _setpoints(cfg: np.ndarray, gstates: np.ndarray, i: int, setps: np.ndarray) 
     setps[S_YAW_RATE, i] = math.nan
 
 
+@lane_kernel
+def _routine(cfg: np.ndarray, gstates: np.ndarray, i: int) -> bool:
+    """True for a tick that only flies on along the cached wayline (its track position already
+    in GS_XT..GS_ZT): not the first tick, not done, and no switch due."""
+    return (gstates[GS_FRESH, i] == 0.0 and gstates[GS_DONE, i] == 0.0
+            and gstates[GS_LINE, i] == gstates[GS_TARGET, i]
+            and not _wayline_done(cfg, gstates, i, gstates[GS_XT, i], gstates[GS_YT, i], gstates[GS_ZT, i]))
+
+
 @kernel
 def guidance_step_columns(cfg: np.ndarray, gstates: np.ndarray, waypoints: np.ndarray,
                           meas: np.ndarray, dt: float, setps: np.ndarray) -> None:
     """One guidance tick of every airship, one per column of `gstates`, `meas` and `setps` (the
-    setpoints out): each step for all airships in turn, the dynamic law's on SIMD lanes."""
+    setpoints out): each step for all airships in turn. The track positions and the dynamic
+    law run on SIMD lanes; the first tick, the switches, the hover and the ghost law airship
+    by airship."""
     n = gstates.shape[1]
     for i in range(n):
-        _begin(cfg, gstates, i, waypoints, meas, dt)
-    if cfg[G_LAW] != LAW_GHOST:
+        gstates[GS_XT, i], gstates[GS_YT, i], gstates[GS_ZT, i] = _track_position(gstates, i, meas)
+    ghost = cfg[G_LAW] == LAW_GHOST
+    for i in range(n):
+        if not _routine(cfg, gstates, i):
+            _begin(cfg, gstates, i, waypoints, meas, dt)
+        elif ghost:
+            _ghost(cfg, gstates, i, meas, dt)
+    if not ghost:
         for i in range(n):
             _dynamic(cfg, gstates, i, meas, dt)
     for i in range(n):
