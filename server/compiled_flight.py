@@ -62,28 +62,31 @@ def log_row(row, t, x, act, wrench, wind, truth, setp, cmd, gstate, waypoint_mod
     row[j + 16] = gstate[GS_TARGET] if waypoint_mode else nan
 
 
-@njit(cache=True, _nrt=False)
-def _accumulate(acc, meas, setp, cmd, gstate, waypoint_mode, t, dt):
-    """Add one tick to a run's metric accumulators."""
-    for i in range(4):
-        acc[A_ENERGY] += cmd[i] * dt
+@njit(cache=True, _nrt=False, error_model="numpy")
+def _accumulate(accs, meas, setps, cmds, gstates, waypoint_mode, t, dt):
+    """Add one tick to every airship's metric accumulators (one airship per column of each
+    array), branch-free so that it runs on SIMD lanes."""
+    n = meas.shape[1]
+    for i in range(n):
+        for j in range(4):
+            accs[A_ENERGY, i] += cmds[j, i] * dt
     if not waypoint_mode:
         return
-    err = max(abs(meas[6] - setp[S_ROLL]), abs(meas[7] - setp[S_PITCH]),
-              abs(wrap_angle(meas[8] - setp[S_YAW])))
-    acc[A_ATT_MAX] = max(acc[A_ATT_MAX], math.degrees(err))
-    done = gstate[GS_DONE] != 0.0
-    if done and math.isnan(acc[A_DONE_T]):
-        acc[A_DONE_T] = t
-    if done:
-        return
-    yt, zt = gstate[GS_YT], gstate[GS_ZT]
-    if acc[A_CAPTURED] == 0.0 and gstate[GS_TARGET] >= 1 and abs(yt) < CAPTURE_M and abs(zt) < CAPTURE_M:
-        acc[A_CAPTURED] = 1.0
-    if acc[A_CAPTURED] != 0.0:
-        acc[A_XT_MAX] = max(acc[A_XT_MAX], abs(yt))
-        acc[A_XT_SUM2] += yt * yt
-        acc[A_XT_N] += 1.0
+    for i in range(n):
+        err = max(abs(meas[6, i] - setps[S_ROLL, i]), abs(meas[7, i] - setps[S_PITCH, i]),
+                  abs(wrap_angle(meas[8, i] - setps[S_YAW, i])))
+        accs[A_ATT_MAX, i] = max(accs[A_ATT_MAX, i], math.degrees(err))
+        flying = gstates[GS_DONE, i] == 0.0
+        first_done = (gstates[GS_DONE, i] != 0.0) & math.isnan(accs[A_DONE_T, i])
+        accs[A_DONE_T, i] = t if first_done else accs[A_DONE_T, i]
+        yt, zt = gstates[GS_YT, i], gstates[GS_ZT, i]
+        on_line = flying & (gstates[GS_TARGET, i] >= 1) & (abs(yt) < CAPTURE_M) & (abs(zt) < CAPTURE_M)
+        captured = (accs[A_CAPTURED, i] != 0.0) | on_line
+        accs[A_CAPTURED, i] = 1.0 if captured else 0.0
+        counted = captured & flying
+        accs[A_XT_MAX, i] = max(accs[A_XT_MAX, i], abs(yt)) if counted else accs[A_XT_MAX, i]
+        accs[A_XT_SUM2, i] += yt * yt if counted else 0.0
+        accs[A_XT_N, i] += 1.0 if counted else 0.0
 
 
 @njit(cache=True, _nrt=False)
@@ -102,9 +105,9 @@ def _control_tick(k, t, dt, sub, xg, ag, wrg, wg, llc_params, llcs, setps, gcfg,
         for i in range(xg.shape[1]):
             llc_engage_at(llc_params, llcs, meas, setps, cmds, i)
     llc_step_columns(llc_params, llcs, meas, setps, dt, cmds)
-    for i in range(xg.shape[1]):
-        _accumulate(accs[i], meas[:, i], setps[:, i], cmds[:, i], gstates[:, i], waypoint_mode, t, dt)
-        if log.shape[1]:
+    _accumulate(accs, meas, setps, cmds, gstates, waypoint_mode, t, dt)
+    if log.shape[1]:
+        for i in range(xg.shape[1]):
             log_row(log[i, k], t, xg[:, i], ag[:, i], wrg[:, i], wg[k * sub, :, i], meas[:, i],
                     setps[:, i], cmds[:, i], gstates[:, i], waypoint_mode)
 
@@ -121,10 +124,11 @@ def fly_group(n_ticks, t0, dt, sub, winds, x, act, wrench, cmds, sc, inv_mass, j
     wrg, work, meas_cols = np.ascontiguousarray(wrench), np.zeros((WORK_ROWS, n)), np.empty((MEAS_SIZE, n))
     cmd_cols, llc_cols = np.ascontiguousarray(cmds.T), np.ascontiguousarray(llcs.T)
     setp_cols, gstate_cols = np.ascontiguousarray(setps.T), np.ascontiguousarray(gstates.T)
+    acc_cols = np.ascontiguousarray(accs.T)
     for k in range(n_ticks):
         t = t0 + k * dt
         _control_tick(k, t, dt, sub, xg, ag, wrg, wg, llc_params, llc_cols, setp_cols, gcfg,
-                      gstate_cols, waypoints, waypoint_mode, engage, accs, meas_cols, cmd_cols, log)
+                      gstate_cols, waypoints, waypoint_mode, engage, acc_cols, meas_cols, cmd_cols, log)
         advance(xg, ag, cmd_cols, dt / sub, sub, wg[k * sub:(k + 1) * sub + 1], sc, inv_mass, j_a,
                 positions, work, wrg)
     x[:, :] = xg
@@ -134,6 +138,7 @@ def fly_group(n_ticks, t0, dt, sub, winds, x, act, wrench, cmds, sc, inv_mass, j
     llcs[:, :] = llc_cols.T
     setps[:, :] = setp_cols.T
     gstates[:, :] = gstate_cols.T
+    accs[:, :] = acc_cols.T
 
 
 def fly_ticks(groups: int, n_ticks: int, t0: float, dt: float, sub: int, winds: np.ndarray,
