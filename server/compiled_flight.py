@@ -36,6 +36,7 @@ LOG_FIELDS = (
     "xtrack_m", "vtrack_m", "wp_index",
 )
 NO_LOG = np.zeros((1, 0, len(LOG_FIELDS)))
+NO_WRENCH = np.zeros((6, 0))  # the thrusters' wrench is a logged field: not computed without a log
 _N_PLANT = len(PLANT_FIELDS)
 
 
@@ -118,7 +119,8 @@ def fly_group(n_ticks, t0, dt, sub, winds, x, act, wrench, cmds, sc, inv_mass, j
     """`fly_ticks` for one group of airships, in the calling thread, without the GIL (a single
     airship flies here directly). The airships fly on contiguous arrays of one per column (the
     loops over airships vectorise only on those), copied from the arguments (plant arrays one
-    per column, controller arrays one per row) and back at the end."""
+    per column, controller arrays one per row) and back at the end. `wrench` (6 x N) receives
+    the thrusters' wrench for the log; without a log pass NO_WRENCH (6 x 0)."""
     n = x.shape[1]
     xg, ag, wg = np.ascontiguousarray(x), np.ascontiguousarray(act), np.ascontiguousarray(winds)
     wrg, work, meas_cols = np.ascontiguousarray(wrench), np.zeros((WORK_ROWS, n)), np.empty((MEAS_SIZE, n))
@@ -142,7 +144,7 @@ def fly_group(n_ticks, t0, dt, sub, winds, x, act, wrench, cmds, sc, inv_mass, j
 
 
 def fly_ticks(groups: int, n_ticks: int, t0: float, dt: float, sub: int, winds: np.ndarray,
-              x: np.ndarray, act: np.ndarray, wrench: np.ndarray, cmds: np.ndarray, sc: np.ndarray,
+              x: np.ndarray, act: np.ndarray, cmds: np.ndarray, sc: np.ndarray,
               inv_mass: np.ndarray, j_a: np.ndarray, positions: np.ndarray, llc_params: np.ndarray,
               llcs: np.ndarray, setps: np.ndarray, gcfg: np.ndarray, gstates: np.ndarray,
               waypoints: np.ndarray, waypoint_mode: bool, engage: bool, accs: np.ndarray) -> None:
@@ -152,18 +154,18 @@ def fly_ticks(groups: int, n_ticks: int, t0: float, dt: float, sub: int, winds: 
     previous command.
 
     Plant arrays hold one airship per column (sim.dynamics); controller arrays one per row
-    (`cmds` N x 8). The airships fly in `groups` independent groups of
+    (`cmds` N x 8). Nothing is logged, so the thrusters' wrench is not computed. The airships fly in `groups` independent groups of
     columns, one thread each: `fly_group` releases the GIL, built ahead of time or by numba.
     """
     n = x.shape[1]
 
     def fly(lo: int, hi: int) -> None:
         cols = slice(lo, hi)
-        xg, ag, wrg = (np.ascontiguousarray(a[:, cols]) for a in (x, act, wrench))
-        fly_group(n_ticks, t0, dt, sub, np.ascontiguousarray(winds[:, :, cols]), xg, ag, wrg, cmds[cols],
+        xg, ag = np.ascontiguousarray(x[:, cols]), np.ascontiguousarray(act[:, cols])
+        fly_group(n_ticks, t0, dt, sub, np.ascontiguousarray(winds[:, :, cols]), xg, ag, NO_WRENCH, cmds[cols],
                   sc, inv_mass, j_a, positions, llc_params, llcs[cols], setps[cols], gcfg,
                   gstates[cols], waypoints, waypoint_mode, engage, accs[cols], NO_LOG)
-        x[:, cols], act[:, cols], wrench[:, cols] = xg, ag, wrg
+        x[:, cols], act[:, cols] = xg, ag
 
     bounds = [(g * n // groups, (g + 1) * n // groups) for g in range(groups)]
     with ThreadPoolExecutor(groups) as pool:

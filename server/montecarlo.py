@@ -106,7 +106,7 @@ def fly_montecarlo(scenario: Scenario, draws: WindDraws,
         while k < end:
             n = min(end - k, int(CHUNK_S / dt))
             if closed:
-                fly_ticks(batch.threads, n, k * dt, dt, sub, wind.block(n * sub), batch.X, batch.A, batch.wrench,
+                fly_ticks(batch.threads, n, k * dt, dt, sub, wind.block(n * sub), batch.X, batch.A,
                           cmds, m.scalars, m.inv_mass, m.j_a, m.positions,
                           states[0].params, llcs, setps, states[0].gcfg, gstates, states[0].waypoints,
                           states[0].waypoint_mode, engage and k == start, acc)

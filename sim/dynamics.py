@@ -298,7 +298,8 @@ def advance(x, act, cmd, h, n_steps, winds, sc, inv_mass, j_a, positions, work, 
     """Advance every airship by n_steps physics steps of length h under the commands `cmd`.
 
     `winds` (n_steps + 1 x 3 x N) holds the NED wind at the step boundaries; `wrench` (6 x N)
-    receives the thrusters' force and moment at the end, gyroscopic moment included.
+    receives the thrusters' force and moment at the end, gyroscopic moment included (a logged
+    field: pass 6 x 0 when nothing is logged, and it is not computed).
     """
     decay = math.exp(-h / sc[P_TAU])
     drive = work[W_DRIVE:]
@@ -306,7 +307,8 @@ def advance(x, act, cmd, h, n_steps, winds, sc, inv_mass, j_a, positions, work, 
         actuate(act, cmd, h, decay, sc, positions, drive)
         rk4_step(x, h, winds[s], winds[s + 1], sc, inv_mass, j_a, work)
         ground_contact(x)
-    thruster_wrench_now(x, drive, wrench)
+    if wrench.shape[1]:
+        thruster_wrench_now(x, drive, wrench)
 
 
 @njit(cache=True, parallel=True)
