@@ -175,6 +175,22 @@ def _integrate(params: np.ndarray, states: np.ndarray, i: int, loop: int, error:
     states[X_ITERM + loop, i] = iterm if held else _limited_iterm(params, iterm + delta)
 
 
+@lane_kernel
+def _preparing(params: np.ndarray, states: np.ndarray, dt: float, i: int) -> bool:
+    """Whether `_prepare` has work this tick: the first tick, or dt or a cut-off changed
+    (branch-free, so that most ticks find out on SIMD lanes that none has)."""
+    due = (states[X_FRESH, i] != 0.0) | (states[X_LP_DT, i] != dt)
+    for f in range(N_FILTERS):
+        due |= states[X_LP_CUTOFF + f, i] != params[P_CUTOFF + f]
+    return due
+
+
+@lane_kernel
+def _handing_over(states: np.ndarray, setps: np.ndarray, i: int) -> bool:
+    """Whether `_hand_over` has work this tick: the yaw-rate setpoint appeared or went."""
+    return math.isnan(setps[S_YAW_RATE, i]) == (states[X_YAW_RATE_ON, i] != 0.0)
+
+
 @kernel
 def _prepare(params: np.ndarray, states: np.ndarray, meas: np.ndarray, setps: np.ndarray,
              dt: float, i: int) -> None:
@@ -268,14 +284,20 @@ def llc_step_columns(params: np.ndarray, states: np.ndarray, meas: np.ndarray, s
                      dt: float, cmds: np.ndarray) -> None:
     """One LLC tick of every airship, one per column of `states`, `meas`, `setps` and `cmds`
     (the commands out): each step for all airships in turn, the filters' and the commands'
-    on SIMD lanes."""
+    on SIMD lanes; the rare steps airship by airship, on the ticks that have them."""
     n = states.shape[1]
+    preparing = handing_over = 0
     for i in range(n):
-        _prepare(params, states, meas, setps, dt, i)
+        preparing += _preparing(params, states, dt, i)
+        handing_over += _handing_over(states, setps, i)
+    if preparing:
+        for i in range(n):
+            _prepare(params, states, meas, setps, dt, i)
     for i in range(n):
         _filter(states, meas, dt, i)
-    for i in range(n):
-        _hand_over(params, states, meas, setps, i)
+    if handing_over:
+        for i in range(n):
+            _hand_over(params, states, meas, setps, i)
     for i in range(n):
         _command(params, states, meas, setps, dt, cmds, i)
 
