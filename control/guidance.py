@@ -196,7 +196,7 @@ def _hover(cfg: np.ndarray, gstates: np.ndarray, i: int, wp: np.ndarray, meas: n
     gstates[GS_H_D, i] += height_setpoint_rate(-wp[2], 0.0, gstates[GS_H_D, i], cfg[G_KP_H]) * dt
     gstates[GS_XT, i] = gstates[GS_YT, i] = gstates[GS_ZT, i] = math.nan
     dn, de = wp[0] - meas[M_NORTH, i], wp[1] - meas[M_EAST, i]
-    beyond = math.hypot(dn, de) - cfg[G_SWITCH_RADIUS]
+    beyond = math.sqrt(dn * dn + de * de) - cfg[G_SWITCH_RADIUS]
     if beyond <= 0.0:
         gstates[GS_U_D, i] = 0.0
         return
