@@ -587,7 +587,7 @@ def mission_scenario(law: str, wind_mps: float) -> dict[str, Any]:
                        {"at_s": 10.0, "mode": "waypoint", "guidance": law, "waypoints": TABLE_3_2}]}
 
 
-V7_SWITCH_RADII_M = (5.0, 6.0)  # the sweep behind V7's discrepancy (Ch. 3 does not give its radius)
+V7_SWITCH_RADII_M = (5.0, 6.0)  # how far V7's overshoot is from its band (sec 3.3.1.1: 4 m)
 
 
 def switch_radius_sweep() -> str:
@@ -598,8 +598,9 @@ def switch_radius_sweep() -> str:
         document["phases"][1]["hlc"] = {"switch_radius_m": radius}
         overshoots = turn_overshoots(fly(document), TABLE_3_2)
         runs.append(f"{radius:g} m: " + ", ".join(f"{x:.2f}" for x in overshoots) + " m")
-    return ("with other switch radii (Ch. 3 does not give the radius of its simulation; 4 m is "
-            "the flight tests', sec 4.3), the dynamic law overshoots the turns by " + "; ".join(runs))
+    return ("sec 3.3.1.1 gives the 4 m switch radius for both laws' simulations; with larger radii "
+            "(a sensitivity, not another reading) the dynamic law overshoots the turns by "
+            + "; ".join(runs))
 
 
 def fly_both_laws(wind_mps: float) -> dict[str, FlightLog]:

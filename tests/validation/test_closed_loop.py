@@ -35,8 +35,8 @@ KNOWN_DISCREPANCIES = {
         "the 40 m legs end with the nose 6-10 deg off the course (V7's report notes); the turns "
         "entered with the nose outside overshoot most (2.4, 3.5, 3.9 m). Eq 3.13-3.20 are "
         "implemented as printed (the ghost law overshoots 2.7 m, thesis 6 m). The 4 m switch "
-        "radius is the flight tests' (sec 4.3); Ch. 3 does not give its simulation's: at 6 m "
-        "the largest overshoot is 2.8 m",
+        "radius is the one sec 3.3.1.1 gives for both simulations; only a 6 m radius would bring "
+        "the largest overshoot to 2.8 m",
 }
 
 
