@@ -8,8 +8,9 @@ the batch, with the per-run metrics accumulated as it flies.
 from __future__ import annotations
 
 import math
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
-from typing import Callable
+from typing import Callable, Iterator
 
 import numpy as np
 
@@ -62,6 +63,17 @@ def _metrics(acc: np.ndarray) -> np.ndarray:
     return out
 
 
+def _prefetched(pool: ThreadPoolExecutor, make: Callable[[int], np.ndarray],
+                sizes: list[int]) -> Iterator[np.ndarray]:
+    """make(size) for each of `sizes` in turn, each made in `pool` while the one before is used."""
+    pending = pool.submit(make, sizes[0])
+    for size in sizes[1:]:
+        done = pending.result()
+        pending = pool.submit(make, size)
+        yield done
+    yield pending.result()
+
+
 def fly_montecarlo(scenario: Scenario, draws: WindDraws,
                    progress: Callable[[float], None] = lambda seconds: None) -> np.ndarray:
     """Fly `scenario` once per draw; the per-run metrics (runs x METRICS).
@@ -87,36 +99,37 @@ def fly_montecarlo(scenario: Scenario, draws: WindDraws,
     starts = [int(round(p.at_s / dt)) for p in scenario.phases] + [total_ticks]
     sub, m = substeps(dt, batch.step_s), batch.model
     meas = np.empty(12)
-    for index, phase in enumerate(scenario.phases):
-        start, end = starts[index], starts[index + 1]
-        closed = phase.mode in ("closed_loop", "waypoint")
-        cmds, engage = np.empty((runs, 8)), False
-        for i, fc in enumerate(controllers):  # mode entry through each airship's controller
-            apply_phase(fc, phase, start * dt)
-            measure_truth(np.ascontiguousarray(batch.X[:, i]), meas)
-            if closed:  # the entry tick's kernels run compiled, below; all airships alike
-                engage = fc.begin_external_tick(meas, start * dt)
-                cmds[i] = fc.kernel_state().cmd  # the previous command, for the LLC's engage
-            else:
-                cmds[i] = fc.tick(meas, start * dt)
-        states = [fc.kernel_state() for fc in controllers]
-        llcs, setps = np.stack([s.llc for s in states]), np.stack([s.setp for s in states])
-        gstates = np.stack([s.gstate for s in states])
-        k = start
-        while k < end:
-            n = min(end - k, int(CHUNK_S / dt))
-            if closed:
-                fly_ticks(batch.threads, n, k * dt, dt, sub, wind.block(n * sub), batch.X, batch.A,
-                          cmds, m.scalars, m.inv_mass, m.j_a, m.positions,
-                          states[0].params, llcs, setps, states[0].gcfg, gstates, states[0].waypoints,
-                          states[0].waypoint_mode, engage and k == start, acc)
-            else:
-                for _ in range(n):
-                    batch.advance(cmds, dt)
-                acc[:, A_ENERGY] += cmds[:, :4].sum(axis=1) * dt * n
-            k += n
-            progress(k * dt)
-        for i, (fc, s) in enumerate(zip(controllers, states)):  # hand the kernel state back
-            s.llc[:], s.setp[:], s.gstate[:], s.cmd[:] = llcs[i], setps[i], gstates[i], cmds[i]
-            fc.ticked_externally((end - 1) * dt)
+    with ThreadPoolExecutor(1) as pool:  # makes the next chunk's wind while the airships fly this one
+        for index, phase in enumerate(scenario.phases):
+            start, end = starts[index], starts[index + 1]
+            closed = phase.mode in ("closed_loop", "waypoint")
+            cmds, engage = np.empty((runs, 8)), False
+            for i, fc in enumerate(controllers):  # mode entry through each airship's controller
+                apply_phase(fc, phase, start * dt)
+                measure_truth(np.ascontiguousarray(batch.X[:, i]), meas)
+                if closed:  # the entry tick's kernels run compiled, below; all airships alike
+                    engage = fc.begin_external_tick(meas, start * dt)
+                    cmds[i] = fc.kernel_state().cmd  # the previous command, for the LLC's engage
+                else:
+                    cmds[i] = fc.tick(meas, start * dt)
+            states = [fc.kernel_state() for fc in controllers]
+            llcs, setps = np.stack([s.llc for s in states]), np.stack([s.setp for s in states])
+            gstates = np.stack([s.gstate for s in states])
+            per = int(CHUNK_S / dt)
+            chunks = [(k, min(end - k, per)) for k in range(start, end, per)]
+            blocks = _prefetched(pool, wind.block, [n * sub for _, n in chunks]) if closed else None
+            for k, n in chunks:
+                if closed:
+                    fly_ticks(batch.threads, n, k * dt, dt, sub, next(blocks), batch.X, batch.A,
+                              cmds, m.scalars, m.inv_mass, m.j_a, m.positions,
+                              states[0].params, llcs, setps, states[0].gcfg, gstates, states[0].waypoints,
+                              states[0].waypoint_mode, engage and k == start, acc)
+                else:
+                    for _ in range(n):
+                        batch.advance(cmds, dt)
+                    acc[:, A_ENERGY] += cmds[:, :4].sum(axis=1) * dt * n
+                progress((k + n) * dt)
+            for i, (fc, s) in enumerate(zip(controllers, states)):  # hand the kernel state back
+                s.llc[:], s.setp[:], s.gstate[:], s.cmd[:] = llcs[i], setps[i], gstates[i], cmds[i]
+                fc.ticked_externally((end - 1) * dt)
     return _metrics(acc)

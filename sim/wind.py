@@ -32,7 +32,7 @@ def dryden_scales(height_m: float) -> tuple[float, float, float]:
     return l_u, 0.5 * h_ft * FT, base**0.4
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _gust_samples(state, noise, a, gains, axes, out):
     """Step each airship's three shaping filters once per noise draw (noise N x m x 3) and write
     the gust samples, turned from the gust axes into NED, to `out` (m x 3 x N).
@@ -59,7 +59,7 @@ def _gust_samples(state, noise, a, gains, axes, out):
                 out[k, j, i] = g[0] * axes[i, 0, j] + g[1] * axes[i, 1, j] + g[2] * axes[i, 2, j]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _add_interpolated(samples, phase, every, out):
     """Add to `out` (n x 3 x N) the gusts at the next n step boundaries, interpolated linearly
     between `samples` (m x 3 x N; samples[0] lies `phase` steps back, one every `every` steps)."""
