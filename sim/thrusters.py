@@ -30,10 +30,9 @@ def servo_step(alpha: float, command: float, alpha_max: float, rate_max: float, 
 
 
 @njit(cache=True, fastmath=True, inline="always")
-def propeller_speed(thrust: float, per_root_thrust: float) -> float:
-    """omega_prop = sqrt(T / k_T) = 224 sqrt(T) rad/s, eq 2.23-2.24, with `per_root_thrust`
-    = 1 / sqrt(k_T) (no division: the loops over airships run on SIMD lanes)."""
-    return per_root_thrust * math.sqrt(max(thrust, 0.0))
+def propeller_speed(thrust: float, k_t: float) -> float:
+    """omega_prop = sqrt(T / k_T) = 224 sqrt(T) rad/s, eq 2.23-2.24."""
+    return math.sqrt(max(thrust, 0.0) / k_t)
 
 
 # Taylor coefficients of sin and cos: on the servo range |alpha| <= pi/2 these polynomials are

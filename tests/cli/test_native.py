@@ -25,6 +25,15 @@ RUN = ("import sys\n"
        "sys.exit(code)\n")
 
 
+def first_difference(a: str, b: str) -> str | None:
+    """The first line where two CSV texts differ, both ways (None if they are equal): pytest's
+    own diff of two 5 MB strings takes many minutes."""
+    for number, (x, y) in enumerate(zip(a.splitlines(), b.splitlines()), start=1):
+        if x != y:
+            return f"line {number}:\n{x}\n{y}"
+    return None if len(a) == len(b) else "one is longer"
+
+
 def run(native: bool, *args: str) -> str:
     """The last line of an `airship-gs` command's output: whether it imported numba."""
     env = {**os.environ, "AIRSHIP_GS_NATIVE": "1" if native else "0"}
@@ -46,9 +55,9 @@ def test_the_build_is_current():
 def test_simulate_flies_without_numba_bit_for_bit_as_numba(tmp_path):
     assert simulate(tmp_path / "native.csv", native=True) == "numba not imported"
     assert simulate(tmp_path / "jit.csv", native=False) == "numba imported"
-    native, jit = (tmp_path / "native.csv").read_bytes(), (tmp_path / "jit.csv").read_bytes()
-    assert native.count(b"\n") == 10_002  # header and 200 s at 50 Hz
-    assert native == jit
+    native, jit = (tmp_path / "native.csv").read_text(), (tmp_path / "jit.csv").read_text()
+    assert native.count("\n") == 10_002  # header and 200 s at 50 Hz
+    assert first_difference(native, jit) is None
 
 
 def test_montecarlo_flies_without_numba_bit_for_bit_as_numba(tmp_path):
@@ -60,7 +69,7 @@ def test_montecarlo_flies_without_numba_bit_for_bit_as_numba(tmp_path):
     assert montecarlo(tmp_path / "native.csv", native=True) == "numba not imported"
     assert montecarlo(tmp_path / "jit.csv", native=False) == "numba imported"
     native, jit = (tmp_path / "native.csv").read_text(), (tmp_path / "jit.csv").read_text()
-    assert native.count("\n") == 41 and native == jit
+    assert native.count("\n") == 41 and first_difference(native, jit) is None
 
 
 def test_a_build_older_than_its_sources_is_not_used(tmp_path):
