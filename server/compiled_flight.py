@@ -66,7 +66,7 @@ def log_row(row, t, x, act, wrench, wind, truth, setp, cmd, gstate, waypoint_mod
 @njit(cache=True, _nrt=False, error_model="numpy")
 def _accumulate(accs, meas, setps, cmds, gstates, waypoint_mode, t, dt):
     """Add one tick to every airship's metric accumulators (one airship per column of each
-    array), branch-free so that it runs on SIMD lanes."""
+    array), in one loop over the group's airships."""
     n = meas.shape[1]
     for i in range(n):
         for j in range(4):
@@ -154,8 +154,9 @@ def fly_ticks(groups: int, n_ticks: int, t0: float, dt: float, sub: int, winds: 
     previous command.
 
     Plant arrays hold one airship per column (sim.dynamics); controller arrays one per row
-    (`cmds` N x 8). Nothing is logged, so the thrusters' wrench is not computed. The airships fly in `groups` independent groups of
-    columns, one thread each: `fly_group` releases the GIL, built ahead of time or by numba.
+    (`cmds` N x 8). Nothing is logged, so the thrusters' wrench is not computed. The airships
+    fly in `groups` independent groups of columns, one thread each: `fly_group` releases the
+    GIL, built ahead of time or by numba.
     """
     n = x.shape[1]
 
