@@ -120,6 +120,14 @@ class Kernel:
         return f"<Kernel {self.name}>"
 
 
+# The fastmath flags of the plant's kernels: fused multiply-adds, and no NaN or infinity
+# handling. Not reassociation, approximate reciprocals or approximate functions: with those a
+# result depends on whether LLVM runs a loop on SIMD lanes and on what it inlined it into (a
+# callee loaded from numba's cache is not inlined), so the JIT and the build ahead of time, or
+# two cache histories, would fly differently in the last digits.
+FASTMATH = {"contract", "nnan", "ninf"}
+
+
 def njit(**options: Any) -> Callable[[Callable], Kernel]:
     """numba.njit(**options), compiled on first need: `@njit(cache=True)`."""
     return lambda func: Kernel(func, options)

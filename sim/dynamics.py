@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from lazyjit import njit, prange
+from lazyjit import FASTMATH, njit, prange
 from sim.forces import (
     gravity_buoyancy,
     hull_viscous,
@@ -53,7 +53,7 @@ WORK_ROWS = W_DRIVE + N_DRIVE
 
 # Indices into the packed scalar vector of a Model.
 (P_M, P_MD, P_G, P_A11, P_A22, P_RX, P_RY, P_RZ, P_KN, P_KA, P_XP, P_KOMEGA,
- P_TAU, P_TMAX, P_KT, P_KQ, P_IT, P_SMAX, P_SRATE, P_GYRO, P_REACT, N_P) = range(22)
+ P_TAU, P_TMAX, P_OMEGA, P_KQ, P_IT, P_SMAX, P_SRATE, P_GYRO, P_REACT, N_P) = range(22)
 
 
 @dataclass(frozen=True)
@@ -91,8 +91,8 @@ def build_model(params: Params) -> Model:
     p[P_KA] = 0.5 * params.rho * params.A_f * params.C_A0
     p[P_XP] = planform_centroid_x()
     p[P_KOMEGA] = params.k_omega
-    p[P_TAU], p[P_TMAX], p[P_KT], p[P_KQ], p[P_IT] = (
-        params.tau_thrust, params.thrust_max, params.k_T, params.k_Q, params.I_t)
+    p[P_TAU], p[P_TMAX], p[P_KQ], p[P_IT] = params.tau_thrust, params.thrust_max, params.k_Q, params.I_t
+    p[P_OMEGA] = 1.0 / math.sqrt(params.k_T)  # omega_prop per sqrt(N) of thrust, eq 2.24
     p[P_SMAX], p[P_SRATE] = params.servo_max, params.servo_rate
     p[P_GYRO], p[P_REACT] = params.gyroscopic, params.reaction_torque
     j_a = params.inertia + np.diag([0.0, params.m33, params.m33])
@@ -107,7 +107,7 @@ def kinetic_energy(params: Params, x: np.ndarray) -> float:
     return 0.5 * float(nu @ apparent_mass_matrix(params) @ nu)
 
 
-@njit(cache=True, fastmath=True, inline="always")
+@njit(cache=True, fastmath=FASTMATH, inline="always")
 def _gyroscopic_sum(drive, i, p, q, r):
     """n_M of airship i: the four thrusters' gyroscopic moments, eq 2.31 (written out: the
     vectoriser wants no inner loop)."""
@@ -122,7 +122,7 @@ def _gyroscopic_sum(drive, i, p, q, r):
     return a0 + b0 + c0 + d0, a1 + b1 + c1 + d1, a2 + b2 + c2 + d2
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True, fastmath=FASTMATH)
 def derivative(x, drive, sc, inv_mass, j_a, out):
     """dx/dt of every airship (column) of x: kinematics and eq 2.10, written to `out`.
 
@@ -182,7 +182,29 @@ def derivative(x, drive, sc, inv_mass, j_a, out):
         out[12, i] = i50 * rhs0 + i51 * rhs1 + i52 * rhs2 + i53 * rhs3 + i54 * rhs4 + i55 * rhs5
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True, _nrt=False, fastmath=FASTMATH, inline="always")
+def _thruster_step(act, cmd, drive, i, t, h, per_h, decay, t_max, s_max, s_rate, omega, k_q, i_t,
+                   react, gyro, rx, ry, rz):
+    """Thruster t of airship i over one step: its thrust and servo moved on in `act`, its gyro
+    data into `drive`; returns its held force and moment (body frame, at the step's middle)."""
+    t_old, a_old = act[t, i], act[4 + t, i]
+    t_new = thrust_lag(t_old, min(t_max, max(0.0, cmd[t, i])), decay)
+    a_new = servo_step(a_old, cmd[4 + t, i], s_max, s_rate, h)
+    act[t, i], act[4 + t, i] = t_new, a_new
+    t_mid = 0.5 * (t_old + t_new)
+    c, s = servo_cos_sin(0.5 * (a_old + a_new))
+    fx, fy, fz = thruster_force(t_mid, c, s)
+    spin_rate = (propeller_speed(t_new, omega) - propeller_speed(t_old, omega)) * per_h
+    q0, q1, q2 = reaction_torque_body(react * reaction_torque(t_mid, spin_rate, k_q, i_t), c, s)
+    g = D_GYRO + 4 * t
+    drive[g, i] = gyro * propeller_speed(t_mid, omega)
+    drive[g + 1, i] = c
+    drive[g + 2, i] = s
+    drive[g + 3, i] = (a_new - a_old) * per_h
+    return fx, fy, fz, ry * fz - rz * fy + q0, rz * fx - rx * fz + q1, rx * fy - ry * fx + q2
+
+
+@njit(cache=True, _nrt=False, fastmath=FASTMATH)
 def actuate(act, cmd, h, decay, sc, positions, drive):
     """Advance thrusters and servos by one step h; set the step's thruster wrench and gyro data.
 
@@ -190,40 +212,30 @@ def actuate(act, cmd, h, decay, sc, positions, drive):
     toward their command within +-servo_max at most servo_rate. The force and moment held over
     the step are those at its middle; the reaction torque's inertial part uses the change of
     omega_prop over the step (eq 2.35). `decay` = exp(-h / tau_thrust).
+
+    The four thrusters are spelled out and their wrench summed in registers, so that the loop
+    over airships runs on SIMD lanes (a division in it keeps it scalar).
     """
-    n = act.shape[1]
-    t_max, s_max, s_rate, k_t, k_q = sc[P_TMAX], sc[P_SMAX], sc[P_SRATE], sc[P_KT], sc[P_KQ]
-    i_t, react, gyro = sc[P_IT], sc[P_REACT], sc[P_GYRO] * sc[P_IT]
-    for j in range(6):
-        for i in range(n):
-            drive[D_WRENCH + j, i] = 0.0
-    for t in range(4):
-        rx, ry, rz = positions[t, 0], positions[t, 1], positions[t, 2]
-        g = D_GYRO + 4 * t
-        for i in range(n):
-            t_old, a_old = act[t, i], act[4 + t, i]
-            t_new = thrust_lag(t_old, min(t_max, max(0.0, cmd[t, i])), decay)
-            a_new = servo_step(a_old, cmd[4 + t, i], s_max, s_rate, h)
-            act[t, i], act[4 + t, i] = t_new, a_new
-            t_mid = 0.5 * (t_old + t_new)
-            c, s = servo_cos_sin(0.5 * (a_old + a_new))
-            fx, fy, fz = thruster_force(t_mid, c, s)
-            spin_rate = (propeller_speed(t_new, k_t) - propeller_speed(t_old, k_t)) / h
-            torque = react * reaction_torque(t_mid, spin_rate, k_q, i_t)
-            q0, q1, q2 = reaction_torque_body(torque, c, s)
-            drive[D_WRENCH, i] += fx
-            drive[D_WRENCH + 1, i] += fy
-            drive[D_WRENCH + 2, i] += fz
-            drive[D_WRENCH + 3, i] += ry * fz - rz * fy + q0
-            drive[D_WRENCH + 4, i] += rz * fx - rx * fz + q1
-            drive[D_WRENCH + 5, i] += rx * fy - ry * fx + q2
-            drive[g, i] = gyro * propeller_speed(t_mid, k_t)
-            drive[g + 1, i] = c
-            drive[g + 2, i] = s
-            drive[g + 3, i] = (a_new - a_old) / h
+    t_max, s_max, s_rate, omega, k_q = sc[P_TMAX], sc[P_SMAX], sc[P_SRATE], sc[P_OMEGA], sc[P_KQ]
+    i_t, react, gyro, per_h = sc[P_IT], sc[P_REACT], sc[P_GYRO] * sc[P_IT], 1.0 / h
+    x0, y0, z0 = positions[0, 0], positions[0, 1], positions[0, 2]
+    x1, y1, z1 = positions[1, 0], positions[1, 1], positions[1, 2]
+    x2, y2, z2 = positions[2, 0], positions[2, 1], positions[2, 2]
+    x3, y3, z3 = positions[3, 0], positions[3, 1], positions[3, 2]
+    for i in range(act.shape[1]):
+        a = _thruster_step(act, cmd, drive, i, 0, h, per_h, decay, t_max, s_max, s_rate, omega,
+                           k_q, i_t, react, gyro, x0, y0, z0)
+        b = _thruster_step(act, cmd, drive, i, 1, h, per_h, decay, t_max, s_max, s_rate, omega,
+                           k_q, i_t, react, gyro, x1, y1, z1)
+        c = _thruster_step(act, cmd, drive, i, 2, h, per_h, decay, t_max, s_max, s_rate, omega,
+                           k_q, i_t, react, gyro, x2, y2, z2)
+        d = _thruster_step(act, cmd, drive, i, 3, h, per_h, decay, t_max, s_max, s_rate, omega,
+                           k_q, i_t, react, gyro, x3, y3, z3)
+        for j in range(6):
+            drive[D_WRENCH + j, i] = a[j] + b[j] + c[j] + d[j]
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True, fastmath=FASTMATH)
 def ground_contact(x):
     """The ground is at height 0: an airship cannot go below it. One that touches it without
     climbing rests on its gondola: the ground stops it (velocity and rates zeroed, the
@@ -243,7 +255,7 @@ def ground_contact(x):
             x[j, i] = 0.0
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True, fastmath=FASTMATH)
 def _set_stage_wind(drive, wind0, wind1, c, h):
     """The drive's wind at the stage time t0 + c h (linear over the step) and its acceleration."""
     for j in range(3):
@@ -253,7 +265,7 @@ def _set_stage_wind(drive, wind0, wind1, c, h):
             drive[D_WIND_ACC + j, i] = acc
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True, fastmath=FASTMATH)
 def rk4_step(x, h, wind0, wind1, sc, inv_mass, j_a, work):
     """One classical RK4 step of length h for every airship, the wind moving from wind0 to wind1.
 
@@ -281,7 +293,7 @@ def rk4_step(x, h, wind0, wind1, sc, inv_mass, j_a, work):
             x[j, i] /= norm
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True, fastmath=FASTMATH)
 def thruster_wrench_now(x, drive, out):
     """Every airship's thruster force and moment at the state x (f_T; n_T + n_Q + n_M, eq 2.7)."""
     for i in range(x.shape[1]):
@@ -293,7 +305,7 @@ def thruster_wrench_now(x, drive, out):
         out[5, i] += g2
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True, fastmath=FASTMATH)
 def advance(x, act, cmd, h, n_steps, winds, sc, inv_mass, j_a, positions, work, wrench):
     """Advance every airship by n_steps physics steps of length h under the commands `cmd`.
 

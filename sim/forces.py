@@ -10,16 +10,16 @@ from __future__ import annotations
 
 import math
 
-from lazyjit import njit
+from lazyjit import FASTMATH, njit
 
 
-@njit(cache=True, fastmath=True, inline="always")
+@njit(cache=True, fastmath=FASTMATH, inline="always")
 def cross(a0: float, a1: float, a2: float, b0: float, b1: float, b2: float):
     """a x b."""
     return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
 
 
-@njit(cache=True, fastmath=True, inline="always")
+@njit(cache=True, fastmath=FASTMATH, inline="always")
 def translational_inertial_force(m, m11, m22, rx, ry, rz, u, v, w, p, q, r):
     """-omega x (M_a v) + m omega x (r_CG x omega): the inertial terms of eq 2.10's force row.
 
@@ -33,7 +33,7 @@ def translational_inertial_force(m, m11, m22, rx, ry, rz, u, v, w, p, q, r):
     return -c0 + m * d0, -c1 + m * d1, -c2 + m * d2
 
 
-@njit(cache=True, fastmath=True, inline="always")
+@njit(cache=True, fastmath=FASTMATH, inline="always")
 def rotational_inertial_moment(m, rx, ry, rz, ja, u, v, w, p, q, r):
     """-m r_CG x (omega x v) - omega x (J_a omega): the inertial terms of eq 2.10's moment row.
 
@@ -48,7 +48,7 @@ def rotational_inertial_moment(m, rx, ry, rz, ja, u, v, w, p, q, r):
     return -m * a0 - g0, -m * a1 - g1, -m * a2 - g2
 
 
-@njit(cache=True, fastmath=True, inline="always")
+@njit(cache=True, fastmath=FASTMATH, inline="always")
 def wind_coupling_force(m_d, m11, m22, wu, wv, ww, au, av, aw, p, q, r):
     """omega x M_Da v_w - M_Da (omega x v_w) + M_Da dv_w/dt, eq 2.10 (wind/added-mass coupling).
 
@@ -60,14 +60,14 @@ def wind_coupling_force(m_d, m11, m22, wu, wv, ww, au, av, aw, p, q, r):
     return a0 - k1 * b0 + k1 * au, a1 - k2 * b1 + k2 * av, a2 - k2 * b2 + k2 * aw
 
 
-@njit(cache=True, fastmath=True, inline="always")
+@njit(cache=True, fastmath=FASTMATH, inline="always")
 def munk_moment(m_d, m11, m22, ur, vr, wr):
     """-(v - v_w) x M_Da (v - v_w), eq 2.10; equals (m22 - m11) [0, u w, -u v] (eq 4.12)."""
     c0, c1, c2 = cross(ur, vr, wr, (m_d + m11) * ur, (m_d + m22) * vr, (m_d + m22) * wr)
     return -c0, -c1, -c2
 
 
-@njit(cache=True, fastmath=True, inline="always")
+@njit(cache=True, fastmath=FASTMATH, inline="always")
 def gravity_buoyancy(m, m_d, g, rx, ry, rz, gx, gy, gz):
     """f_G and n_G of eq 2.10: weight m g at the CG, buoyancy rho V g at the CB (the origin).
 
@@ -78,7 +78,7 @@ def gravity_buoyancy(m, m_d, g, rx, ry, rz, gx, gy, gz):
     return heavy * gx, heavy * gy, heavy * gz, n0, n1, n2
 
 
-@njit(cache=True, fastmath=True, inline="always")
+@njit(cache=True, fastmath=FASTMATH, inline="always")
 def hull_viscous(k_n, k_a, x_p, ur, vr, wr, p, q, r):
     """Hull viscous force f_v' and moment n_v (App. B with eq 2.9's protuberance drag).
 
@@ -97,7 +97,7 @@ def hull_viscous(k_n, k_a, x_p, ur, vr, wr, p, q, r):
     return fx, fy, fz, 0.0, -x_p * fz, x_p * fy
 
 
-@njit(cache=True, fastmath=True, inline="always")
+@njit(cache=True, fastmath=FASTMATH, inline="always")
 def rotational_damping(k_omega, q, r):
     """n_omega = [0, -k_omega q w_hat, -k_omega r w_hat], w_hat = sqrt(q^2 + r^2), eq 2.16."""
     w_hat = math.sqrt(q * q + r * r)

@@ -12,7 +12,7 @@ import math
 import numpy as np
 
 from kernelmath import asin, atan2
-from lazyjit import njit
+from lazyjit import FASTMATH, njit
 
 
 def rotation_ned_to_body(roll: float, pitch: float, yaw: float) -> np.ndarray:
@@ -27,7 +27,7 @@ def rotation_ned_to_body(roll: float, pitch: float, yaw: float) -> np.ndarray:
     ])
 
 
-@njit(cache=True, fastmath=True, inline="always")
+@njit(cache=True, fastmath=FASTMATH, inline="always")
 def euler_to_quaternion(roll: float, pitch: float, yaw: float) -> tuple[float, float, float, float]:
     """Unit quaternion (w, x, y, z), body to NED, of the Z-Y-X Euler angles of eq 2.1."""
     cr, sr = math.cos(0.5 * roll), math.sin(0.5 * roll)
@@ -41,7 +41,7 @@ def euler_to_quaternion(roll: float, pitch: float, yaw: float) -> tuple[float, f
     )
 
 
-@njit(cache=True, fastmath=True, inline="always")
+@njit(cache=True, fastmath=FASTMATH, inline="always")
 def quaternion_to_euler(q0: float, q1: float, q2: float, q3: float) -> tuple[float, float, float]:
     """Z-Y-X Euler angles (roll, pitch, yaw) in rad of a unit quaternion; yaw in (-pi, pi].
     Branch-free (kernelmath), so loops over airships measure them on SIMD lanes."""
@@ -51,7 +51,7 @@ def quaternion_to_euler(q0: float, q1: float, q2: float, q3: float) -> tuple[flo
     return roll, pitch, yaw + 2.0 * math.pi if yaw <= -math.pi else yaw
 
 
-@njit(cache=True, fastmath=True, inline="always")
+@njit(cache=True, fastmath=FASTMATH, inline="always")
 def body_to_ned_matrix(q0: float, q1: float, q2: float, q3: float):
     """Rows of R_b->i (the transpose of eq 2.1's R_i->b) from a unit quaternion."""
     return (
@@ -61,7 +61,7 @@ def body_to_ned_matrix(q0: float, q1: float, q2: float, q3: float):
     )
 
 
-@njit(cache=True, fastmath=True, inline="always")
+@njit(cache=True, fastmath=FASTMATH, inline="always")
 def quaternion_rate(q0: float, q1: float, q2: float, q3: float, p: float, q: float, r: float):
     """d/dt of the body-to-NED quaternion for body rates (p, q, r): 1/2 q x (0, omega)."""
     return (

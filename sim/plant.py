@@ -12,7 +12,7 @@ from typing import Mapping
 
 import numpy as np
 
-from lazyjit import njit
+from lazyjit import FASTMATH, njit
 from sim.dynamics import N_ACT, N_STATE, WORK_ROWS, Model, advance, advance_groups, build_model
 from sim.frames import body_to_ned_matrix, euler_to_quaternion, quaternion_to_euler
 from sim.params import Params
@@ -53,7 +53,7 @@ def substeps(dt: float, step_s: float = PHYSICS_STEP_S) -> int:
     return max(1, math.ceil(dt / step_s - 1e-9))
 
 
-@njit(cache=True, fastmath=True, inline="always", error_model="numpy")
+@njit(cache=True, fastmath=FASTMATH, inline="always", error_model="numpy")
 def truth(n: float, e: float, d: float, q0: float, q1: float, q2: float, q3: float, u: float,
           v: float, w: float, p: float, q: float, r: float) -> tuple[float, ...]:
     """The controller's 12-vector (north, east, down, vn, ve, vd, roll, pitch, yaw, p, q, r) of

@@ -45,7 +45,7 @@ def test_reaction_torque_yaws_clockwise_seen_from_above():
 
 
 def test_reaction_torque_inertial_part_from_spin_up():
-    omega = thrusters.propeller_speed(1.0, P.k_T)
+    omega = thrusters.propeller_speed(1.0, 1.0 / math.sqrt(P.k_T))
     assert omega == pytest.approx(224.0, rel=0.001)  # eq 2.24
     assert thrusters.reaction_torque(1.0, 100.0, P.k_Q, P.I_t) == pytest.approx(P.k_Q + P.I_t * 100.0)
 
