@@ -256,13 +256,19 @@ def ground_contact(x):
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def _set_stage_wind(drive, wind0, wind1, c, h):
-    """The drive's wind at the stage time t0 + c h (linear over the step) and its acceleration."""
+def _set_wind_acceleration(drive, wind0, wind1, h):
+    """The drive's wind acceleration over the step: the wind moves linearly from wind0 to wind1."""
     for j in range(3):
         for i in range(drive.shape[1]):
-            acc = (wind1[j, i] - wind0[j, i]) / h
-            drive[D_WIND + j, i] = wind0[j, i] + c * h * acc
-            drive[D_WIND_ACC + j, i] = acc
+            drive[D_WIND_ACC + j, i] = (wind1[j, i] - wind0[j, i]) / h
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def _set_stage_wind(drive, wind0, c, h):
+    """The drive's wind at the stage time t0 + c h (after `_set_wind_acceleration`)."""
+    for j in range(3):
+        for i in range(drive.shape[1]):
+            drive[D_WIND + j, i] = wind0[j, i] + c * h * drive[D_WIND_ACC + j, i]
 
 
 @njit(cache=True, fastmath=FASTMATH)
@@ -273,7 +279,8 @@ def rk4_step(x, h, wind0, wind1, sc, inv_mass, j_a, work):
     """
     drive = work[W_DRIVE:]
     xs = work[W_STAGE:W_DRIVE]
-    _set_stage_wind(drive, wind0, wind1, 0.0, h)
+    _set_wind_acceleration(drive, wind0, wind1, h)
+    _set_stage_wind(drive, wind0, 0.0, h)
     derivative(x, drive, sc, inv_mass, j_a, work[0:N_STATE])
     for stage in range(1, 4):
         c = 1.0 if stage == 3 else 0.5
@@ -281,7 +288,8 @@ def rk4_step(x, h, wind0, wind1, sc, inv_mass, j_a, work):
         for j in range(N_STATE):
             for i in range(x.shape[1]):
                 xs[j, i] = x[j, i] + c * h * prev[j, i]
-        _set_stage_wind(drive, wind0, wind1, c, h)
+        if stage != 2:  # stage 2 is at the step's middle, as stage 1 was
+            _set_stage_wind(drive, wind0, c, h)
         derivative(xs, drive, sc, inv_mass, j_a, work[stage * N_STATE:(stage + 1) * N_STATE])
     for j in range(N_STATE):
         for i in range(x.shape[1]):
