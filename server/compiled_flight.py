@@ -114,7 +114,7 @@ def _control_tick(k, t, dt, sub, xg, ag, wrg, wg, llc_params, llcs, setps, gcfg,
 
 
 @njit(cache=True, nogil=True)
-def fly_group(n_ticks, t0, dt, sub, winds, x, act, wrench, cmds, sc, inv_mass, j_a, positions,
+def fly_group(n_ticks, t0, dt, sub, order, winds, x, act, wrench, cmds, sc, inv_mass, j_a, positions,
               llc_params, llcs, setps, gcfg, gstates, waypoints, waypoint_mode, engage, accs, log):
     """`fly_ticks` for one group of airships, in the calling thread, without the GIL (a single
     airship flies here directly). The airships fly on contiguous arrays of one per column (the
@@ -131,8 +131,8 @@ def fly_group(n_ticks, t0, dt, sub, winds, x, act, wrench, cmds, sc, inv_mass, j
         t = t0 + k * dt
         _control_tick(k, t, dt, sub, xg, ag, wrg, wg, llc_params, llc_cols, setp_cols, gcfg,
                       gstate_cols, waypoints, waypoint_mode, engage, acc_cols, meas_cols, cmd_cols, log)
-        advance(xg, ag, cmd_cols, dt / sub, sub, wg[k * sub:(k + 1) * sub + 1], sc, inv_mass, j_a,
-                positions, work, wrg)
+        advance(xg, ag, cmd_cols, dt / sub, sub, order, wg[k * sub:(k + 1) * sub + 1], sc, inv_mass,
+                j_a, positions, work, wrg)
     x[:, :] = xg
     act[:, :] = ag
     wrench[:, :] = wrg
@@ -143,13 +143,13 @@ def fly_group(n_ticks, t0, dt, sub, winds, x, act, wrench, cmds, sc, inv_mass, j
     accs[:, :] = acc_cols.T
 
 
-def fly_ticks(groups: int, n_ticks: int, t0: float, dt: float, sub: int, winds: np.ndarray,
+def fly_ticks(groups: int, n_ticks: int, t0: float, dt: float, sub: int, order: int, winds: np.ndarray,
               x: np.ndarray, act: np.ndarray, cmds: np.ndarray, sc: np.ndarray,
               inv_mass: np.ndarray, j_a: np.ndarray, positions: np.ndarray, llc_params: np.ndarray,
               llcs: np.ndarray, setps: np.ndarray, gcfg: np.ndarray, gstates: np.ndarray,
               waypoints: np.ndarray, waypoint_mode: bool, engage: bool, accs: np.ndarray) -> None:
     """Fly every airship n_ticks closed-loop controller ticks (guidance in the waypoint mode,
-    LLC, plant), accumulating metrics. With `engage` the first tick is the one that enters the
+    LLC, plant in `sub` steps a tick of the integrator `order`), accumulating metrics. With `engage` the first tick is the one that enters the
     mode (FlightController.begin_external_tick said so): the LLC engages from `cmds`, the
     previous command.
 
@@ -163,7 +163,7 @@ def fly_ticks(groups: int, n_ticks: int, t0: float, dt: float, sub: int, winds: 
     def fly(lo: int, hi: int) -> None:
         cols = slice(lo, hi)
         xg, ag = np.ascontiguousarray(x[:, cols]), np.ascontiguousarray(act[:, cols])
-        fly_group(n_ticks, t0, dt, sub, np.ascontiguousarray(winds[:, :, cols]), xg, ag, NO_WRENCH, cmds[cols],
+        fly_group(n_ticks, t0, dt, sub, order, np.ascontiguousarray(winds[:, :, cols]), xg, ag, NO_WRENCH, cmds[cols],
                   sc, inv_mass, j_a, positions, llc_params, llcs[cols], setps[cols], gcfg,
                   gstates[cols], waypoints, waypoint_mode, engage, accs[cols], NO_LOG)
         x[:, cols], act[:, cols] = xg, ag

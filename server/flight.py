@@ -14,6 +14,7 @@ from control.controller import FlightController
 from control.gains import GainSet
 from sim.params import load_params
 from server.compiled_flight import LOG_FIELDS, N_ACC, fly_group
+from sim.dynamics import RK4
 from sim.plant import PHYSICS_STEP_S, Airship, substeps
 from sim.sensors import Sensors
 from sim.wind import Wind
@@ -50,7 +51,7 @@ class SimFlight:
         ks, ship, m = self.controller.kernel_state(), self.airship, self.airship.model
         log = np.empty((1, n, len(LOG_FIELDS)))
         sub = substeps(self.dt)
-        fly_group(n, self.t, self.dt, sub, ship.wind.block(n * sub), ship.X, ship.A, ship.wrench,
+        fly_group(n, self.t, self.dt, sub, RK4, ship.wind.block(n * sub), ship.X, ship.A, ship.wrench,
                   ks.cmd[None], m.scalars, m.inv_mass, m.j_a, m.positions,
                   ks.params, ks.llc[None], ks.setp[None], ks.gcfg, ks.gstate[None], ks.waypoints,
                   ks.waypoint_mode, engage, np.zeros((1, N_ACC)), log)

@@ -20,15 +20,22 @@ from server.compiled_flight import (
     CHUNK_S, N_ACC, A_DONE_T, A_ENERGY, A_XT_MAX, A_XT_N, A_XT_SUM2, A_ATT_MAX, fly_ticks,
 )
 from server.phases import apply_phase
+from sim.dynamics import MIDPOINT
 from sim.params import load_params
 from sim.plant import AirshipBatch, measure_truth, substeps
 from sim.wind import Wind
 from telemetry.scenario import Scenario
 
-# The physics step of Monte Carlo flights: one RK4 step per 50 Hz tick. Against a 5 ms reference
-# it moves the Table 3-2 mission's track by at most 1.3 cm and its attitude by 0.5 deg (10 ms,
-# the step of `simulate`: 0.2 cm and 0.03 deg), and it halves the plant's cost.
+# The physics step of Monte Carlo flights, one per 50 Hz tick, and its integrator: the explicit
+# midpoint method, two derivatives a step where RK4 takes four. At this step the thrust and
+# servo angle held over it dominate the error, not the integrator's order. Against RK4 at 5 ms,
+# the Table 3-2 mission's track moves by at most 1.4 cm and its attitude by 0.5 deg with either
+# integrator (RK4 at 10 ms, the step of `simulate`: 0.2 cm and 0.03 deg). Over 1,000 gusty runs
+# of it the metrics moved alike too (95th percentiles: maximum cross-track 3.2 cm, RMS 1.6 cm,
+# energy 2.6 N s, maximum attitude error 0.38 deg). A tick takes a quarter of the derivatives
+# of RK4 at 10 ms.
 MONTECARLO_STEP_S = 0.02
+MONTECARLO_ORDER = MIDPOINT
 
 # Per-run metric columns, in order.
 METRICS = ("completed", "time_s", "xtrack_max_m", "xtrack_rms_m", "energy_ns", "attitude_err_max_deg")
@@ -89,7 +96,7 @@ def fly_montecarlo(scenario: Scenario, draws: WindDraws,
     gains = GainSet.preset().updated({k: g.model_dump(exclude_none=True) for k, g in scenario.gains.items()})
     wind = Wind(draws.speed_mps, draws.from_deg, draws.gust_sigma_mps, n=runs, seed=scenario.seed,
                 step_s=min(dt, MONTECARLO_STEP_S))
-    batch = AirshipBatch(params, wind, scenario.initial.given())
+    batch = AirshipBatch(params, wind, scenario.initial.given(), order=MONTECARLO_ORDER)
     # no frozen phases, so no command history to keep (a 60 s one per airship costs 0.1 s per 1,000)
     controllers = [FlightController(gains, thrust_max_n=params.thrust_max, dt_s=dt, history_s=dt)
                    for _ in range(runs)]
@@ -120,7 +127,7 @@ def fly_montecarlo(scenario: Scenario, draws: WindDraws,
             blocks = _prefetched(pool, wind.block, [n * sub for _, n in chunks]) if closed else None
             for k, n in chunks:
                 if closed:
-                    fly_ticks(batch.threads, n, k * dt, dt, sub, next(blocks), batch.X, batch.A,
+                    fly_ticks(batch.threads, n, k * dt, dt, sub, batch.order, next(blocks), batch.X, batch.A,
                               cmds, m.scalars, m.inv_mass, m.j_a, m.positions,
                               states[0].params, llcs, setps, states[0].gcfg, gstates, states[0].waypoints,
                               states[0].waypoint_mode, engage and k == start, acc)

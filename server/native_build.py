@@ -39,7 +39,7 @@ def exports() -> dict[Kernel, str]:
     from sim.wind import _add_interpolated, _gust_samples
     from telemetry.csvlog import _format_block
     return {
-        fly_group: f"void(i8, f8, f8, i8, {_A3}, {_A2}, {_A2}, {_A2}, {_A2}, {_A1}, {_A2}, {_A1}, {_A2}, "
+        fly_group: f"void(i8, f8, f8, i8, i8, {_A3}, {_A2}, {_A2}, {_A2}, {_A2}, {_A1}, {_A2}, {_A1}, {_A2}, "
                    f"{_A1}, {_A2}, {_A2}, {_A1}, {_A2}, {_A2}, b1, b1, {_A2}, {_A3})",
         measure_truth: f"void({_A1}, {_A1})",
         euler_to_quaternion: "UniTuple(f8, 4)(f8, f8, f8)",

@@ -1,4 +1,5 @@
-"""Equations of motion (eq 2.10) and their fixed-step RK4 integration, for N airships at once.
+"""Equations of motion (eq 2.10) and their fixed-step integration (RK4, or the explicit midpoint
+method), for N airships at once.
 
 Arrays hold one airship per column (structure of arrays), so the compiled loops over airships
 run on SIMD lanes. State x (13 x N): north, east, down [m]; attitude quaternion body->NED
@@ -8,7 +9,7 @@ One airship is N = 1.
 
 Within one physics step the thrusters' force and moment are held at their values at the middle
 of the step (their lag and rate limit are integrated exactly), the gyroscopic moment follows the
-body rates at every RK4 stage, and the wind moves linearly from its value at the start of the
+body rates at every stage, and the wind moves linearly from its value at the start of the
 step to its value at the end.
 """
 
@@ -50,6 +51,9 @@ D_WRENCH, D_GYRO, D_WIND, D_WIND_ACC, N_DRIVE = 0, 6, 22, 25, 28
 # Rows of the work array: four RK4 stage derivatives, the stage state, the drive.
 W_STAGE, W_DRIVE = 4 * N_STATE, 5 * N_STATE
 WORK_ROWS = W_DRIVE + N_DRIVE
+
+# The integrators `advance` steps with, by their order.
+MIDPOINT, RK4 = 2, 4
 
 # Indices into the packed scalar vector of a Model.
 (P_M, P_MD, P_G, P_A11, P_A22, P_RX, P_RY, P_RZ, P_KN, P_KA, P_XP, P_KOMEGA,
@@ -272,6 +276,24 @@ def _set_stage_wind(drive, wind0, c, h):
 
 
 @njit(cache=True, fastmath=FASTMATH)
+def _stage_state(x, ch, k, xs):
+    """The stage state xs = x + ch k of every airship (ch: the stage's fraction of the step
+    times its length)."""
+    for j in range(N_STATE):
+        for i in range(x.shape[1]):
+            xs[j, i] = x[j, i] + ch * k[j, i]
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def _normalise_attitude(x):
+    """Every airship's attitude quaternion back to unit length after a step."""
+    for i in range(x.shape[1]):
+        norm = math.sqrt(x[3, i] ** 2 + x[4, i] ** 2 + x[5, i] ** 2 + x[6, i] ** 2)
+        for j in range(3, 7):
+            x[j, i] /= norm
+
+
+@njit(cache=True, fastmath=FASTMATH)
 def rk4_step(x, h, wind0, wind1, sc, inv_mass, j_a, work):
     """One classical RK4 step of length h for every airship, the wind moving from wind0 to wind1.
 
@@ -284,10 +306,7 @@ def rk4_step(x, h, wind0, wind1, sc, inv_mass, j_a, work):
     derivative(x, drive, sc, inv_mass, j_a, work[0:N_STATE])
     for stage in range(1, 4):
         c = 1.0 if stage == 3 else 0.5
-        prev = work[(stage - 1) * N_STATE:stage * N_STATE]
-        for j in range(N_STATE):
-            for i in range(x.shape[1]):
-                xs[j, i] = x[j, i] + c * h * prev[j, i]
+        _stage_state(x, c * h, work[(stage - 1) * N_STATE:stage * N_STATE], xs)
         if stage != 2:  # stage 2 is at the step's middle, as stage 1 was
             _set_stage_wind(drive, wind0, c, h)
         derivative(xs, drive, sc, inv_mass, j_a, work[stage * N_STATE:(stage + 1) * N_STATE])
@@ -295,10 +314,26 @@ def rk4_step(x, h, wind0, wind1, sc, inv_mass, j_a, work):
         for i in range(x.shape[1]):
             x[j, i] += h / 6.0 * (work[j, i] + 2.0 * work[N_STATE + j, i] + 2.0 * work[2 * N_STATE + j, i]
                                   + work[3 * N_STATE + j, i])
-    for i in range(x.shape[1]):
-        norm = math.sqrt(x[3, i] ** 2 + x[4, i] ** 2 + x[5, i] ** 2 + x[6, i] ** 2)
-        for j in range(3, 7):
-            x[j, i] /= norm
+    _normalise_attitude(x)
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def midpoint_step(x, h, wind0, wind1, sc, inv_mass, j_a, work):
+    """One explicit midpoint step (second-order Runge-Kutta) of length h for every airship: the
+    derivative at the start takes the state to the step's middle, and the derivative there
+    advances it. `rk4_step`'s arguments; Monte Carlo flights use it (server.montecarlo)."""
+    drive = work[W_DRIVE:]
+    xs = work[W_STAGE:W_DRIVE]
+    _set_wind_acceleration(drive, wind0, wind1, h)
+    _set_stage_wind(drive, wind0, 0.0, h)
+    derivative(x, drive, sc, inv_mass, j_a, work[0:N_STATE])
+    _stage_state(x, 0.5 * h, work[0:N_STATE], xs)
+    _set_stage_wind(drive, wind0, 0.5, h)
+    derivative(xs, drive, sc, inv_mass, j_a, work[N_STATE:2 * N_STATE])
+    for j in range(N_STATE):
+        for i in range(x.shape[1]):
+            x[j, i] += h * work[N_STATE + j, i]
+    _normalise_attitude(x)
 
 
 @njit(cache=True, fastmath=FASTMATH)
@@ -314,8 +349,9 @@ def thruster_wrench_now(x, drive, out):
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def advance(x, act, cmd, h, n_steps, winds, sc, inv_mass, j_a, positions, work, wrench):
-    """Advance every airship by n_steps physics steps of length h under the commands `cmd`.
+def advance(x, act, cmd, h, n_steps, order, winds, sc, inv_mass, j_a, positions, work, wrench):
+    """Advance every airship by n_steps physics steps of length h under the commands `cmd`, each
+    an RK4 step (`order` RK4) or a midpoint step (MIDPOINT).
 
     `winds` (n_steps + 1 x 3 x N) holds the NED wind at the step boundaries; `wrench` (6 x N)
     receives the thrusters' force and moment at the end, gyroscopic moment included (a logged
@@ -325,14 +361,17 @@ def advance(x, act, cmd, h, n_steps, winds, sc, inv_mass, j_a, positions, work, 
     drive = work[W_DRIVE:]
     for s in range(n_steps):
         actuate(act, cmd, h, decay, sc, positions, drive)
-        rk4_step(x, h, winds[s], winds[s + 1], sc, inv_mass, j_a, work)
+        if order == MIDPOINT:
+            midpoint_step(x, h, winds[s], winds[s + 1], sc, inv_mass, j_a, work)
+        else:
+            rk4_step(x, h, winds[s], winds[s + 1], sc, inv_mass, j_a, work)
         ground_contact(x)
     if wrench.shape[1]:
         thruster_wrench_now(x, drive, wrench)
 
 
 @njit(cache=True, parallel=True)
-def advance_groups(x, act, cmd, h, n_steps, winds, sc, inv_mass, j_a, positions, wrench, groups):
+def advance_groups(x, act, cmd, h, n_steps, order, winds, sc, inv_mass, j_a, positions, wrench, groups):
     """`advance` with the airships split into `groups` of columns, one thread each; each group
     runs on contiguous copies of its columns (the loops vectorise on contiguous rows only)."""
     n = x.shape[1]
@@ -340,7 +379,7 @@ def advance_groups(x, act, cmd, h, n_steps, winds, sc, inv_mass, j_a, positions,
         lo, hi = g * n // groups, (g + 1) * n // groups
         xg, ag = np.ascontiguousarray(x[:, lo:hi]), np.ascontiguousarray(act[:, lo:hi])
         wrg = np.empty((6, hi - lo))
-        advance(xg, ag, np.ascontiguousarray(cmd[:, lo:hi]), h, n_steps,
+        advance(xg, ag, np.ascontiguousarray(cmd[:, lo:hi]), h, n_steps, order,
                 np.ascontiguousarray(winds[:, :, lo:hi]), sc, inv_mass, j_a, positions,
                 np.zeros((WORK_ROWS, hi - lo)), wrg)
         x[:, lo:hi] = xg

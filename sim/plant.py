@@ -13,7 +13,7 @@ from typing import Mapping
 import numpy as np
 
 from lazyjit import FASTMATH, njit
-from sim.dynamics import N_ACT, N_STATE, WORK_ROWS, Model, advance, advance_groups, build_model
+from sim.dynamics import MIDPOINT, N_ACT, N_STATE, RK4, WORK_ROWS, Model, advance, advance_groups, build_model
 from sim.frames import body_to_ned_matrix, euler_to_quaternion, quaternion_to_euler
 from sim.params import Params
 from sim.wind import Wind
@@ -136,7 +136,7 @@ class Airship:
         """Advance by dt under the actuator command (thrust 1..4 in N, servo 1..4 in rad)."""
         n = substeps(dt)
         m = self.model
-        advance(self.X, self.A, np.asarray(cmd, dtype=float).reshape(N_ACT, 1), dt / n, n, self.wind.block(n),
+        advance(self.X, self.A, np.asarray(cmd, dtype=float).reshape(N_ACT, 1), dt / n, n, RK4, self.wind.block(n),
                 m.scalars, m.inv_mass, m.j_a, m.positions, self.work, self.wrench)
 
     def truth(self) -> np.ndarray:
@@ -157,12 +157,16 @@ class AirshipBatch:
     """N independent airships with one parameter set, advanced together (for Monte Carlo runs).
 
     `X` (13 x N) and `A` (8 x N) hold one airship per column; `threads` groups of columns are
-    advanced in parallel, in RK4 steps of at most `step_s` (the wind's sample period).
+    advanced in parallel, in steps of at most `step_s` (the wind's sample period) of the
+    integrator `order` (sim.dynamics.RK4 or MIDPOINT).
     """
 
     def __init__(self, params: Params, wind: Wind, initial: Mapping[str, float] | None = None,
-                 threads: int | None = None) -> None:
+                 threads: int | None = None, order: int = RK4) -> None:
+        if order not in (RK4, MIDPOINT):
+            raise ValueError(f"order: {order} is neither RK4 ({RK4}) nor the midpoint method ({MIDPOINT})")
         self.params = params
+        self.order = order
         self.step_s = wind.step_s
         self.model = build_model(params)
         self.wind = wind
@@ -181,5 +185,5 @@ class AirshipBatch:
         n = substeps(dt, self.step_s)
         m = self.model
         advance_groups(self.X, self.A, np.ascontiguousarray(np.asarray(cmds, dtype=float).T), dt / n, n,
-                       self.wind.block(n), m.scalars, m.inv_mass, m.j_a, m.positions, self.wrench,
+                       self.order, self.wind.block(n), m.scalars, m.inv_mass, m.j_a, m.positions, self.wrench,
                        self.threads)
