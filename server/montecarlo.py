@@ -72,13 +72,18 @@ def _metrics(acc: np.ndarray) -> np.ndarray:
 
 def _prefetched(pool: ThreadPoolExecutor, make: Callable[[int], np.ndarray],
                 sizes: list[int]) -> Iterator[np.ndarray]:
-    """make(size) for each of `sizes` in turn, each made in `pool` while the one before is used."""
+    """make(size) for each of `sizes` in turn, each made in `pool` while the one before is used;
+    the first is started at once."""
     pending = pool.submit(make, sizes[0])
-    for size in sizes[1:]:
-        done = pending.result()
-        pending = pool.submit(make, size)
-        yield done
-    yield pending.result()
+
+    def made() -> Iterator[np.ndarray]:
+        nonlocal pending
+        for size in sizes[1:]:
+            done = pending.result()
+            pending = pool.submit(make, size)
+            yield done
+        yield pending.result()
+    return made()
 
 
 def fly_montecarlo(scenario: Scenario, draws: WindDraws,
@@ -110,6 +115,11 @@ def fly_montecarlo(scenario: Scenario, draws: WindDraws,
         for index, phase in enumerate(scenario.phases):
             start, end = starts[index], starts[index + 1]
             closed = phase.mode in ("closed_loop", "waypoint")
+            per = int(CHUNK_S / dt)
+            chunks = [(k, min(end - k, per)) for k in range(start, end, per)]
+            # the phase's first wind is made while its mode is entered
+            sizes = [n * sub for _, n in chunks]
+            blocks = _prefetched(pool, wind.block, sizes) if closed and sizes else None
             cmds, engage = np.empty((runs, 8)), False
             for i, fc in enumerate(controllers):  # mode entry through each airship's controller
                 apply_phase(fc, phase, start * dt)
@@ -122,9 +132,6 @@ def fly_montecarlo(scenario: Scenario, draws: WindDraws,
             states = [fc.kernel_state() for fc in controllers]
             llcs, setps = np.stack([s.llc for s in states]), np.stack([s.setp for s in states])
             gstates = np.stack([s.gstate for s in states])
-            per = int(CHUNK_S / dt)
-            chunks = [(k, min(end - k, per)) for k in range(start, end, per)]
-            blocks = _prefetched(pool, wind.block, [n * sub for _, n in chunks]) if closed else None
             for k, n in chunks:
                 if closed:
                     fly_ticks(batch.threads, n, k * dt, dt, sub, batch.order, next(blocks), batch.X, batch.A,
