@@ -149,9 +149,9 @@ def fly_ticks(groups: int, n_ticks: int, t0: float, dt: float, sub: int, order: 
               llcs: np.ndarray, setps: np.ndarray, gcfg: np.ndarray, gstates: np.ndarray,
               waypoints: np.ndarray, waypoint_mode: bool, engage: bool, accs: np.ndarray) -> None:
     """Fly every airship n_ticks closed-loop controller ticks (guidance in the waypoint mode,
-    LLC, plant in `sub` steps a tick of the integrator `order`), accumulating metrics. With `engage` the first tick is the one that enters the
-    mode (FlightController.begin_external_tick said so): the LLC engages from `cmds`, the
-    previous command.
+    LLC, plant in `sub` steps a tick of the integrator `order`), accumulating metrics. With
+    `engage` the first tick is the one that enters the mode (FlightController.begin_external_tick
+    said so): the LLC engages from `cmds`, the previous command.
 
     Plant arrays hold one airship per column (sim.dynamics); controller arrays one per row
     (`cmds` N x 8). Nothing is logged, so the thrusters' wrench is not computed. The airships
