@@ -218,7 +218,8 @@ def actuate(act, cmd, h, decay, sc, positions, drive):
     omega_prop over the step (eq 2.35). `decay` = exp(-h / tau_thrust).
 
     The four thrusters are spelled out and their wrench summed in registers, so that the loop
-    over airships runs on SIMD lanes (a division in it keeps it scalar).
+    over airships runs on SIMD lanes (1/h is taken once: under numba's default error model a
+    division brings a zero check that keeps the loop scalar).
     """
     t_max, s_max, s_rate, omega, k_q = sc[P_TMAX], sc[P_SMAX], sc[P_SRATE], sc[P_OMEGA], sc[P_KQ]
     i_t, react, gyro, per_h = sc[P_IT], sc[P_REACT], sc[P_GYRO] * sc[P_IT], 1.0 / h
@@ -330,7 +331,7 @@ def midpoint_step(x, h, wind0, wind1, sc, inv_mass, j_a, work):
     _stage_state(x, 0.5 * h, work[0:N_STATE], xs)
     _set_stage_wind(drive, wind0, 0.5, h)
     derivative(xs, drive, sc, inv_mass, j_a, work[N_STATE:2 * N_STATE])
-    for j in range(N_STATE):
+    for j in range(N_STATE):  # in place (`_stage_state` onto x itself would alias its arguments)
         for i in range(x.shape[1]):
             x[j, i] += h * work[N_STATE + j, i]
     _normalise_attitude(x)
