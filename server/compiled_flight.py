@@ -21,6 +21,7 @@ from control.llc import llc_engage_at, llc_step_columns
 from lazyjit import njit
 from sim.dynamics import WORK_ROWS, advance
 from sim.plant import PLANT_FIELDS, measure_columns, plant_sample
+from sim.wind import WindBlock, wind_at
 
 CHUNK_S = 10.0
 CAPTURE_M = 1.0  # a wayline counts as captured once both cross-track errors are within this
@@ -91,13 +92,13 @@ def _accumulate(accs, meas, setps, cmds, gstates, waypoint_mode, t, dt):
 
 
 @njit(cache=True, _nrt=False)
-def _control_tick(k, t, dt, sub, xg, ag, wrg, wg, llc_params, llcs, setps, gcfg, gstates, waypoints,
+def _control_tick(k, t, dt, xg, ag, wrg, wind, llc_params, llcs, setps, gcfg, gstates, waypoints,
                   waypoint_mode, engage, accs, meas, cmds, log):
     """One controller tick of every airship of a group: measure, guide, (engage the LLC, on the
     tick that enters the mode), control, accumulate and log. Every array holds one airship per
     column (the measurement `meas`, setpoints, LLC and guidance states, and `cmds`: the previous
     commands in, this tick's out), so the measurement, the dynamic guidance law and the LLC run
-    on SIMD lanes. Compiled without reference counting: the per-airship views it makes would
+    on SIMD lanes; `wind` (3 x N) is the wind now, read only for the log. Compiled without reference counting: the per-airship views it makes would
     otherwise cost more than the controller."""
     measure_columns(xg, meas)
     if waypoint_mode:
@@ -109,29 +110,32 @@ def _control_tick(k, t, dt, sub, xg, ag, wrg, wg, llc_params, llcs, setps, gcfg,
     _accumulate(accs, meas, setps, cmds, gstates, waypoint_mode, t, dt)
     if log.shape[1]:
         for i in range(xg.shape[1]):
-            log_row(log[i, k], t, xg[:, i], ag[:, i], wrg[:, i], wg[k * sub, :, i], meas[:, i],
+            log_row(log[i, k], t, xg[:, i], ag[:, i], wrg[:, i], wind[:, i], meas[:, i],
                     setps[:, i], cmds[:, i], gstates[:, i], waypoint_mode)
 
 
 @njit(cache=True, nogil=True)
-def fly_group(n_ticks, t0, dt, sub, order, winds, x, act, wrench, cmds, sc, inv_mass, j_a, positions,
-              llc_params, llcs, setps, gcfg, gstates, waypoints, waypoint_mode, engage, accs, log):
+def fly_group(n_ticks, t0, dt, sub, order, mean, gusts, phase, every, x, act, wrench, cmds, sc, inv_mass, j_a,
+              positions, llc_params, llcs, setps, gcfg, gstates, waypoints, waypoint_mode, engage, accs, log):
     """`fly_ticks` for one group of airships, in the calling thread, without the GIL (a single
     airship flies here directly). The airships fly on contiguous arrays of one per column (the
     loops over airships vectorise only on those), copied from the arguments (plant arrays one
-    per column, controller arrays one per row) and back at the end. `wrench` (6 x N) receives
+    per column, controller arrays one per row) and back at the end. The wind is a
+    `sim.wind.WindBlock` (mean, gusts, phase, every) from now on. `wrench` (6 x N) receives
     the thrusters' wrench for the log; without a log pass NO_WRENCH (6 x 0)."""
     n = x.shape[1]
-    xg, ag, wg = np.ascontiguousarray(x), np.ascontiguousarray(act), np.ascontiguousarray(winds)
+    xg, ag, wind = np.ascontiguousarray(x), np.ascontiguousarray(act), np.empty((3, n))
     wrg, work, meas_cols = np.ascontiguousarray(wrench), np.zeros((WORK_ROWS, n)), np.empty((MEAS_SIZE, n))
     cmd_cols, llc_cols = np.ascontiguousarray(cmds.T), np.ascontiguousarray(llcs.T)
     setp_cols, gstate_cols = np.ascontiguousarray(setps.T), np.ascontiguousarray(gstates.T)
     acc_cols = np.ascontiguousarray(accs.T)
     for k in range(n_ticks):
         t = t0 + k * dt
-        _control_tick(k, t, dt, sub, xg, ag, wrg, wg, llc_params, llc_cols, setp_cols, gcfg,
+        if log.shape[1]:
+            wind_at(mean, gusts, phase, every, k * sub, wind)
+        _control_tick(k, t, dt, xg, ag, wrg, wind, llc_params, llc_cols, setp_cols, gcfg,
                       gstate_cols, waypoints, waypoint_mode, engage, acc_cols, meas_cols, cmd_cols, log)
-        advance(xg, ag, cmd_cols, dt / sub, sub, order, wg[k * sub:(k + 1) * sub + 1], sc, inv_mass,
+        advance(xg, ag, cmd_cols, dt / sub, sub, order, mean, gusts, phase + k * sub, every, sc, inv_mass,
                 j_a, positions, work, wrg)
     x[:, :] = xg
     act[:, :] = ag
@@ -143,7 +147,7 @@ def fly_group(n_ticks, t0, dt, sub, order, winds, x, act, wrench, cmds, sc, inv_
     accs[:, :] = acc_cols.T
 
 
-def fly_ticks(groups: int, n_ticks: int, t0: float, dt: float, sub: int, order: int, winds: np.ndarray,
+def fly_ticks(groups: int, n_ticks: int, t0: float, dt: float, sub: int, order: int, wind: WindBlock,
               x: np.ndarray, act: np.ndarray, cmds: np.ndarray, sc: np.ndarray,
               inv_mass: np.ndarray, j_a: np.ndarray, positions: np.ndarray, llc_params: np.ndarray,
               llcs: np.ndarray, setps: np.ndarray, gcfg: np.ndarray, gstates: np.ndarray,
@@ -163,7 +167,8 @@ def fly_ticks(groups: int, n_ticks: int, t0: float, dt: float, sub: int, order: 
     def fly(lo: int, hi: int) -> None:
         cols = slice(lo, hi)
         xg, ag = np.ascontiguousarray(x[:, cols]), np.ascontiguousarray(act[:, cols])
-        fly_group(n_ticks, t0, dt, sub, order, np.ascontiguousarray(winds[:, :, cols]), xg, ag, NO_WRENCH, cmds[cols],
+        fly_group(n_ticks, t0, dt, sub, order, np.ascontiguousarray(wind.mean[:, cols]),
+                  np.ascontiguousarray(wind.gusts[:, :, cols]), wind.phase, wind.every, xg, ag, NO_WRENCH, cmds[cols],
                   sc, inv_mass, j_a, positions, llc_params, llcs[cols], setps[cols], gcfg,
                   gstates[cols], waypoints, waypoint_mode, engage, accs[cols], NO_LOG)
         x[:, cols], act[:, cols] = xg, ag

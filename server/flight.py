@@ -51,7 +51,7 @@ class SimFlight:
         ks, ship, m = self.controller.kernel_state(), self.airship, self.airship.model
         log = np.empty((1, n, len(LOG_FIELDS)))
         sub = substeps(self.dt)
-        fly_group(n, self.t, self.dt, sub, RK4, ship.wind.block(n * sub), ship.X, ship.A, ship.wrench,
+        fly_group(n, self.t, self.dt, sub, RK4, *ship.wind.block(n * sub), ship.X, ship.A, ship.wrench,
                   ks.cmd[None], m.scalars, m.inv_mass, m.j_a, m.positions,
                   ks.params, ks.llc[None], ks.setp[None], ks.gcfg, ks.gstate[None], ks.waypoints,
                   ks.waypoint_mode, engage, np.zeros((1, N_ACC)), log)

@@ -36,17 +36,17 @@ def exports() -> dict[Kernel, str]:
     from server.compiled_flight import fly_group
     from sim.frames import euler_to_quaternion
     from sim.plant import measure_truth
-    from sim.wind import _add_interpolated, _gust_samples
+    from sim.wind import _gust_samples, wind_at
     from telemetry.csvlog import _format_block
     return {
-        fly_group: f"void(i8, f8, f8, i8, i8, {_A3}, {_A2}, {_A2}, {_A2}, {_A2}, {_A1}, {_A2}, {_A1}, {_A2}, "
-                   f"{_A1}, {_A2}, {_A2}, {_A1}, {_A2}, {_A2}, b1, b1, {_A2}, {_A3})",
+        fly_group: f"void(i8, f8, f8, i8, i8, {_A2}, {_A3}, i8, i8, {_A2}, {_A2}, {_A2}, {_A2}, {_A1}, {_A2}, "
+                   f"{_A1}, {_A2}, {_A1}, {_A2}, {_A2}, {_A1}, {_A2}, {_A2}, b1, b1, {_A2}, {_A3})",
         measure_truth: f"void({_A1}, {_A1})",
         euler_to_quaternion: "UniTuple(f8, 4)(f8, f8, f8)",
         llc_reset: f"void({_A1}, {_A1})",
         guidance_reset: f"void({_A1})",
         _gust_samples: f"void({_A2}, {_A3}, {_A2}, {_A2}, {_A3}, {_A3})",
-        _add_interpolated: f"void({_A3}, i8, i8, {_A3})",
+        wind_at: f"void({_A2}, {_A3}, i8, i8, i8, {_A2})",
         _format_block: f"i8({_A2}, i8[::1], i8[:, ::1], u1[::1], i8[::1], u1[::1])",
     }
 

@@ -43,6 +43,7 @@ from sim.thrusters import (
     thrust_lag,
     thruster_force,
 )
+from sim.wind import wind_at
 
 N_STATE, N_ACT = 13, 8
 # Rows of the per-step drive: the thrusters' held wrench, per-thruster gyro data
@@ -50,7 +51,8 @@ N_STATE, N_ACT = 13, 8
 D_WRENCH, D_GYRO, D_WIND, D_WIND_ACC, N_DRIVE = 0, 6, 22, 25, 28
 # Rows of the work array: four RK4 stage derivatives, the stage state, the drive.
 W_STAGE, W_DRIVE = 4 * N_STATE, 5 * N_STATE
-WORK_ROWS = W_DRIVE + N_DRIVE
+W_WINDS = W_DRIVE + N_DRIVE  # the wind at the step's start and end (3 rows each)
+WORK_ROWS = W_WINDS + 6
 
 # The integrators `advance` steps with, by their order.
 MIDPOINT, RK4 = 2, 4
@@ -298,9 +300,9 @@ def _normalise_attitude(x):
 def rk4_step(x, h, wind0, wind1, sc, inv_mass, j_a, work):
     """One classical RK4 step of length h for every airship, the wind moving from wind0 to wind1.
 
-    `work` holds the four stage derivatives, the stage state and the drive (WORK_ROWS rows).
+    `work` holds the four stage derivatives, the stage state and the drive (rows up to W_WINDS).
     """
-    drive = work[W_DRIVE:]
+    drive = work[W_DRIVE:W_WINDS]
     xs = work[W_STAGE:W_DRIVE]
     _set_wind_acceleration(drive, wind0, wind1, h)
     _set_stage_wind(drive, wind0, 0.0, h)
@@ -323,7 +325,7 @@ def midpoint_step(x, h, wind0, wind1, sc, inv_mass, j_a, work):
     """One explicit midpoint step (second-order Runge-Kutta) of length h for every airship: the
     derivative at the start takes the state to the step's middle, and the derivative there
     advances it. `rk4_step`'s arguments; Monte Carlo flights use it (server.montecarlo)."""
-    drive = work[W_DRIVE:]
+    drive = work[W_DRIVE:W_WINDS]
     xs = work[W_STAGE:W_DRIVE]
     _set_wind_acceleration(drive, wind0, wind1, h)
     _set_stage_wind(drive, wind0, 0.0, h)
@@ -350,29 +352,34 @@ def thruster_wrench_now(x, drive, out):
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def advance(x, act, cmd, h, n_steps, order, winds, sc, inv_mass, j_a, positions, work, wrench):
+def advance(x, act, cmd, h, n_steps, order, mean, gusts, phase, every, sc, inv_mass, j_a, positions, work,
+            wrench):
     """Advance every airship by n_steps physics steps of length h under the commands `cmd`, each
     an RK4 step (`order` RK4) or a midpoint step (MIDPOINT).
 
-    `winds` (n_steps + 1 x 3 x N) holds the NED wind at the step boundaries; `wrench` (6 x N)
-    receives the thrusters' force and moment at the end, gyroscopic moment included (a logged
-    field: pass 6 x 0 when nothing is logged, and it is not computed).
+    The wind is a `sim.wind.WindBlock` (mean, gusts, phase, every) whose boundary 0 is now;
+    `wrench` (6 x N) receives the thrusters' force and moment at the end, gyroscopic moment
+    included (a logged field: pass 6 x 0 when nothing is logged, and it is not computed).
     """
     decay = math.exp(-h / sc[P_TAU])
-    drive = work[W_DRIVE:]
+    drive = work[W_DRIVE:W_WINDS]
+    wind0, wind1 = work[W_WINDS:W_WINDS + 3], work[W_WINDS + 3:W_WINDS + 6]
     for s in range(n_steps):
         actuate(act, cmd, h, decay, sc, positions, drive)
+        wind_at(mean, gusts, phase, every, s, wind0)
+        wind_at(mean, gusts, phase, every, s + 1, wind1)
         if order == MIDPOINT:
-            midpoint_step(x, h, winds[s], winds[s + 1], sc, inv_mass, j_a, work)
+            midpoint_step(x, h, wind0, wind1, sc, inv_mass, j_a, work)
         else:
-            rk4_step(x, h, winds[s], winds[s + 1], sc, inv_mass, j_a, work)
+            rk4_step(x, h, wind0, wind1, sc, inv_mass, j_a, work)
         ground_contact(x)
     if wrench.shape[1]:
         thruster_wrench_now(x, drive, wrench)
 
 
 @njit(cache=True, parallel=True)
-def advance_groups(x, act, cmd, h, n_steps, order, winds, sc, inv_mass, j_a, positions, wrench, groups):
+def advance_groups(x, act, cmd, h, n_steps, order, mean, gusts, phase, every, sc, inv_mass, j_a, positions,
+                   wrench, groups):
     """`advance` with the airships split into `groups` of columns, one thread each; each group
     runs on contiguous copies of its columns (the loops vectorise on contiguous rows only)."""
     n = x.shape[1]
@@ -381,8 +388,8 @@ def advance_groups(x, act, cmd, h, n_steps, order, winds, sc, inv_mass, j_a, pos
         xg, ag = np.ascontiguousarray(x[:, lo:hi]), np.ascontiguousarray(act[:, lo:hi])
         wrg = np.empty((6, hi - lo))
         advance(xg, ag, np.ascontiguousarray(cmd[:, lo:hi]), h, n_steps, order,
-                np.ascontiguousarray(winds[:, :, lo:hi]), sc, inv_mass, j_a, positions,
-                np.zeros((WORK_ROWS, hi - lo)), wrg)
+                np.ascontiguousarray(mean[:, lo:hi]), np.ascontiguousarray(gusts[:, :, lo:hi]), phase, every,
+                sc, inv_mass, j_a, positions, np.zeros((WORK_ROWS, hi - lo)), wrg)
         x[:, lo:hi] = xg
         act[:, lo:hi] = ag
         wrench[:, lo:hi] = wrg

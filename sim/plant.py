@@ -136,8 +136,8 @@ class Airship:
         """Advance by dt under the actuator command (thrust 1..4 in N, servo 1..4 in rad)."""
         n = substeps(dt)
         m = self.model
-        advance(self.X, self.A, np.asarray(cmd, dtype=float).reshape(N_ACT, 1), dt / n, n, RK4, self.wind.block(n),
-                m.scalars, m.inv_mass, m.j_a, m.positions, self.work, self.wrench)
+        advance(self.X, self.A, np.asarray(cmd, dtype=float).reshape(N_ACT, 1), dt / n, n, RK4,
+                *self.wind.block(n), m.scalars, m.inv_mass, m.j_a, m.positions, self.work, self.wrench)
 
     def truth(self) -> np.ndarray:
         """The true state in the controller's measurement layout."""
@@ -148,7 +148,7 @@ class Airship:
     def fields(self, truth: np.ndarray | None = None) -> dict[str, float]:
         """Plant fields of a flight-log sample (true state, actuators, thruster wrench, wind)."""
         out = np.empty(len(PLANT_FIELDS))
-        plant_sample(self.x, self.act, self.wrench[:, 0], self.wind.current[:, 0],
+        plant_sample(self.x, self.act, self.wrench[:, 0], self.wind.now()[:, 0],
                      self.truth() if truth is None else truth, out)
         return dict(zip(PLANT_FIELDS, out.tolist()))
 
@@ -185,5 +185,5 @@ class AirshipBatch:
         n = substeps(dt, self.step_s)
         m = self.model
         advance_groups(self.X, self.A, np.ascontiguousarray(np.asarray(cmds, dtype=float).T), dt / n, n,
-                       self.order, self.wind.block(n), m.scalars, m.inv_mass, m.j_a, m.positions, self.wrench,
+                       self.order, *self.wind.block(n), m.scalars, m.inv_mass, m.j_a, m.positions, self.wrench,
                        self.threads)

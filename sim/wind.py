@@ -14,6 +14,7 @@ one per physics step.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -59,17 +60,30 @@ def _gust_samples(state, noise, a, gains, axes, out):
                 out[k, j, i] = g[0] * axes[i, 0, j] + g[1] * axes[i, 1, j] + g[2] * axes[i, 2, j]
 
 
+class WindBlock(NamedTuple):
+    """The wind over the next physics steps, as `wind_at` reads it: at step boundary b (0 = now),
+    `mean` (3 x N, NED) plus the gusts interpolated linearly between their samples `gusts`
+    (m x 3 x N; gusts[0] lies `phase` steps before boundary 0, one every `every` steps; m = 0
+    without gusts)."""
+
+    mean: np.ndarray
+    gusts: np.ndarray
+    phase: int
+    every: int
+
+
 @njit(cache=True, nogil=True)
-def _add_interpolated(samples, phase, every, out):
-    """Add to `out` (n x 3 x N) the gusts at the next n step boundaries, interpolated linearly
-    between `samples` (m x 3 x N; samples[0] lies `phase` steps back, one every `every` steps)."""
-    for b in range(out.shape[0]):
-        o = phase + b + 1
-        j, f = o // every, (o % every) / every
-        k = min(j + 1, samples.shape[0] - 1)
-        for c in range(3):
-            for i in range(out.shape[2]):
-                out[b, c, i] += samples[j, c, i] + f * (samples[k, c, i] - samples[j, c, i])
+def wind_at(mean, gusts, phase, every, b, out):
+    """The NED wind of every airship (3 x N) at step boundary b of a `WindBlock` into `out`."""
+    if gusts.shape[0] == 0:
+        out[:, :] = mean
+        return
+    o = phase + b
+    j, f = o // every, (o % every) / every
+    k = min(j + 1, gusts.shape[0] - 1)
+    for c in range(3):
+        for i in range(out.shape[1]):
+            out[c, i] = mean[c, i] + (gusts[j, c, i] + f * (gusts[k, c, i] - gusts[j, c, i]))
 
 
 def _unit_gain_std(a: np.ndarray, second_order: bool) -> np.ndarray:
@@ -85,7 +99,9 @@ def _unit_gain_std(a: np.ndarray, second_order: bool) -> np.ndarray:
 
 
 class Wind:
-    """Steady wind plus optional Dryden gusts for N airships, sampled at physics step boundaries.
+    """Steady wind plus optional Dryden gusts for N airships, handed to the plant a block of
+    physics steps at a time (`block`: the mean and the gust samples, interpolated at each step
+    boundary by `wind_at`, so no per-step wind array is made).
 
     `speed_mps`, `from_deg` and `sigma_mps` are numbers or length-N arrays.
     """
@@ -96,8 +112,8 @@ class Wind:
         self.every = max(1, round(GUST_STEP_S / step_s))  # physics steps per filter step
         self.rng = np.random.default_rng(seed)
         self.state = np.zeros((n, 5))
+        self.no_gusts = np.zeros((0, 3, n))
         self.set(speed_mps, from_deg, sigma_mps)
-        self.current = self.mean.T.copy()  # 3 x N
         # The last two gust samples (the one at or before now, the next) and the steps since the first.
         self.samples, self.phase = np.zeros((2, 3, n)), 0
         if self.gusty:
@@ -109,7 +125,7 @@ class Wind:
         to = np.radians(np.broadcast_to(np.asarray(from_deg, dtype=float), (self.n,))) + math.pi
         self.sigma = np.broadcast_to(np.asarray(sigma_mps, dtype=float), (self.n,)).copy()
         cos, sin, zero = np.cos(to), np.sin(to), np.zeros(self.n)
-        self.mean = np.stack([speed * cos, speed * sin, zero], axis=1)
+        self.mean = np.stack([speed * cos, speed * sin, zero])  # NED, 3 x N
         # Gust axes in NED per airship, rows: along the mean wind, across it, down.
         self.axes = np.stack([np.stack([cos, sin, zero], 1), np.stack([-sin, cos, zero], 1),
                               np.tile([0.0, 0.0, 1.0], (self.n, 1))], axis=1)
@@ -127,18 +143,21 @@ class Wind:
         _gust_samples(self.state, self.rng.standard_normal((self.n, out.shape[0], 3)), self.a,
                       self.gains, self.axes, out)
 
-    def block(self, n_steps: int) -> np.ndarray:
-        """NED wind (n_steps+1 x 3 x N) at the boundaries of the next n_steps physics steps."""
-        out = np.empty((n_steps + 1, 3, self.n))
-        out[0] = self.current
-        out[1:] = self.mean.T[None, :, :]
-        if self.gusty:
-            end = self.phase + n_steps
-            samples = np.empty((end // self.every + 2, 3, self.n))
-            samples[:2] = self.samples
-            self._draw(samples[2:])
-            _add_interpolated(samples, self.phase, self.every, out[1:])
-            last = end // self.every
-            self.samples, self.phase = samples[last:last + 2].copy(), end % self.every
-        self.current = out[-1].copy()
+    def block(self, n_steps: int) -> WindBlock:
+        """The wind over the next n_steps physics steps (boundaries 0..n_steps)."""
+        if not self.gusty:
+            return WindBlock(self.mean, self.no_gusts, 0, self.every)
+        end = self.phase + n_steps
+        samples = np.empty((end // self.every + 2, 3, self.n))
+        samples[:2] = self.samples
+        self._draw(samples[2:])
+        block = WindBlock(self.mean, samples, self.phase, self.every)
+        last = end // self.every
+        self.samples, self.phase = samples[last:last + 2].copy(), end % self.every
+        return block
+
+    def now(self) -> np.ndarray:
+        """The NED wind of every airship now (3 x N)."""
+        out = np.empty((3, self.n))
+        wind_at(self.mean, self.samples if self.gusty else self.no_gusts, self.phase, self.every, 0, out)
         return out

@@ -56,20 +56,19 @@ def test_hull_profile_integrals_match_the_spec_checks():
 @pytest.mark.parametrize("from_deg, north, east", [(0, -1, 0), (90, 0, -1), (180, 1, 0), (270, 0, 1)])
 def test_wind_direction_is_meteorological(from_deg, north, east):
     wind = Wind(2.0, from_deg)
-    w = wind.block(3)[-1, :, 0]
-    assert w == pytest.approx([2 * north, 2 * east, 0.0], abs=1e-12)
+    wind.block(3)
+    assert wind.now()[:, 0] == pytest.approx([2 * north, 2 * east, 0.0], abs=1e-12)
 
 
 def test_dryden_gusts_have_the_set_intensity_and_are_seeded():
     runs = 200
     wind = Wind(1.0, 0.0, 0.5, n=runs, seed=4)
-    blocks = np.concatenate([wind.block(1000) for _ in range(5)])  # 10 s each
-    gust = blocks - wind.mean.T[None]
-    horizontal = gust[-1, :2, :]  # across the ensemble at one instant: stationary statistics
-    assert horizontal.std(axis=1) == pytest.approx([0.5, 0.5], rel=0.2)
-    assert abs(gust[-1, 2, :].std()) < 0.5  # vertical gusts weaker near the ground
+    blocks = np.concatenate([wind.block(1000).gusts for _ in range(5)])  # 10 s each
+    gust = wind.now() - wind.mean  # across the ensemble at one instant: stationary statistics
+    assert gust[:2].std(axis=1) == pytest.approx([0.5, 0.5], rel=0.2)
+    assert abs(gust[2].std()) < 0.5  # vertical gusts weaker near the ground
     again = Wind(1.0, 0.0, 0.5, n=runs, seed=4)
-    assert np.array_equal(np.concatenate([again.block(1000) for _ in range(5)]), blocks)
+    assert np.array_equal(np.concatenate([again.block(1000).gusts for _ in range(5)]), blocks)
 
 
 def test_ideal_sensors_pass_the_truth_through():
