@@ -26,7 +26,9 @@ COMMANDS = {
 
 # Short-lived batch commands run without Python's cyclic garbage collector: they make little
 # cyclic garbage, and its passes over the many objects numba creates while importing and loading
-# its cached kernels cost about 70 ms of a 0.75 s `simulate` run.
+# its cached kernels cost about 70 ms of a 0.75 s `simulate` run. They also leave without the
+# collections Python's finalisation runs over every object still alive (about 60 ms of a
+# Monte Carlo run): `gc.freeze()` puts those out of the collector's sight.
 BATCH_COMMANDS = {"simulate", "montecarlo", "validate"}
 
 
@@ -49,9 +51,13 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    argv = sys.argv[1:] if argv is None else argv
+    """Run one command; without `argv` it is the process's own (sys.argv), and a batch command
+    then changes the garbage collector as BATCH_COMMANDS says."""
+    own = argv is None
+    argv = sys.argv[1:] if own else argv
     only = argv[0] if argv and argv[0] in COMMANDS else None
-    if only in BATCH_COMMANDS:
+    batch = own and only in BATCH_COMMANDS
+    if batch:
         gc.disable()
     args = build_parser(only).parse_args(argv)
     try:
@@ -61,6 +67,9 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError:  # `airship-gs ... | head`: the reader has what it wanted
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no second error at exit
         return 141  # what a shell reports for a command ended by SIGPIPE
+    finally:
+        if batch:
+            gc.freeze()
 
 
 if __name__ == "__main__":
