@@ -102,9 +102,8 @@ def build(directory: Path) -> dict:
 
 def compile_module(table: dict[Kernel, str], directory: Path) -> str:
     """Compile `table`'s kernels into one extension module in `directory`; its file name."""
-    from numba.core import codegen
     from numba.pycc import CC, compiler
-    with tempfile.TemporaryDirectory() as tmp, _releasing_the_gil(compiler), _full_width_vectors(codegen):
+    with tempfile.TemporaryDirectory() as tmp, _releasing_the_gil(compiler):
         cc = CC(MODULE)
         cc.output_dir, cc.target_cpu, cc.verbose = tmp, "host", False
         for kernel, signature in table.items():
@@ -131,20 +130,6 @@ def _releasing_the_gil(compiler: Any) -> Iterator[None]:
         yield
     finally:
         compiler.Flags = plain
-
-
-@contextlib.contextmanager
-def _full_width_vectors(codegen: Any) -> Iterator[None]:
-    """Let LLVM vectorise on the CPU's full vector width. For CPUs with AVX-512 it otherwise
-    keeps to 256-bit vectors (its `prefer-256-bit` tuning); on this project's loops over
-    airships, 512-bit ones made Monte Carlo about 6 % faster here, with the same results bit for bit
-    (`lazyjit.FASTMATH` keeps them independent of vectorisation). On other CPUs a no-op."""
-    plain = codegen.AOTCPUCodegen._customize_tm_features
-    codegen.AOTCPUCodegen._customize_tm_features = lambda self: "-prefer-256-bit"
-    try:
-        yield
-    finally:
-        codegen.AOTCPUCodegen._customize_tm_features = plain
 
 
 def is_current(directory: Path) -> bool:
