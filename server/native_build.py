@@ -22,7 +22,7 @@ import tempfile
 from pathlib import Path
 from typing import Any, Iterator
 
-from lazyjit import MANIFEST, NATIVE_DIR, ROOT, Kernel, load_native, numba, source_digest
+from lazyjit import CPU_FEATURES, MANIFEST, NATIVE_DIR, ROOT, Kernel, load_native, numba, source_digest
 
 MODULE = "airship_gs_native"
 _A1, _A2, _A3 = "f8[::1]", "f8[:,::1]", "f8[:,:,::1]"
@@ -102,8 +102,9 @@ def build(directory: Path) -> dict:
 
 def compile_module(table: dict[Kernel, str], directory: Path) -> str:
     """Compile `table`'s kernels into one extension module in `directory`; its file name."""
+    from numba.core import codegen
     from numba.pycc import CC, compiler
-    with tempfile.TemporaryDirectory() as tmp, _releasing_the_gil(compiler):
+    with tempfile.TemporaryDirectory() as tmp, _releasing_the_gil(compiler), _with_cpu_features(codegen):
         cc = CC(MODULE)
         cc.output_dir, cc.target_cpu, cc.verbose = tmp, "host", False
         for kernel, signature in table.items():
@@ -130,6 +131,18 @@ def _releasing_the_gil(compiler: Any) -> Iterator[None]:
         yield
     finally:
         compiler.Flags = plain
+
+
+@contextlib.contextmanager
+def _with_cpu_features(codegen: Any) -> Iterator[None]:
+    """Compile the exports for `lazyjit.CPU_FEATURES` on top of the CPU model's own, as numba's
+    JIT compiles the kernels they call (pycc's code generator takes the model's alone)."""
+    plain = codegen.AOTCPUCodegen._customize_tm_features
+    codegen.AOTCPUCodegen._customize_tm_features = lambda self: CPU_FEATURES
+    try:
+        yield
+    finally:
+        codegen.AOTCPUCodegen._customize_tm_features = plain
 
 
 def is_current(directory: Path) -> bool:

@@ -43,8 +43,8 @@ def run(native: bool, *args: str) -> str:
     return proc.stdout.strip().splitlines()[-1]
 
 
-def simulate(out: Path, native: bool) -> str:
-    return run(native, "simulate", str(MISSION), "--csv", str(out), "--quiet")
+def simulate(scenario: Path, out: Path, native: bool) -> str:
+    return run(native, "simulate", str(scenario), "--csv", str(out), "--quiet")
 
 
 def test_the_build_is_current():
@@ -52,9 +52,20 @@ def test_the_build_is_current():
     assert measure_truth.name in exports, "build/native is missing or stale: run make"
 
 
+def test_numbas_jit_compiles_for_lazyjits_cpu_features():
+    """As the build ahead of time does, so that the gusty flight below agrees bit for bit (built
+    for 256-bit vectors and flown on 512-bit ones, its last digits move from 4.7 s on)."""
+    assert lazyjit.numba().core.config.CPU_FEATURES.endswith("," + lazyjit.CPU_FEATURES)
+
+
 def test_simulate_flies_without_numba_bit_for_bit_as_numba(tmp_path):
-    assert simulate(tmp_path / "native.csv", native=True) == "numba not imported"
-    assert simulate(tmp_path / "jit.csv", native=False) == "numba imported"
+    """The Table 3-2 mission with 0.3 m/s gusts added."""
+    scenario = json.loads(MISSION.read_text())
+    scenario["wind"]["gust"] = {"model": "dryden", "sigma_mps": 0.3}
+    gusty = tmp_path / "gusty.json"
+    gusty.write_text(json.dumps(scenario))
+    assert simulate(gusty, tmp_path / "native.csv", native=True) == "numba not imported"
+    assert simulate(gusty, tmp_path / "jit.csv", native=False) == "numba imported"
     native, jit = (tmp_path / "native.csv").read_text(), (tmp_path / "jit.csv").read_text()
     assert native.count("\n") == 10_002  # header and 200 s at 50 Hz
     assert first_difference(native, jit) is None

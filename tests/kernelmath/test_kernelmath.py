@@ -4,13 +4,13 @@ LLVM runs on SIMD lanes."""
 import math
 import re
 
-import numba
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from kernelmath import asin, atan2, exp, sincos
+from lazyjit import numba
 from sim.plant import measure_columns
 
 
@@ -72,7 +72,7 @@ def atan2_and_asin_of_arrays(y, x, out):
 def packed_double_ops(func, *args) -> int:
     """Packed-double instructions in the machine code of `func` compiled for `args` with
     error_model="numpy" (afresh: numba shows no cached kernel's code)."""
-    kernel = numba.njit(error_model="numpy")(func)
+    kernel = numba().njit(error_model="numpy")(func)
     kernel(*args)
     return len(re.findall(r"\b\w+pd\s", kernel.inspect_asm(kernel.signatures[0])))
 
