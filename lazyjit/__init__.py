@@ -38,7 +38,7 @@ _lock = threading.RLock()  # a server's warm-up thread and its event loop may bo
 
 # The CPU features every kernel is compiled for, on top of this CPU's own: LLVM otherwise keeps
 # CPUs with AVX-512 to 256-bit vectors (its `prefer-256-bit` tuning). The loops over airships
-# run faster on 512-bit ones (Monte Carlo about 10 % here); on other CPUs this is a no-op.
+# run faster on 512-bit ones (Monte Carlo 6-14 % here); on other CPUs this is a no-op.
 # numba's JIT takes them through its CPU_FEATURES setting (unless NUMBA_CPU_FEATURES gives its
 # own), the build ahead of time through its code generator (server.native_build), so the two
 # still agree bit for bit. (Against 256-bit code, gusty flights move in the last digits: the

@@ -98,8 +98,9 @@ def _control_tick(k, t, dt, xg, ag, wrg, wind, llc_params, llcs, setps, gcfg, gs
     tick that enters the mode), control, accumulate and log. Every array holds one airship per
     column (the measurement `meas`, setpoints, LLC and guidance states, and `cmds`: the previous
     commands in, this tick's out), so the measurement, the dynamic guidance law and the LLC run
-    on SIMD lanes; `wind` (3 x N) is the wind now, read only for the log. Compiled without reference counting: the per-airship views it makes would
-    otherwise cost more than the controller."""
+    on SIMD lanes; `wind` (3 x N) is the wind now, read only for the log. Compiled without
+    reference counting: the per-airship views it makes would otherwise cost more than the
+    controller."""
     measure_columns(xg, meas)
     if waypoint_mode:
         guidance_step_columns(gcfg, gstates, waypoints, meas, dt, setps)
@@ -168,8 +169,8 @@ def fly_ticks(groups: int, n_ticks: int, t0: float, dt: float, sub: int, order: 
         cols = slice(lo, hi)
         xg, ag = np.ascontiguousarray(x[:, cols]), np.ascontiguousarray(act[:, cols])
         fly_group(n_ticks, t0, dt, sub, order, np.ascontiguousarray(wind.mean[:, cols]),
-                  np.ascontiguousarray(wind.gusts[:, :, cols]), wind.phase, wind.every, xg, ag, NO_WRENCH, cmds[cols],
-                  sc, inv_mass, j_a, positions, llc_params, llcs[cols], setps[cols], gcfg,
+                  np.ascontiguousarray(wind.gusts[:, :, cols]), wind.phase, wind.every, xg, ag, NO_WRENCH,
+                  cmds[cols], sc, inv_mass, j_a, positions, llc_params, llcs[cols], setps[cols], gcfg,
                   gstates[cols], waypoints, waypoint_mode, engage, accs[cols], NO_LOG)
         x[:, cols], act[:, cols] = xg, ag
 

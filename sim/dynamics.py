@@ -49,7 +49,7 @@ N_STATE, N_ACT = 13, 8
 # Rows of the per-step drive: the thrusters' held wrench, per-thruster gyro data
 # (I_t omega_prop, cos alpha, sin alpha, alpha rate), the stage's wind and its acceleration (NED).
 D_WRENCH, D_GYRO, D_WIND, D_WIND_ACC, N_DRIVE = 0, 6, 22, 25, 28
-# Rows of the work array: four RK4 stage derivatives, the stage state, the drive.
+# Rows of the work array: four RK4 stage derivatives, the stage state, the drive, the step's winds.
 W_STAGE, W_DRIVE = 4 * N_STATE, 5 * N_STATE
 W_WINDS = W_DRIVE + N_DRIVE  # the wind at the step's start and end (3 rows each)
 WORK_ROWS = W_WINDS + 6

@@ -185,5 +185,5 @@ class AirshipBatch:
         n = substeps(dt, self.step_s)
         m = self.model
         advance_groups(self.X, self.A, np.ascontiguousarray(np.asarray(cmds, dtype=float).T), dt / n, n,
-                       self.order, *self.wind.block(n), m.scalars, m.inv_mass, m.j_a, m.positions, self.wrench,
-                       self.threads)
+                       self.order, *self.wind.block(n), m.scalars, m.inv_mass, m.j_a, m.positions,
+                       self.wrench, self.threads)
