@@ -5,8 +5,8 @@ Kernel signature (array layouts and units in control.layout):
     guidance_step(cfg f8[GCFG_SIZE], gstate f8[GSTATE_SIZE], waypoints f8[n, 3] (N, E, D in m),
                   meas f8[MEAS_SIZE], dt float [s], setp_out f8[SETP_SIZE]) -> None
 For many airships at once, `guidance_step_columns` takes gstate, meas and setp_out with one
-airship per column: the dynamics-based law then runs on SIMD lanes (the waypoint switches,
-the hover and the ghost law airship by airship).
+airship per column: the dynamics-based law and the hover then run on SIMD lanes (the waypoint
+switches and the ghost law airship by airship).
 
 The first wayline runs from waypoint 0 to waypoint 1; the target moves to the next waypoint
 when the airship is within the switch radius of it (3-D distance), or once its along-track
@@ -43,7 +43,7 @@ from control.layout import (
     GSTATE_SIZE, LAW_DYNAMIC, LAW_GHOST, M_DOWN, M_EAST, M_NORTH, M_PITCH, M_VD, M_VE, M_VN, M_YAW, S_HEIGHT, S_PITCH, S_ROLL, S_U, S_YAW,
     S_YAW_RATE,
 )
-from kernelmath import atan2
+from kernelmath import atan2, sincos
 
 
 class GuidanceConfig(BaseModel):
@@ -184,25 +184,30 @@ def _advance(cfg: np.ndarray, gstates: np.ndarray, i: int, waypoints: np.ndarray
     gstates[GS_TARGET, i] = target
 
 
-@kernel
-def _hover(cfg: np.ndarray, gstates: np.ndarray, i: int, wp: np.ndarray, meas: np.ndarray,
+@lane_kernel
+def _hover(cfg: np.ndarray, gstates: np.ndarray, i: int, waypoints: np.ndarray, meas: np.ndarray,
            dt: float) -> None:
     """After the last waypoint, hover there: pitch to level, h_d to its height, and within the
     switch radius the heading held at zero speed; outside it (blown off by the wind), turn back
     toward the waypoint at the yaw-rate limit and fly back at K_P_h per metre beyond the radius,
-    at most u_d, while heading toward it."""
-    theta_d = gstates[GS_THETA_D, i]
-    gstates[GS_THETA_D, i] = rate_limited(theta_d, -theta_d / dt, cfg[G_THETA_RATE_MAX], dt)
-    gstates[GS_H_D, i] += height_setpoint_rate(-wp[2], 0.0, gstates[GS_H_D, i], cfg[G_KP_H]) * dt
-    gstates[GS_XT, i] = gstates[GS_YT, i] = gstates[GS_ZT, i] = math.nan
-    dn, de = wp[0] - meas[M_NORTH, i], wp[1] - meas[M_EAST, i]
+    at most u_d, while heading toward it. Branch-free, for SIMD lanes: an airship still on its
+    waylines is left as it is."""
+    done = gstates[GS_DONE, i] != 0.0
+    last = waypoints.shape[0] - 1
+    theta_d, psi_d, h_d = gstates[GS_THETA_D, i], gstates[GS_PSI_D, i], gstates[GS_H_D, i]
+    dn, de = waypoints[last, 0] - meas[M_NORTH, i], waypoints[last, 1] - meas[M_EAST, i]
     beyond = math.sqrt(dn * dn + de * de) - cfg[G_SWITCH_RADIUS]
-    if beyond <= 0.0:
-        gstates[GS_U_D, i] = 0.0
-        return
-    error = wrap_angle(atan2(de, dn) - gstates[GS_PSI_D, i])
-    gstates[GS_PSI_D, i] = rate_limited(gstates[GS_PSI_D, i], error / dt, cfg[G_PSI_RATE_MAX], dt)
-    gstates[GS_U_D, i] = min(cfg[G_U_D], cfg[G_KP_H] * beyond) * max(math.cos(error), 0.0)
+    error = wrap_angle(atan2(de, dn) - psi_d)
+    back = done & (beyond > 0.0)
+    u_back = min(cfg[G_U_D], cfg[G_KP_H] * beyond) * max(sincos(error)[1], 0.0)
+    level = rate_limited(theta_d, -theta_d / dt, cfg[G_THETA_RATE_MAX], dt)
+    gstates[GS_THETA_D, i] = level if done else theta_d
+    h_rate = height_setpoint_rate(-waypoints[last, 2], 0.0, h_d, cfg[G_KP_H])
+    gstates[GS_H_D, i] = h_d + h_rate * dt if done else h_d
+    gstates[GS_PSI_D, i] = rate_limited(psi_d, error / dt, cfg[G_PSI_RATE_MAX], dt) if back else psi_d
+    gstates[GS_U_D, i] = u_back if back else (0.0 if done else gstates[GS_U_D, i])
+    for k in (GS_XT, GS_YT, GS_ZT):
+        gstates[k, i] = math.nan if done else gstates[k, i]
 
 
 @kernel
@@ -226,7 +231,7 @@ def _ghost(cfg: np.ndarray, gstates: np.ndarray, i: int, meas: np.ndarray, dt: f
 @lane_kernel
 def _dynamic(cfg: np.ndarray, gstates: np.ndarray, i: int, meas: np.ndarray, dt: float) -> None:
     """Sec 3.3.2: integrate the psi_d, theta_d and h_d rates of eq 3.20, 3.23 and 3.26 (on the
-    wayline; after the last waypoint the hover has set them, and they are left alone)."""
+    wayline; after the last waypoint they are left to `_hover`)."""
     vn, ve, vd = meas[M_VN, i], meas[M_VE, i], meas[M_VD, i]
     eta_t, length = gstates[GS_ETA_T, i], gstates[GS_LENGTH, i]
     chi, eta = course_angles(vn, ve, vd, meas[M_YAW, i], meas[M_PITCH, i], cfg[G_MIN_GROUND_SPEED])
@@ -254,19 +259,16 @@ def _dynamic(cfg: np.ndarray, gstates: np.ndarray, i: int, meas: np.ndarray, dt:
 @kernel
 def _begin(cfg: np.ndarray, gstates: np.ndarray, i: int, waypoints: np.ndarray, meas: np.ndarray,
            dt: float) -> None:
-    """A tick's work but the dynamic law's: setpoints from the measured state on the first tick,
-    the waypoint switches, then the hover after the last waypoint, or the track position and
-    the ghost law."""
+    """A tick's airship-by-airship work: setpoints from the measured state on the first tick,
+    the waypoint switches, then (unless that was the last waypoint: `_hover`) the track
+    position and the ghost law."""
     if gstates[GS_FRESH, i] != 0.0:
         gstates[GS_PSI_D, i] = meas[M_YAW, i]
         gstates[GS_THETA_D, i] = min(max(meas[M_PITCH, i], -cfg[G_THETA_MAX]), cfg[G_THETA_MAX])
         gstates[GS_H_D, i] = -meas[M_DOWN, i]
         gstates[GS_FRESH, i] = 0.0
+    _advance(cfg, gstates, i, waypoints, meas)
     if gstates[GS_DONE, i] == 0.0:
-        _advance(cfg, gstates, i, waypoints, meas)
-    if gstates[GS_DONE, i] != 0.0:
-        _hover(cfg, gstates, i, waypoints[waypoints.shape[0] - 1], meas, dt)
-    else:
         gstates[GS_XT, i], gstates[GS_YT, i], gstates[GS_ZT, i] = _track_position(gstates, i, meas)
         if cfg[G_LAW] == LAW_GHOST:
             _ghost(cfg, gstates, i, meas, dt)
@@ -285,10 +287,9 @@ def _setpoints(cfg: np.ndarray, gstates: np.ndarray, i: int, setps: np.ndarray) 
 
 @lane_kernel
 def _routine(cfg: np.ndarray, gstates: np.ndarray, i: int) -> bool:
-    """True for a tick that only flies on along the cached wayline (its track position already
-    in GS_XT..GS_ZT): not the first tick, not done, and no switch due."""
-    return (gstates[GS_FRESH, i] == 0.0 and gstates[GS_DONE, i] == 0.0
-            and gstates[GS_LINE, i] == gstates[GS_TARGET, i]
+    """True, for an airship not yet done, for a tick that only flies on along the cached wayline
+    (its track position already in GS_XT..GS_ZT): not the first tick, and no switch due."""
+    return (gstates[GS_FRESH, i] == 0.0 and gstates[GS_LINE, i] == gstates[GS_TARGET, i]
             and not _wayline_done(cfg, gstates, i, gstates[GS_XT, i], gstates[GS_YT, i], gstates[GS_ZT, i]))
 
 
@@ -296,21 +297,26 @@ def _routine(cfg: np.ndarray, gstates: np.ndarray, i: int) -> bool:
 def guidance_step_columns(cfg: np.ndarray, gstates: np.ndarray, waypoints: np.ndarray,
                           meas: np.ndarray, dt: float, setps: np.ndarray) -> None:
     """One guidance tick of every airship, one per column of `gstates`, `meas` and `setps` (the
-    setpoints out): each step for all airships in turn. The track positions and the dynamic
-    law run on SIMD lanes; the first tick, the switches, the hover and the ghost law airship
-    by airship."""
+    setpoints out): each step for all airships in turn. The track positions, the dynamic law
+    and the hover run on SIMD lanes; the first tick, the switches and the ghost law airship by
+    airship."""
     n = gstates.shape[1]
     for i in range(n):
         gstates[GS_XT, i], gstates[GS_YT, i], gstates[GS_ZT, i] = _track_position(gstates, i, meas)
-    ghost = cfg[G_LAW] == LAW_GHOST
+    ghost, hovering = cfg[G_LAW] == LAW_GHOST, False
     for i in range(n):
-        if not _routine(cfg, gstates, i):
-            _begin(cfg, gstates, i, waypoints, meas, dt)
-        elif ghost:
-            _ghost(cfg, gstates, i, meas, dt)
+        if gstates[GS_DONE, i] == 0.0:
+            if not _routine(cfg, gstates, i):
+                _begin(cfg, gstates, i, waypoints, meas, dt)
+            elif ghost:
+                _ghost(cfg, gstates, i, meas, dt)
+        hovering |= gstates[GS_DONE, i] != 0.0
     if not ghost:
         for i in range(n):
             _dynamic(cfg, gstates, i, meas, dt)
+    if hovering:
+        for i in range(n):
+            _hover(cfg, gstates, i, waypoints, meas, dt)
     for i in range(n):
         _setpoints(cfg, gstates, i, setps)
 
