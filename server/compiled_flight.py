@@ -1,14 +1,13 @@
 """Closed-loop flight in compiled code: many airships (or one) between two mode changes.
 
 Mode changes go through each airship's `FlightController` (the same code as a live flight);
-between them `fly_ticks` steps the controller kernels and the plant for every airship in one
-compiled loop, accumulating Monte Carlo metrics and, optionally, logging every sample.
+between them `fly_group` steps the controller kernels and the plant for a group of airships in
+one compiled loop, accumulating Monte Carlo metrics and, optionally, logging every sample.
 """
 
 from __future__ import annotations
 
 import math
-from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
@@ -21,7 +20,7 @@ from control.llc import llc_engage_at, llc_step_columns
 from lazyjit import njit
 from sim.dynamics import WORK_ROWS, advance
 from sim.plant import PLANT_FIELDS, measure_columns, plant_sample
-from sim.wind import WindBlock, wind_at
+from sim.wind import wind_at
 
 CHUNK_S = 10.0
 CAPTURE_M = 1.0  # a wayline counts as captured once both cross-track errors are within this
@@ -118,12 +117,19 @@ def _control_tick(k, t, dt, xg, ag, wrg, wind, llc_params, llcs, setps, gcfg, gs
 @njit(cache=True, nogil=True)
 def fly_group(n_ticks, t0, dt, sub, order, mean, gusts, phase, every, x, act, wrench, cmds, sc, inv_mass, j_a,
               positions, llc_params, llcs, setps, gcfg, gstates, waypoints, waypoint_mode, engage, accs, log):
-    """`fly_ticks` for one group of airships, in the calling thread, without the GIL (a single
-    airship flies here directly). The airships fly on contiguous arrays of one per column (the
-    loops over airships vectorise only on those), copied from the arguments (plant arrays one
-    per column, controller arrays one per row) and back at the end. The wind is a
-    `sim.wind.WindBlock` (mean, gusts, phase, every) from now on. `wrench` (6 x N) receives
-    the thrusters' wrench for the log; without a log pass NO_WRENCH (6 x 0)."""
+    """Fly a group of airships n_ticks closed-loop controller ticks from time t0 (guidance in the
+    waypoint mode, LLC, plant in `sub` steps a tick of the integrator `order`), accumulating
+    metrics into `accs` and logging into `log` (N x n_ticks x LOG_FIELDS, or NO_LOG), in the
+    calling thread and without the GIL. With `engage` the first tick is the one that enters the
+    mode (FlightController.begin_external_tick said so): the LLC engages from `cmds`, the
+    previous command.
+
+    Plant arrays hold one airship per column (sim.dynamics), controller arrays one per row
+    (`cmds` N x 8: the previous commands in, the last ones out). The airships fly on
+    contiguous arrays of one per column (the loops over airships vectorise only on those),
+    copied from the arguments and back at the end. The wind is a `sim.wind.WindBlock` (mean,
+    gusts, phase, every) from now on. `wrench` (6 x N) receives the thrusters' wrench for the
+    log; without a log pass NO_WRENCH (6 x 0): it is not computed."""
     n = x.shape[1]
     xg, ag, wind = np.ascontiguousarray(x), np.ascontiguousarray(act), np.empty((3, n))
     wrg, work, meas_cols = np.ascontiguousarray(wrench), np.zeros((WORK_ROWS, n)), np.empty((MEAS_SIZE, n))
@@ -147,33 +153,3 @@ def fly_group(n_ticks, t0, dt, sub, order, mean, gusts, phase, every, x, act, wr
     gstates[:, :] = gstate_cols.T
     accs[:, :] = acc_cols.T
 
-
-def fly_ticks(groups: int, n_ticks: int, t0: float, dt: float, sub: int, order: int, wind: WindBlock,
-              x: np.ndarray, act: np.ndarray, cmds: np.ndarray, sc: np.ndarray,
-              inv_mass: np.ndarray, j_a: np.ndarray, positions: np.ndarray, llc_params: np.ndarray,
-              llcs: np.ndarray, setps: np.ndarray, gcfg: np.ndarray, gstates: np.ndarray,
-              waypoints: np.ndarray, waypoint_mode: bool, engage: bool, accs: np.ndarray) -> None:
-    """Fly every airship n_ticks closed-loop controller ticks (guidance in the waypoint mode,
-    LLC, plant in `sub` steps a tick of the integrator `order`), accumulating metrics. With
-    `engage` the first tick is the one that enters the mode (FlightController.begin_external_tick
-    said so): the LLC engages from `cmds`, the previous command.
-
-    Plant arrays hold one airship per column (sim.dynamics); controller arrays one per row
-    (`cmds` N x 8). Nothing is logged, so the thrusters' wrench is not computed. The airships
-    fly in `groups` independent groups of columns, one thread each: `fly_group` releases the
-    GIL, built ahead of time or by numba.
-    """
-    n = x.shape[1]
-
-    def fly(lo: int, hi: int) -> None:
-        cols = slice(lo, hi)
-        xg, ag = np.ascontiguousarray(x[:, cols]), np.ascontiguousarray(act[:, cols])
-        fly_group(n_ticks, t0, dt, sub, order, np.ascontiguousarray(wind.mean[:, cols]),
-                  np.ascontiguousarray(wind.gusts[:, :, cols]), wind.phase, wind.every, xg, ag, NO_WRENCH,
-                  cmds[cols], sc, inv_mass, j_a, positions, llc_params, llcs[cols], setps[cols], gcfg,
-                  gstates[cols], waypoints, waypoint_mode, engage, accs[cols], NO_LOG)
-        x[:, cols], act[:, cols] = xg, ag
-
-    bounds = [(g * n // groups, (g + 1) * n // groups) for g in range(groups)]
-    with ThreadPoolExecutor(groups) as pool:
-        list(pool.map(fly, *zip(*bounds)))

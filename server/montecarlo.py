@@ -1,29 +1,31 @@
 """Monte Carlo flights: one scenario flown N times at once under randomly drawn winds.
 
 Mode changes go through one `FlightController` per airship (the same code as a single flight);
-between them, every airship's controller kernels and the plant run in one compiled loop over
-the batch, with the per-run metrics accumulated as it flies.
+between them, the controller kernels and the plant of each group of airships run in one
+compiled loop (`fly_group`, one thread per group), with the per-run metrics accumulated as
+they fly.
 """
 
 from __future__ import annotations
 
 import math
-from concurrent.futures import ThreadPoolExecutor
+import threading
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
-from typing import Callable, Iterator
+from typing import Callable
 
 import numpy as np
 
 from control.controller import FlightController
 from control.gains import GainSet
 from server.compiled_flight import (
-    CHUNK_S, N_ACC, A_DONE_T, A_ENERGY, A_XT_MAX, A_XT_N, A_XT_SUM2, A_ATT_MAX, fly_ticks,
+    CHUNK_S, N_ACC, NO_LOG, NO_WRENCH, A_DONE_T, A_ENERGY, A_XT_MAX, A_XT_N, A_XT_SUM2, A_ATT_MAX, fly_group,
 )
 from server.phases import apply_phase
-from sim.dynamics import MIDPOINT
+from sim.dynamics import MIDPOINT, WORK_ROWS, advance
 from sim.params import load_params
 from sim.plant import AirshipBatch, measure_truth, substeps
-from sim.wind import Wind
+from sim.wind import Wind, WindBlock
 from telemetry.scenario import Scenario
 
 # The physics step of Monte Carlo flights, one per 50 Hz tick, and its integrator: the explicit
@@ -70,20 +72,33 @@ def _metrics(acc: np.ndarray) -> np.ndarray:
     return out
 
 
-def _prefetched(pool: ThreadPoolExecutor, make: Callable[[int], np.ndarray],
-                sizes: list[int]) -> Iterator[np.ndarray]:
-    """make(size) for each of `sizes` in turn, each made in `pool` while the one before is used;
-    the first is started at once."""
-    pending = pool.submit(make, sizes[0])
+class _Blocks:
+    """The wind blocks of a flight's chunks, made in order in a one-thread `pool` (block j + 1
+    while the airships fly block j) and shared by the groups that read them; a block is
+    dropped once all of them have it."""
 
-    def made() -> Iterator[np.ndarray]:
-        nonlocal pending
-        for size in sizes[1:]:
-            done = pending.result()
-            pending = pool.submit(make, size)
-            yield done
-        yield pending.result()
-    return made()
+    def __init__(self, pool: ThreadPoolExecutor, make: Callable[[int], WindBlock], sizes: list[int],
+                 readers: int) -> None:
+        self._pool, self._make, self._sizes = pool, make, sizes
+        self._left = [readers] * len(sizes)
+        self._made: dict[int, Future] = {}
+        self._next = 0  # the next block to hand to the pool
+        self._lock = threading.Lock()
+        self._make_up_to(0)
+
+    def _make_up_to(self, j: int) -> None:
+        while self._next <= min(j, len(self._sizes) - 1):
+            self._made[self._next] = self._pool.submit(self._make, self._sizes[self._next])
+            self._next += 1
+
+    def take(self, j: int) -> WindBlock:
+        """Block j, once made."""
+        with self._lock:
+            self._make_up_to(j + 1)
+            made, self._left[j] = self._made[j], self._left[j] - 1
+            if not self._left[j]:
+                del self._made[j]
+        return made.result()
 
 
 def fly_montecarlo(scenario: Scenario, draws: WindDraws,
@@ -91,7 +106,11 @@ def fly_montecarlo(scenario: Scenario, draws: WindDraws,
     """Fly `scenario` once per draw; the per-run metrics (runs x METRICS).
 
     Supports the idle, manual, closed_loop and waypoint phases with ideal sensors.
-    `progress` is called with the simulated seconds flown so far.
+    `progress` is called with the simulated seconds that every airship has flown.
+    The airships fly in independent groups of columns, one thread each (`AirshipBatch.threads`,
+    one per core), each from phase to phase at its own pace: one group's mode entries (Python)
+    overlap the other's flight (compiled, without the GIL), and the core that also makes the
+    wind is not waited for at every chunk.
     """
     bad = [p.mode for p in scenario.phases if p.mode == "frozen"]
     if bad or scenario.sensors != "ideal":
@@ -109,41 +128,54 @@ def fly_montecarlo(scenario: Scenario, draws: WindDraws,
     acc[:, A_DONE_T] = np.nan
     total_ticks = int(math.floor(scenario.duration_s / dt + 1e-9)) + 1
     starts = [int(round(p.at_s / dt)) for p in scenario.phases] + [total_ticks]
+    per = int(CHUNK_S / dt)
+    # each phase with its first and end ticks and its chunks (first tick, ticks), one wind block each
+    plan = [(phase, start, end, [(k, min(end - k, per)) for k in range(start, end, per)])
+            for phase, start, end in zip(scenario.phases, starts, starts[1:])]
     sub, m = substeps(dt, batch.step_s), batch.model
-    meas = np.empty(12)
-    with ThreadPoolExecutor(1) as pool:  # makes the next chunk's wind while the airships fly this one
-        for index, phase in enumerate(scenario.phases):
-            start, end = starts[index], starts[index + 1]
-            closed = phase.mode in ("closed_loop", "waypoint")
-            per = int(CHUNK_S / dt)
-            chunks = [(k, min(end - k, per)) for k in range(start, end, per)]
-            # the phase's first wind is made while its mode is entered
-            sizes = [n * sub for _, n in chunks]
-            blocks = _prefetched(pool, wind.block, sizes) if closed and sizes else None
-            cmds, engage = np.empty((runs, 8)), False
-            for i, fc in enumerate(controllers):  # mode entry through each airship's controller
+    groups = [(g * runs // batch.threads, (g + 1) * runs // batch.threads) for g in range(batch.threads)]
+    flown, lock = [0.0] * len(groups), threading.Lock()
+
+    def fly(g: int, lo: int, hi: int, blocks: _Blocks) -> None:
+        cols, fcs, meas, cmds = slice(lo, hi), controllers[lo:hi], np.empty(12), np.empty((hi - lo, 8))
+        accs, work, j = acc[cols], np.zeros((WORK_ROWS, hi - lo)), 0
+        for phase, start, end, chunks in plan:
+            closed, engage = phase.mode in ("closed_loop", "waypoint"), False
+            for i, fc in enumerate(fcs):  # mode entry through each airship's controller
                 apply_phase(fc, phase, start * dt)
-                measure_truth(np.ascontiguousarray(batch.X[:, i]), meas)
+                measure_truth(np.ascontiguousarray(batch.X[:, lo + i]), meas)
                 if closed:  # the entry tick's kernels run compiled, below; all airships alike
                     engage = fc.begin_external_tick(meas, start * dt)
                     cmds[i] = fc.kernel_state().cmd  # the previous command, for the LLC's engage
                 else:
                     cmds[i] = fc.tick(meas, start * dt)
-            states = [fc.kernel_state() for fc in controllers]
+            states = [fc.kernel_state() for fc in fcs]
             llcs, setps = np.stack([s.llc for s in states]), np.stack([s.setp for s in states])
             gstates = np.stack([s.gstate for s in states])
             for k, n in chunks:
+                block, j = blocks.take(j), j + 1
+                mean, gusts = np.ascontiguousarray(block.mean[:, cols]), np.ascontiguousarray(block.gusts[:, :, cols])
+                xg, ag = np.ascontiguousarray(batch.X[:, cols]), np.ascontiguousarray(batch.A[:, cols])
                 if closed:
-                    fly_ticks(batch.threads, n, k * dt, dt, sub, batch.order, next(blocks), batch.X, batch.A,
-                              cmds, m.scalars, m.inv_mass, m.j_a, m.positions,
-                              states[0].params, llcs, setps, states[0].gcfg, gstates, states[0].waypoints,
-                              states[0].waypoint_mode, engage and k == start, acc)
+                    fly_group(n, k * dt, dt, sub, batch.order, mean, gusts, block.phase, block.every, xg, ag,
+                              NO_WRENCH, cmds, m.scalars, m.inv_mass, m.j_a, m.positions, states[0].params,
+                              llcs, setps, states[0].gcfg, gstates, states[0].waypoints,
+                              states[0].waypoint_mode, engage and k == start, accs, NO_LOG)
                 else:
-                    for _ in range(n):
-                        batch.advance(cmds, dt)
-                    acc[:, A_ENERGY] += cmds[:, :4].sum(axis=1) * dt * n
-                progress((k + n) * dt)
-            for i, (fc, s) in enumerate(zip(controllers, states)):  # hand the kernel state back
-                s.llc[:], s.setp[:], s.gstate[:], s.cmd[:] = llcs[i], setps[i], gstates[i], cmds[i]
+                    advance(xg, ag, np.ascontiguousarray(cmds.T), dt / sub, n * sub, batch.order, mean, gusts,
+                            block.phase, block.every, m.scalars, m.inv_mass, m.j_a, m.positions, work, NO_WRENCH)
+                    accs[:, A_ENERGY] += cmds[:, :4].sum(axis=1) * dt * n
+                batch.X[:, cols], batch.A[:, cols] = xg, ag
+                with lock:
+                    flown[g] = (k + n) * dt
+                    progress(min(flown))
+            for fc, s, llc, setp, gstate, cmd in zip(fcs, states, llcs, setps, gstates, cmds):
+                s.llc[:], s.setp[:], s.gstate[:], s.cmd[:] = llc, setp, gstate, cmd  # the kernel state back
                 fc.ticked_externally((end - 1) * dt)
+
+    sizes = [n * sub for *_, chunks in plan for _, n in chunks]
+    with ThreadPoolExecutor(1) as maker, ThreadPoolExecutor(len(groups)) as pool:
+        blocks = _Blocks(maker, wind.block, sizes, len(groups))
+        for done in [pool.submit(fly, g, lo, hi, blocks) for g, (lo, hi) in enumerate(groups)]:
+            done.result()
     return _metrics(acc)

@@ -351,7 +351,7 @@ def thruster_wrench_now(x, drive, out):
         out[5, i] += g2
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True, fastmath=FASTMATH, nogil=True)
 def advance(x, act, cmd, h, n_steps, order, mean, gusts, phase, every, sc, inv_mass, j_a, positions, work,
             wrench):
     """Advance every airship by n_steps physics steps of length h under the commands `cmd`, each

@@ -96,6 +96,29 @@ def test_the_metrics_do_not_depend_on_how_many_threads_fly_them(monkeypatch):
     assert np.array_equal(metrics[0], metrics[1], equal_nan=True)
 
 
+
+def test_idle_and_manual_phases_fly_too_whatever_the_threads(monkeypatch):
+    """Open-loop phases fly in the same groups as the closed-loop ones: the energy of an idle
+    and a manual phase is the commanded thrust's integral over their ticks, and the airships
+    fly on from them into the closed-loop phases, with 1 or 3 groups alike."""
+    import sim.plant
+    from server.montecarlo import METRICS, WindDraws, fly_montecarlo
+    from telemetry.scenario import parse_scenario
+
+    open_loop = [{"at_s": 0, "mode": "idle"},
+                 {"at_s": 2, "mode": "manual", "thrust_n": [1.8] * 4, "servo_deg": [0, 0, 0, 0]}]
+    draws = WindDraws.uniform(5, 3, (0.0, 1.0), (0.0, 360.0), (0.0, 0.2))
+    manual = fly_montecarlo(parse_scenario({**SHORT_MISSION, "duration_s": 10, "phases": open_loop}), draws)
+    assert np.allclose(manual[:, METRICS.index("energy_ns")], 4 * 1.8 * 401 * 0.02)  # ticks 100..500
+    mixed = parse_scenario({**SHORT_MISSION, "phases": [
+        *open_loop, *({**p, "at_s": p["at_s"] + 7.3} for p in SHORT_MISSION["phases"])]})
+    metrics = []
+    for cores in ({0}, {0, 1, 2}):
+        monkeypatch.setattr(sim.plant.os, "sched_getaffinity", lambda pid, cores=cores: cores)
+        metrics.append(fly_montecarlo(mixed, draws))
+    assert np.all(metrics[0][:, 0] == 1)
+    assert np.array_equal(metrics[0], metrics[1], equal_nan=True)
+
 def test_piped_into_head_it_stops_quietly(tmp_path):
     """`airship-gs montecarlo ... | head -1`: no traceback when the reader goes (exit 141, as a
     shell reports SIGPIPE)."""
