@@ -73,32 +73,37 @@ def _metrics(acc: np.ndarray) -> np.ndarray:
 
 
 class _Blocks:
-    """The wind blocks of a flight's chunks, made in order in a one-thread `pool` (block j + 1
-    while the airships fly block j) and shared by the groups that read them; a block is
-    dropped once all of them have it."""
+    """The wind blocks of a flight's chunks, shared by the groups of airships that fly them, one
+    thread each. The first group to take block j makes block j + 1 before it flies on, so the
+    group ahead does the work while the other catches up (a thread of its own for it would
+    take its time from one core, and leave the other core waiting at the end). Blocks are made
+    in order, and dropped once every group has taken them."""
 
-    def __init__(self, pool: ThreadPoolExecutor, make: Callable[[int], WindBlock], sizes: list[int],
-                 readers: int) -> None:
-        self._pool, self._make, self._sizes = pool, make, sizes
+    def __init__(self, make: Callable[[int], WindBlock], sizes: list[int], readers: int) -> None:
+        self._make, self._sizes = make, sizes
         self._left = [readers] * len(sizes)
         self._made: dict[int, Future] = {}
-        self._next = 0  # the next block to hand to the pool
+        self._claimed = 0  # blocks 0 .. _claimed - 1 are made, or being made by a group
         self._lock = threading.Lock()
-        self._make_up_to(0)
-
-    def _make_up_to(self, j: int) -> None:
-        while self._next <= min(j, len(self._sizes) - 1):
-            self._made[self._next] = self._pool.submit(self._make, self._sizes[self._next])
-            self._next += 1
 
     def take(self, j: int) -> WindBlock:
-        """Block j, once made."""
+        """Block j; made here if no group has made it yet, and block j + 1 then made too."""
         with self._lock:
-            self._make_up_to(j + 1)
-            made, self._left[j] = self._made[j], self._left[j] - 1
+            todo = [(k, Future()) for k in range(self._claimed, min(j + 1, len(self._sizes) - 1) + 1)]
+            self._made.update(todo)
+            self._claimed += len(todo)
+            wanted, self._left[j] = self._made[j], self._left[j] - 1
             if not self._left[j]:
                 del self._made[j]
-        return made.result()
+        for k, future in todo:
+            if k > j:
+                wanted.result()  # the wind is made in order: block j first
+            try:
+                future.set_result(self._make(self._sizes[k]))
+            except BaseException as exc:
+                future.set_exception(exc)  # the other groups fail with it rather than wait
+                raise
+        return wanted.result()
 
 
 def fly_montecarlo(scenario: Scenario, draws: WindDraws,
@@ -109,8 +114,8 @@ def fly_montecarlo(scenario: Scenario, draws: WindDraws,
     `progress` is called with the simulated seconds that every airship has flown.
     The airships fly in independent groups of columns, one thread each (`AirshipBatch.threads`,
     one per core), each from phase to phase at its own pace: one group's mode entries (Python)
-    overlap the other's flight (compiled, without the GIL), and the core that also makes the
-    wind is not waited for at every chunk.
+    overlap the other's flight (compiled, without the GIL), and no group waits for the other
+    at the chunks' ends.
     """
     bad = [p.mode for p in scenario.phases if p.mode == "frozen"]
     if bad or scenario.sensors != "ideal":
@@ -174,8 +179,8 @@ def fly_montecarlo(scenario: Scenario, draws: WindDraws,
                 fc.ticked_externally((end - 1) * dt)
 
     sizes = [n * sub for *_, chunks in plan for _, n in chunks]
-    with ThreadPoolExecutor(1) as maker, ThreadPoolExecutor(len(groups)) as pool:
-        blocks = _Blocks(maker, wind.block, sizes, len(groups))
+    blocks = _Blocks(wind.block, sizes, len(groups))
+    with ThreadPoolExecutor(len(groups)) as pool:
         for done in [pool.submit(fly, g, lo, hi, blocks) for g, (lo, hi) in enumerate(groups)]:
             done.result()
     return _metrics(acc)
