@@ -163,17 +163,19 @@ class NativeKernel:
     """An exported ahead-of-time kernel and the argument types it was compiled for."""
 
     def __init__(self, func: Callable, args: list[dict[str, Any]]) -> None:
+        import numpy as np
         self.func, self.args = func, args
+        self._dtypes = [np.dtype(spec["dtype"]) if spec["kind"] == "array" else None for spec in args]
 
     def accepts(self, values: tuple) -> bool:
         """Whether `values` are what the export takes (its wrapper checks nothing itself)."""
         import numpy as np
         if len(values) != len(self.args):
             return False
-        for value, spec in zip(values, self.args):
+        for value, spec, dtype in zip(values, self.args, self._dtypes):
             kind = spec["kind"]
             if kind == "array":
-                if not (isinstance(value, np.ndarray) and value.dtype == np.dtype(spec["dtype"])
+                if not (isinstance(value, np.ndarray) and value.dtype == dtype
                         and value.ndim == spec["ndim"] and value.flags.c_contiguous
                         and value.flags.writeable):
                     return False
