@@ -159,7 +159,8 @@ def fly_montecarlo(scenario: Scenario, draws: WindDraws,
             gstates = np.stack([s.gstate for s in states])
             for k, n in chunks:
                 block, j = blocks.take(j), j + 1
-                mean, gusts = np.ascontiguousarray(block.mean[:, cols]), np.ascontiguousarray(block.gusts[:, :, cols])
+                mean = np.ascontiguousarray(block.mean[:, cols])
+                gusts = np.ascontiguousarray(block.gusts[:, :, cols])
                 xg, ag = np.ascontiguousarray(batch.X[:, cols]), np.ascontiguousarray(batch.A[:, cols])
                 if closed:
                     fly_group(n, k * dt, dt, sub, batch.order, mean, gusts, block.phase, block.every, xg, ag,
@@ -167,8 +168,9 @@ def fly_montecarlo(scenario: Scenario, draws: WindDraws,
                               llcs, setps, states[0].gcfg, gstates, states[0].waypoints,
                               states[0].waypoint_mode, engage and k == start, accs, NO_LOG)
                 else:
-                    advance(xg, ag, np.ascontiguousarray(cmds.T), dt / sub, n * sub, batch.order, mean, gusts,
-                            block.phase, block.every, m.scalars, m.inv_mass, m.j_a, m.positions, work, NO_WRENCH)
+                    advance(xg, ag, np.ascontiguousarray(cmds.T), dt / sub, n * sub, batch.order, mean,
+                            gusts, block.phase, block.every, m.scalars, m.inv_mass, m.j_a, m.positions, work,
+                            NO_WRENCH)
                     accs[:, A_ENERGY] += cmds[:, :4].sum(axis=1) * dt * n
                 batch.X[:, cols], batch.A[:, cols] = xg, ag
                 with lock:
