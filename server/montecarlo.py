@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 import threading
-from concurrent.futures import Future, ThreadPoolExecutor
+from concurrent.futures import Future, ThreadPoolExecutor, as_completed
 from dataclasses import dataclass
 from typing import Callable
 
@@ -139,7 +139,7 @@ def fly_montecarlo(scenario: Scenario, draws: WindDraws,
             for phase, start, end in zip(scenario.phases, starts, starts[1:])]
     sub, m = substeps(dt, batch.step_s), batch.model
     groups = [(g * runs // batch.threads, (g + 1) * runs // batch.threads) for g in range(batch.threads)]
-    flown, lock = [0.0] * len(groups), threading.Lock()
+    flown, lock, stop = [0.0] * len(groups), threading.Lock(), threading.Event()
 
     def fly(g: int, lo: int, hi: int, blocks: _Blocks) -> None:
         cols, fcs, meas, cmds = slice(lo, hi), controllers[lo:hi], np.empty(12), np.empty((hi - lo, 8))
@@ -158,6 +158,8 @@ def fly_montecarlo(scenario: Scenario, draws: WindDraws,
             llcs, setps = np.stack([s.llc for s in states]), np.stack([s.setp for s in states])
             gstates = np.stack([s.gstate for s in states])
             for k, n in chunks:
+                if stop.is_set():
+                    return
                 block, j = blocks.take(j), j + 1
                 mean = np.ascontiguousarray(block.mean[:, cols])
                 gusts = np.ascontiguousarray(block.gusts[:, :, cols])
@@ -183,6 +185,10 @@ def fly_montecarlo(scenario: Scenario, draws: WindDraws,
     sizes = [n * sub for *_, chunks in plan for _, n in chunks]
     blocks = _Blocks(wind.block, sizes, len(groups))
     with ThreadPoolExecutor(len(groups)) as pool:
-        for done in [pool.submit(fly, g, lo, hi, blocks) for g, (lo, hi) in enumerate(groups)]:
-            done.result()
+        flying = [pool.submit(fly, g, lo, hi, blocks) for g, (lo, hi) in enumerate(groups)]
+        try:
+            for done in as_completed(flying):
+                done.result()
+        finally:
+            stop.set()  # on an error or an interrupt the other groups stop at their next chunk
     return _metrics(acc)

@@ -1,8 +1,11 @@
 """`airship-gs montecarlo`: N flights of one scenario under drawn winds, with per-run metrics."""
 
 import json
+import re
+import signal
 import subprocess
 import sys
+import time
 
 import numpy as np
 
@@ -118,6 +121,28 @@ def test_idle_and_manual_phases_fly_too_whatever_the_threads(monkeypatch):
         metrics.append(fly_montecarlo(mixed, draws))
     assert np.all(metrics[0][:, 0] == 1)
     assert np.array_equal(metrics[0], metrics[1], equal_nan=True)
+
+
+def test_interrupted_mid_flight_it_stops_within_a_chunk(tmp_path):
+    """Ctrl-C while the airships fly (the progress bar moving) ends the command at once, not
+    when the groups of airships would have finished: 8 million airship-seconds take 30 s or
+    more on the fastest machine here, a chunk a fraction of a second."""
+    path = tmp_path / "s.json"
+    path.write_text(json.dumps({**SHORT_MISSION, "duration_s": 4000}))
+    proc = subprocess.Popen([sys.executable, "-m", "server.cli", "montecarlo", str(path), "--runs", "2000"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    seen, deadline = b"", time.monotonic() + 120
+    while not re.search(rb"\b[1-9][0-9]*/4000", seen) and time.monotonic() < deadline:  # flown > 0 s
+        byte = proc.stderr.read(1)
+        if not byte:
+            break
+        seen += byte
+    assert re.search(rb"\b[1-9][0-9]*/4000", seen), seen
+    interrupted = time.monotonic()
+    proc.send_signal(signal.SIGINT)
+    proc.communicate(timeout=120)
+    assert proc.returncode != 0 and time.monotonic() - interrupted < 10
 
 def test_piped_into_head_it_stops_quietly(tmp_path):
     """`airship-gs montecarlo ... | head -1`: no traceback when the reader goes (exit 141, as a
