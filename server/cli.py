@@ -67,6 +67,9 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError:  # `airship-gs ... | head`: the reader has what it wanted
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no second error at exit
         return 141  # what a shell reports for a command ended by SIGPIPE
+    except KeyboardInterrupt:  # Ctrl-C: one line, no traceback; outputs are written whole or not at all
+        sys.stderr.write(f"airship-gs {args.command}: interrupted\n")
+        return 130  # what a shell reports for a command ended by SIGINT
     finally:
         if batch:
             gc.freeze()

@@ -59,9 +59,10 @@ def command(args: argparse.Namespace) -> int:
     except ValueError as exc:
         sys.stderr.write(f"airship-gs montecarlo: {exc}\n")
         return 2
+    finally:
+        if bar is not None:
+            bar.close()  # the bar's line cleared, on an interrupt too
     wall = time.perf_counter() - start
-    if bar is not None:
-        bar.close()
     table = np.column_stack([np.arange(args.runs), draws.speed_mps, draws.from_deg, draws.gust_sigma_mps, metrics])
     header = ("run", "wind_speed_mps", "wind_from_deg", "gust_sigma_mps", *METRICS)
     if args.csv is not None:

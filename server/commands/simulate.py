@@ -88,23 +88,25 @@ def run(scenario: Scenario, quiet: bool = True) -> tuple[np.ndarray, list[str], 
     bounds = [round(phase.at_s / dt) for phase in scenario.phases] + [ticks]
     chunk = max(1, int(CHUNK_S / dt))
     progress = Progress(ticks, quiet)
-    for index, phase in enumerate(scenario.phases):
-        apply_phase(flight.controller, phase, flight.t)
-        k, end = bounds[index], bounds[index + 1]
-        fast = compiled_phase(scenario, index)
-        while k < end:
-            if fast:
-                n = min(end - k, chunk)
-                values[k:k + n, LOG_COLUMNS] = flight.fly_compiled(n)
-                modes.extend([phase.mode] * n)
-            else:
-                n = 1
-                row = flight.step()
-                modes.append(row["mode"])
-                values[k] = [np.nan if row[c] is None else row[c] for c in NUMERIC_COLUMNS]
-            k += n
-            progress.update(k)
-    progress.close()
+    try:
+        for index, phase in enumerate(scenario.phases):
+            apply_phase(flight.controller, phase, flight.t)
+            k, end = bounds[index], bounds[index + 1]
+            fast = compiled_phase(scenario, index)
+            while k < end:
+                if fast:
+                    n = min(end - k, chunk)
+                    values[k:k + n, LOG_COLUMNS] = flight.fly_compiled(n)
+                    modes.extend([phase.mode] * n)
+                else:
+                    n = 1
+                    row = flight.step()
+                    modes.append(row["mode"])
+                    values[k] = [np.nan if row[c] is None else row[c] for c in NUMERIC_COLUMNS]
+                k += n
+                progress.update(k)
+    finally:
+        progress.close()  # the bar's line cleared, on an interrupt too
     return values, modes, flight
 
 

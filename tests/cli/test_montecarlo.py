@@ -124,9 +124,10 @@ def test_idle_and_manual_phases_fly_too_whatever_the_threads(monkeypatch):
 
 
 def test_interrupted_mid_flight_it_stops_within_a_chunk(tmp_path):
-    """Ctrl-C while the airships fly (the progress bar moving) ends the command at once, not
-    when the groups of airships would have finished: 8 million airship-seconds take 30 s or
-    more on the fastest machine here, a chunk a fraction of a second."""
+    """Ctrl-C while the airships fly (the progress bar moving) ends the command at once, with one
+    line and exit status 130, not when the groups of airships would have finished: 8 million
+    airship-seconds take 30 s or more on the fastest machine here, a chunk a fraction of a
+    second."""
     path = tmp_path / "s.json"
     path.write_text(json.dumps({**SHORT_MISSION, "duration_s": 4000}))
     proc = subprocess.Popen([sys.executable, "-m", "server.cli", "montecarlo", str(path), "--runs", "2000"],
@@ -141,8 +142,10 @@ def test_interrupted_mid_flight_it_stops_within_a_chunk(tmp_path):
     assert re.search(rb"\b[1-9][0-9]*/4000", seen), seen
     interrupted = time.monotonic()
     proc.send_signal(signal.SIGINT)
-    proc.communicate(timeout=120)
-    assert proc.returncode != 0 and time.monotonic() - interrupted < 10
+    err = proc.communicate(timeout=120)[1].decode()
+    assert time.monotonic() - interrupted < 10
+    assert proc.returncode == 130 and "Traceback" not in err
+    assert err.rstrip().endswith("\rairship-gs montecarlo: interrupted")  # after the bar, on its cleared line
 
 def test_piped_into_head_it_stops_quietly(tmp_path):
     """`airship-gs montecarlo ... | head -1`: no traceback when the reader goes (exit 141, as a
