@@ -152,4 +152,3 @@ def fly_group(n_ticks, t0, dt, sub, order, mean, gusts, phase, every, x, act, wr
     setps[:, :] = setp_cols.T
     gstates[:, :] = gstate_cols.T
     accs[:, :] = acc_cols.T
-

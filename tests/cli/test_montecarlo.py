@@ -99,7 +99,6 @@ def test_the_metrics_do_not_depend_on_how_many_threads_fly_them(monkeypatch):
     assert np.array_equal(metrics[0], metrics[1], equal_nan=True)
 
 
-
 def test_idle_and_manual_phases_fly_too_whatever_the_threads(monkeypatch):
     """Open-loop phases fly in the same groups as the closed-loop ones: the energy of an idle
     and a manual phase is the commanded thrust's integral over their ticks, and the airships
@@ -146,6 +145,7 @@ def test_interrupted_mid_flight_it_stops_within_a_chunk(tmp_path):
     assert time.monotonic() - interrupted < 10
     assert proc.returncode == 130 and "Traceback" not in err
     assert err.rstrip().endswith("\rairship-gs montecarlo: interrupted")  # after the bar, on its cleared line
+
 
 def test_piped_into_head_it_stops_quietly(tmp_path):
     """`airship-gs montecarlo ... | head -1`: no traceback when the reader goes (exit 141, as a
