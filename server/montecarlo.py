@@ -26,7 +26,7 @@ from sim.dynamics import MIDPOINT, WORK_ROWS, advance
 from sim.params import load_params
 from sim.plant import AirshipBatch, measure_truth, substeps
 from sim.wind import Wind, WindBlock
-from telemetry.scenario import Scenario
+from telemetry.scenario import Phase, Scenario
 
 # The physics step of Monte Carlo flights, one per 50 Hz tick, and its integrator: the explicit
 # midpoint method, two derivatives a step where RK4 takes four. At this step the thrust and
@@ -106,6 +106,24 @@ class _Blocks:
         return wanted.result()
 
 
+def _enter_mode(controllers: list[FlightController], phase: Phase, t: float, x: np.ndarray,
+                closed: bool, cmds: np.ndarray) -> bool:
+    """Enter `phase` at time t through each airship's controller (`x`: their plant states, one
+    per column). For a closed-loop phase the entry tick's kernels run compiled afterwards, all
+    airships alike: `cmds` (N x 8) receives each one's previous command, for the LLC's engage,
+    and whether the LLC engages is returned. Otherwise `cmds` receives the phase's commands."""
+    meas, engage = np.empty(12), False
+    for i, fc in enumerate(controllers):
+        apply_phase(fc, phase, t)
+        measure_truth(np.ascontiguousarray(x[:, i]), meas)
+        if closed:
+            engage = fc.begin_external_tick(meas, t)
+            cmds[i] = fc.kernel_state().cmd
+        else:
+            cmds[i] = fc.tick(meas, t)
+    return engage
+
+
 def fly_montecarlo(scenario: Scenario, draws: WindDraws,
                    progress: Callable[[float], None] = lambda seconds: None) -> np.ndarray:
     """Fly `scenario` once per draw; the per-run metrics (runs x METRICS).
@@ -142,18 +160,11 @@ def fly_montecarlo(scenario: Scenario, draws: WindDraws,
     flown, lock, stop = [0.0] * len(groups), threading.Lock(), threading.Event()
 
     def fly(g: int, lo: int, hi: int, blocks: _Blocks) -> None:
-        cols, fcs, meas, cmds = slice(lo, hi), controllers[lo:hi], np.empty(12), np.empty((hi - lo, 8))
+        cols, fcs, cmds = slice(lo, hi), controllers[lo:hi], np.empty((hi - lo, 8))
         accs, work, j = acc[cols], np.zeros((WORK_ROWS, hi - lo)), 0
         for phase, start, end, chunks in plan:
-            closed, engage = phase.mode in ("closed_loop", "waypoint"), False
-            for i, fc in enumerate(fcs):  # mode entry through each airship's controller
-                apply_phase(fc, phase, start * dt)
-                measure_truth(np.ascontiguousarray(batch.X[:, lo + i]), meas)
-                if closed:  # the entry tick's kernels run compiled, below; all airships alike
-                    engage = fc.begin_external_tick(meas, start * dt)
-                    cmds[i] = fc.kernel_state().cmd  # the previous command, for the LLC's engage
-                else:
-                    cmds[i] = fc.tick(meas, start * dt)
+            closed = phase.mode in ("closed_loop", "waypoint")
+            engage = _enter_mode(fcs, phase, start * dt, batch.X[:, cols], closed, cmds)
             states = [fc.kernel_state() for fc in fcs]
             llcs, setps = np.stack([s.llc for s in states]), np.stack([s.setp for s in states])
             gstates = np.stack([s.gstate for s in states])
