@@ -13,6 +13,11 @@ os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil  # noqa: E402  (must follow MAVLINK20)
 from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
 
+__all__ = [
+    "DIALECT", "FROZEN_AVERAGE_S", "GCS_COMPONENT_ID", "GCS_SYSTEM_ID", "MODES", "MODE_NUMBERS",
+    "VEHICLE_COMPONENT_ID", "VEHICLE_SYSTEM_ID", "mavlink", "mavutil", "mode_name", "mode_number",
+]
+
 DIALECT = "common"
 
 GCS_SYSTEM_ID = 255
