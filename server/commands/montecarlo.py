@@ -70,7 +70,7 @@ def command(args: argparse.Namespace) -> int:
             np.savetxt(tmp, table, delimiter=",", header=",".join(header), comments="", fmt="%.10g")
         write_atomically(args.csv, write)
     done = metrics[:, 0] == 1
-    print(f"{args.runs} runs of {scenario.duration_s:g} s in {wall:.1f} s "
+    print(f"{args.runs} runs of {scenario.duration_s:g} s in {wall:.2f} s "
           f"({args.runs * scenario.duration_s / wall:,.0f} airship-seconds per second)")
     print(f"mission completed: {done.sum()} of {args.runs}")
     for j, name in enumerate(METRICS[1:], start=1):
