@@ -612,13 +612,40 @@ def completion_check(law: str, log: FlightLog) -> Check:
                  0.0, MISSION_S, "s")
 
 
+def switch_samples(log: FlightLog) -> np.ndarray:
+    """Indices of the samples at which the target moves on to the next waypoint (each the first
+    sample of the new wayline)."""
+    target = np.nan_to_num(log["wp_index"], nan=-1.0)
+    return np.nonzero((np.diff(target) > 0) & (target[:-1] >= 1))[0] + 1
+
+
 def crab_at_switches(log: FlightLog) -> list[float]:
     """Heading minus course [deg] (positive: the nose right of the ground track) at each switch
     to the next wayline: the sideslip the airship carries into each turn."""
-    target = np.nan_to_num(log["wp_index"], nan=-1.0)
-    switches = np.nonzero((np.diff(target) > 0) & (target[:-1] >= 1))[0] + 1
     course = np.degrees(np.arctan2(log["ve_mps"], log["vn_mps"]))
-    return [float(angle_difference_deg(log["yaw_deg"][i], course[i])) for i in switches]
+    return [float(angle_difference_deg(log["yaw_deg"][i], course[i])) for i in switch_samples(log)]
+
+
+def carried_into_turns(log: FlightLog) -> str:
+    """What the airship carries from each wayline's end into the next turn (its crab, cross-track
+    error and sideslip), and how fast the cross-flow drag of such a sideslip (eq B-2 with the
+    airspeed all cross-flow) turns a 1 m/s ground track: F / ((m + m22) V)."""
+    ends = switch_samples(log) - 1
+    v = log["v_mps"][ends]
+    p = log.params
+    drag = 0.5 * p.rho * p.A_p * p.eta * p.C_d * float(np.mean(np.abs(v))) ** 2
+    track_rate = math.degrees(drag / (p.mass + p.m22))  # deg/s at V = 1 m/s
+
+    def listed(values, fmt: str) -> str:
+        return ", ".join(format(x, fmt) for x in values)
+
+    return ("at the switches into those turns (dynamic; the turns are to the left): heading minus "
+            f"course {listed(crab_at_switches(log), '+.1f')} deg, y_t on the wayline left "
+            f"{listed(log['xtrack_m'][ends], '+.2f')} m, sideslip v {listed(v, '+.2f')} m/s; "
+            f"the cross-flow drag at their mean |v|, {drag:.3f} N, turns a 1 m/s ground track by "
+            f"only {track_rate:.2f} deg/s: so while psi_d turns toward the line, the heading swings "
+            "past the course, and on the 40 m straights it does not settle on the track tangent as "
+            "sec 3.3.2.5 reports")
 
 
 def v7() -> Outcome:
@@ -631,10 +658,7 @@ def v7() -> Outcome:
              "both laws turn at the 15 deg/s psi_d rate limit; the finless hull side-slips through "
              f"the turns (|v| up to {np.abs(logs['dynamic']['v_mps'][flying]).max():.2f} m/s with "
              "the dynamic law)",
-             "heading minus course at the switches into those turns (dynamic; the turns are to "
-             "the left): " + ", ".join(f"{c:+.1f}" for c in crab_at_switches(logs["dynamic"]))
-             + " deg; the sideslip of each turn, damped only by the quadratic cross-flow drag, "
-             "is still decaying at the next",
+             carried_into_turns(logs["dynamic"]),
              f"ghost guidance (sec 3.3.1.1): largest overshoot {max(ghost):.2f} m beside the "
              "thesis' about 6 m (not tuned)", switch_radius_sweep()]
     return Outcome(f"dynamic {max(dynamic):.2f} m, ghost {max(ghost):.2f} m at the turns",

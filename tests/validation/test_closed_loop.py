@@ -31,8 +31,10 @@ KNOWN_DISCREPANCIES = {
     ("V7", "dynamic guidance: largest cross-track overshoot at the turns"):
         "3.9 m at the turns (thesis < 3 m) with the Table 3-1 and 4-9 gains: at 1 m/s and the "
         "15 deg/s yaw-rate limit the finless hull side-slips up to 0.7 m/s through the turn, and "
-        "its sideslip, damped only by App. B's quadratic cross-flow drag, takes ~30 s to die, so "
-        "the 40 m legs end with the nose 6-10 deg off the course (V7's report notes); the turns "
+        "its sideslip, damped only by App. B's quadratic cross-flow drag, has not settled 30 s "
+        "later: that drag at 0.15 m/s turns the ground track by 0.33 deg/s, so the heading swings "
+        "past the course and the 40 m legs end with the nose 6-10 deg off it (V7's report "
+        "notes); the turns "
         "entered with the nose outside overshoot most (2.4, 3.5, 3.9 m). Eq 3.13-3.20 are "
         "implemented as printed (the ghost law overshoots 2.7 m, thesis 6 m). The 4 m switch "
         "radius is the one sec 3.3.1.1 gives for both simulations; only a 6 m radius would bring "
