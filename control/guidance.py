@@ -139,7 +139,7 @@ def _wayline(gstates: np.ndarray, i: int, waypoints: np.ndarray, target: int) ->
 
 
 @lane_kernel
-def _track_position(gstates: np.ndarray, i: int, meas: np.ndarray) -> tuple[float, float, float]:
+def track_position(gstates: np.ndarray, i: int, meas: np.ndarray) -> tuple[float, float, float]:
     """The airship in the active wayline's track frame, r_t = R (r_a - W_prev) (eq 3.11 fixed)."""
     return to_track_frame(gstates[GS_ROT, i], gstates[GS_ROT + 1, i], gstates[GS_ROT + 2, i],
                           gstates[GS_ROT + 3, i], meas[M_NORTH, i] - gstates[GS_W0, i],
@@ -160,7 +160,7 @@ def _wayline_done(cfg: np.ndarray, gstates: np.ndarray, i: int, x_t: float, y_t:
 @kernel
 def _switch_due(cfg: np.ndarray, gstates: np.ndarray, i: int, meas: np.ndarray) -> bool:
     """`_wayline_done` at the measured position."""
-    x_t, y_t, z_t = _track_position(gstates, i, meas)
+    x_t, y_t, z_t = track_position(gstates, i, meas)
     return _wayline_done(cfg, gstates, i, x_t, y_t, z_t)
 
 
@@ -269,7 +269,7 @@ def _begin(cfg: np.ndarray, gstates: np.ndarray, i: int, waypoints: np.ndarray, 
         gstates[GS_FRESH, i] = 0.0
     _advance(cfg, gstates, i, waypoints, meas)
     if gstates[GS_DONE, i] == 0.0:
-        gstates[GS_XT, i], gstates[GS_YT, i], gstates[GS_ZT, i] = _track_position(gstates, i, meas)
+        gstates[GS_XT, i], gstates[GS_YT, i], gstates[GS_ZT, i] = track_position(gstates, i, meas)
         if cfg[G_LAW] == LAW_GHOST:
             _ghost(cfg, gstates, i, meas, dt)
 
@@ -302,7 +302,7 @@ def guidance_step_columns(cfg: np.ndarray, gstates: np.ndarray, waypoints: np.nd
     airship."""
     n = gstates.shape[1]
     for i in range(n):
-        gstates[GS_XT, i], gstates[GS_YT, i], gstates[GS_ZT, i] = _track_position(gstates, i, meas)
+        gstates[GS_XT, i], gstates[GS_YT, i], gstates[GS_ZT, i] = track_position(gstates, i, meas)
     ghost, hovering = cfg[G_LAW] == LAW_GHOST, False
     for i in range(n):
         if gstates[GS_DONE, i] == 0.0:

@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from control.guidance import guidance_step_columns
+from control.guidance import guidance_step_columns, track_position
 from control.kinematics import wrap_angle
 from control.layout import (
     GS_DONE, GS_TARGET, GS_YT, GS_ZT, MEAS_SIZE, S_HEIGHT, S_PITCH, S_ROLL, S_U, S_YAW, S_YAW_RATE,
@@ -20,6 +20,7 @@ from control.llc import llc_engage_at, llc_step_columns
 from lazyjit import njit
 from sim.dynamics import WORK_ROWS, advance
 from sim.plant import PLANT_FIELDS, measure_columns, plant_sample
+from sim.sensors import sense_columns
 from sim.wind import wind_at
 
 CHUNK_S = 10.0
@@ -64,23 +65,24 @@ def log_row(row, t, x, act, wrench, wind, truth, setp, cmd, gstate, waypoint_mod
 
 
 @njit(cache=True, _nrt=False, error_model="numpy")
-def _accumulate(accs, meas, setps, cmds, gstates, waypoint_mode, t, dt):
+def _accumulate(accs, truth, setps, cmds, gstates, waypoint_mode, t, dt):
     """Add one tick to every airship's metric accumulators (one airship per column of each
-    array), in one loop over the group's airships."""
-    n = meas.shape[1]
+    array), in one loop over the group's airships. The attitude and cross-track errors are the
+    true ones (`truth`, the true measurement vector), whatever the sensors made of them."""
+    n = truth.shape[1]
     for i in range(n):
         for j in range(4):
             accs[A_ENERGY, i] += cmds[j, i] * dt
     if not waypoint_mode:
         return
     for i in range(n):
-        err = max(abs(meas[6, i] - setps[S_ROLL, i]), abs(meas[7, i] - setps[S_PITCH, i]),
-                  abs(wrap_angle(meas[8, i] - setps[S_YAW, i])))
+        err = max(abs(truth[6, i] - setps[S_ROLL, i]), abs(truth[7, i] - setps[S_PITCH, i]),
+                  abs(wrap_angle(truth[8, i] - setps[S_YAW, i])))
         accs[A_ATT_MAX, i] = max(accs[A_ATT_MAX, i], math.degrees(err))
         flying = gstates[GS_DONE, i] == 0.0
         first_done = (gstates[GS_DONE, i] != 0.0) & math.isnan(accs[A_DONE_T, i])
         accs[A_DONE_T, i] = t if first_done else accs[A_DONE_T, i]
-        yt, zt = gstates[GS_YT, i], gstates[GS_ZT, i]
+        yt, zt = track_position(gstates, i, truth)[1:]
         on_line = flying & (gstates[GS_TARGET, i] >= 1) & (abs(yt) < CAPTURE_M) & (abs(zt) < CAPTURE_M)
         captured = (accs[A_CAPTURED, i] != 0.0) | on_line
         accs[A_CAPTURED, i] = 1.0 if captured else 0.0
@@ -91,38 +93,45 @@ def _accumulate(accs, meas, setps, cmds, gstates, waypoint_mode, t, dt):
 
 
 @njit(cache=True, _nrt=False)
-def _control_tick(k, t, dt, xg, ag, wrg, wind, llc_params, llcs, setps, gcfg, gstates, waypoints,
-                  waypoint_mode, engage, accs, meas, cmds, log):
+def _control_tick(k, t, dt, xg, ag, wrg, wind, sensors, seed, first, sensor_state, llc_params, llcs,
+                  setps, gcfg, gstates, waypoints, waypoint_mode, engage, accs, truth, meas, cmds, log):
     """One controller tick of every airship of a group: measure, guide, (engage the LLC, on the
     tick that enters the mode), control, accumulate and log. Every array holds one airship per
-    column (the measurement `meas`, setpoints, LLC and guidance states, and `cmds`: the previous
-    commands in, this tick's out), so the measurement, the dynamic guidance law and the LLC run
-    on SIMD lanes; `wind` (3 x N) is the wind now, read only for the log. Compiled without
-    reference counting: the per-airship views it makes would otherwise cost more than the
-    controller."""
-    measure_columns(xg, meas)
+    column (the true measurement vector `truth`, what the sensors `sensors` made of it `meas`,
+    setpoints, LLC and guidance states, and `cmds`: the previous commands in, this tick's out),
+    so the measurement, the dynamic guidance law and the LLC run on SIMD lanes; `wind` (3 x N)
+    is the wind now, read only for the log. Compiled without reference counting: the
+    per-airship views it makes would otherwise cost more than the controller."""
+    measure_columns(xg, truth)
+    if sensors.shape[0]:
+        sense_columns(sensors, seed, first, t, truth, sensor_state, meas)
+    else:
+        meas = truth
     if waypoint_mode:
         guidance_step_columns(gcfg, gstates, waypoints, meas, dt, setps)
     if engage and k == 0:
         for i in range(xg.shape[1]):
             llc_engage_at(llc_params, llcs, meas, setps, cmds, i)
     llc_step_columns(llc_params, llcs, meas, setps, dt, cmds)
-    _accumulate(accs, meas, setps, cmds, gstates, waypoint_mode, t, dt)
+    _accumulate(accs, truth, setps, cmds, gstates, waypoint_mode, t, dt)
     if log.shape[1]:
         for i in range(xg.shape[1]):
-            log_row(log[i, k], t, xg[:, i], ag[:, i], wrg[:, i], wind[:, i], meas[:, i],
+            log_row(log[i, k], t, xg[:, i], ag[:, i], wrg[:, i], wind[:, i], truth[:, i],
                     setps[:, i], cmds[:, i], gstates[:, i], waypoint_mode)
 
 
 @njit(cache=True, nogil=True)
 def fly_group(n_ticks, t0, dt, sub, order, mean, gusts, phase, every, x, act, wrench, cmds, sc, inv_mass, j_a,
-              positions, llc_params, llcs, setps, gcfg, gstates, waypoints, waypoint_mode, engage, accs, log):
+              positions, sensors, seed, first, sensor_state, llc_params, llcs, setps, gcfg, gstates,
+              waypoints, waypoint_mode, engage, accs, log):
     """Fly a group of airships n_ticks closed-loop controller ticks from time t0 (guidance in the
     waypoint mode, LLC, plant in `sub` steps a tick of the integrator `order`), accumulating
     metrics into `accs` and logging into `log` (N x n_ticks x LOG_FIELDS, or NO_LOG), in the
     calling thread and without the GIL. With `engage` the first tick is the one that enters the
     mode (FlightController.begin_external_tick said so): the LLC engages from `cmds`, the
-    previous command.
+    previous command. The controllers see the airships through `sim.sensors.sense_columns` with
+    the sensor model `sensors`, for runs first.. of seed `seed`, and their `sensor_state`
+    (STATE_SIZE x N, kept from call to call); with NO_SENSORS they see the true state.
 
     Plant arrays hold one airship per column (sim.dynamics), controller arrays one per row
     (`cmds` N x 8: the previous commands in, the last ones out). The airships fly on
@@ -133,6 +142,7 @@ def fly_group(n_ticks, t0, dt, sub, order, mean, gusts, phase, every, x, act, wr
     n = x.shape[1]
     xg, ag, wind = np.ascontiguousarray(x), np.ascontiguousarray(act), np.empty((3, n))
     wrg, work, meas_cols = np.ascontiguousarray(wrench), np.zeros((WORK_ROWS, n)), np.empty((MEAS_SIZE, n))
+    truth_cols = np.empty((MEAS_SIZE, n))
     cmd_cols, llc_cols = np.ascontiguousarray(cmds.T), np.ascontiguousarray(llcs.T)
     setp_cols, gstate_cols = np.ascontiguousarray(setps.T), np.ascontiguousarray(gstates.T)
     acc_cols = np.ascontiguousarray(accs.T)
@@ -140,8 +150,9 @@ def fly_group(n_ticks, t0, dt, sub, order, mean, gusts, phase, every, x, act, wr
         t = t0 + k * dt
         if log.shape[1]:
             wind_at(mean, gusts, phase, every, k * sub, wind)
-        _control_tick(k, t, dt, xg, ag, wrg, wind, llc_params, llc_cols, setp_cols, gcfg,
-                      gstate_cols, waypoints, waypoint_mode, engage, acc_cols, meas_cols, cmd_cols, log)
+        _control_tick(k, t, dt, xg, ag, wrg, wind, sensors, seed, first, sensor_state, llc_params, llc_cols,
+                      setp_cols, gcfg, gstate_cols, waypoints, waypoint_mode, engage, acc_cols, truth_cols,
+                      meas_cols, cmd_cols, log)
         advance(xg, ag, cmd_cols, dt / sub, sub, order, mean, gusts, phase + k * sub, every, sc, inv_mass,
                 j_a, positions, work, wrg)
     x[:, :] = xg

@@ -45,14 +45,15 @@ class SimFlight:
         return self.sensors.measure(self.t, self.airship.truth() if truth is None else truth)
 
     def fly_compiled(self, n: int) -> np.ndarray:
-        """n closed-loop ticks in compiled code (ideal sensors, no events): LOG_FIELDS rows.
-        The first may be the one that enters the mode."""
-        engage = self.controller.begin_external_tick(self.airship.truth(), self.t)
-        ks, ship, m = self.controller.kernel_state(), self.airship, self.airship.model
+        """n closed-loop ticks in compiled code (no events): LOG_FIELDS rows, as `step` logs
+        them. The first may be the one that enters the mode."""
+        engage = self.controller.begin_external_tick(self.measure(), self.t)
+        ks, ship, m, sensors = self.controller.kernel_state(), self.airship, self.airship.model, self.sensors
         log = np.empty((1, n, len(LOG_FIELDS)))
         sub = substeps(self.dt)
         fly_group(n, self.t, self.dt, sub, RK4, *ship.wind.block(n * sub), ship.X, ship.A, ship.wrench,
                   ks.cmd[None], m.scalars, m.inv_mass, m.j_a, m.positions,
+                  sensors.config, sensors.seed, sensors.first, sensors.state,
                   ks.params, ks.llc[None], ks.setp[None], ks.gcfg, ks.gstate[None], ks.waypoints,
                   ks.waypoint_mode, engage, np.zeros((1, N_ACC)), log)
         self.t += n * self.dt

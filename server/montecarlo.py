@@ -25,6 +25,7 @@ from server.phases import apply_phase
 from sim.dynamics import MIDPOINT, WORK_ROWS, advance
 from sim.params import load_params
 from sim.plant import AirshipBatch, measure_truth, substeps
+from sim.sensors import Sensors
 from sim.wind import Wind, WindBlock
 from telemetry.scenario import Phase, Scenario
 
@@ -106,21 +107,29 @@ class _Blocks:
         return wanted.result()
 
 
-def _enter_mode(controllers: list[FlightController], phase: Phase, t: float, x: np.ndarray,
+def _measure(sensors: Sensors, x: np.ndarray, t: float) -> np.ndarray:
+    """What the controllers of a group of airships see at time t (one airship per row), `x`
+    their plant states (one per column)."""
+    truth = np.empty((x.shape[1], 12))
+    for i in range(x.shape[1]):
+        measure_truth(np.ascontiguousarray(x[:, i]), truth[i])
+    return truth if sensors.model == "ideal" else np.ascontiguousarray(sensors.measure_columns(t, truth.T).T)
+
+
+def _enter_mode(controllers: list[FlightController], phase: Phase, t: float, meas: np.ndarray,
                 closed: bool, cmds: np.ndarray) -> bool:
-    """Enter `phase` at time t through each airship's controller (`x`: their plant states, one
-    per column). For a closed-loop phase the entry tick's kernels run compiled afterwards, all
+    """Enter `phase` at time t through each airship's controller (`meas`: what each sees, one
+    per row). For a closed-loop phase the entry tick's kernels run compiled afterwards, all
     airships alike: `cmds` (N x 8) receives each one's previous command, for the LLC's engage,
     and whether the LLC engages is returned. Otherwise `cmds` receives the phase's commands."""
-    meas, engage = np.empty(12), False
+    engage = False
     for i, fc in enumerate(controllers):
         apply_phase(fc, phase, t)
-        measure_truth(np.ascontiguousarray(x[:, i]), meas)
         if closed:
-            engage = fc.begin_external_tick(meas, t)
+            engage = fc.begin_external_tick(meas[i], t)
             cmds[i] = fc.kernel_state().cmd
         else:
-            cmds[i] = fc.tick(meas, t)
+            cmds[i] = fc.tick(meas[i], t)
     return engage
 
 
@@ -128,16 +137,16 @@ def fly_montecarlo(scenario: Scenario, draws: WindDraws,
                    progress: Callable[[float], None] = lambda seconds: None) -> np.ndarray:
     """Fly `scenario` once per draw; the per-run metrics (runs x METRICS).
 
-    Supports the idle, manual, closed_loop and waypoint phases with ideal sensors.
+    Supports the idle, manual, closed_loop and waypoint phases, and every sensor model: the
+    airships' sensor noise, like their gusts, is their own (run i of the scenario's seed).
     `progress` is called with the simulated seconds that every airship has flown.
     The airships fly in independent groups of columns, one thread each (`AirshipBatch.threads`,
     one per core), each from phase to phase at its own pace: one group's mode entries (Python)
     overlap the other's flight (compiled, without the GIL), and no group waits for the other
     at the chunks' ends.
     """
-    bad = [p.mode for p in scenario.phases if p.mode == "frozen"]
-    if bad or scenario.sensors != "ideal":
-        raise ValueError("montecarlo flies idle, manual, closed_loop and waypoint phases with ideal sensors")
+    if any(p.mode == "frozen" for p in scenario.phases):
+        raise ValueError("montecarlo flies idle, manual, closed_loop and waypoint phases, not frozen")
     runs, dt = len(draws.speed_mps), scenario.dt_s
     params = load_params(scenario.preset, scenario.params)
     gains = GainSet.preset().updated({k: g.model_dump(exclude_none=True) for k, g in scenario.gains.items()})
@@ -162,9 +171,11 @@ def fly_montecarlo(scenario: Scenario, draws: WindDraws,
     def fly(g: int, lo: int, hi: int, blocks: _Blocks) -> None:
         cols, fcs, cmds = slice(lo, hi), controllers[lo:hi], np.empty((hi - lo, 8))
         accs, work, j = acc[cols], np.zeros((WORK_ROWS, hi - lo)), 0
+        sensors = Sensors(scenario.sensors, scenario.seed, lo, hi - lo)
         for phase, start, end, chunks in plan:
             closed = phase.mode in ("closed_loop", "waypoint")
-            engage = _enter_mode(fcs, phase, start * dt, batch.X[:, cols], closed, cmds)
+            meas = _measure(sensors, batch.X[:, cols], start * dt)
+            engage = _enter_mode(fcs, phase, start * dt, meas, closed, cmds)
             states = [fc.kernel_state() for fc in fcs]
             llcs, setps = np.stack([s.llc for s in states]), np.stack([s.setp for s in states])
             gstates = np.stack([s.gstate for s in states])
@@ -177,7 +188,8 @@ def fly_montecarlo(scenario: Scenario, draws: WindDraws,
                 xg, ag = np.ascontiguousarray(batch.X[:, cols]), np.ascontiguousarray(batch.A[:, cols])
                 if closed:
                     fly_group(n, k * dt, dt, sub, batch.order, mean, gusts, block.phase, block.every, xg, ag,
-                              NO_WRENCH, cmds, m.scalars, m.inv_mass, m.j_a, m.positions, states[0].params,
+                              NO_WRENCH, cmds, m.scalars, m.inv_mass, m.j_a, m.positions, sensors.config,
+                              sensors.seed, sensors.first, sensors.state, states[0].params,
                               llcs, setps, states[0].gcfg, gstates, states[0].waypoints,
                               states[0].waypoint_mode, engage and k == start, accs, NO_LOG)
                 else:

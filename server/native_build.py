@@ -36,11 +36,14 @@ def exports() -> dict[Kernel, str]:
     from server.compiled_flight import fly_group
     from sim.frames import euler_to_quaternion
     from sim.plant import measure_truth
+    from sim.sensors import sense_columns
     from sim.wind import _gust_samples, wind_at
     from telemetry.csvlog import _format_block
     return {
         fly_group: f"void(i8, f8, f8, i8, i8, {_A2}, {_A3}, i8, i8, {_A2}, {_A2}, {_A2}, {_A2}, {_A1}, {_A2}, "
-                   f"{_A1}, {_A2}, {_A1}, {_A2}, {_A2}, {_A1}, {_A2}, {_A2}, b1, b1, {_A2}, {_A3})",
+                   f"{_A1}, {_A2}, {_A1}, i8, i8, {_A2}, {_A1}, {_A2}, {_A2}, {_A1}, {_A2}, {_A2}, b1, b1, "
+                   f"{_A2}, {_A3})",
+        sense_columns: f"void({_A1}, i8, i8, f8, {_A2}, {_A2}, {_A2})",
         measure_truth: f"void({_A1}, {_A1})",
         euler_to_quaternion: "UniTuple(f8, 4)(f8, f8, f8)",
         llc_reset: f"void({_A1}, {_A1})",

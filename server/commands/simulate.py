@@ -21,6 +21,7 @@ from telemetry.scenario import Scenario, ScenarioError, load_scenario
 
 PROGRESS_AFTER_S = float(os.environ.get("AIRSHIP_GS_PROGRESS_AFTER_S", "2.0"))  # show the bar after this
 LOG_COLUMNS = [NUMERIC_COLUMNS.index(name) for name in LOG_FIELDS]
+GPS_SATS = NUMERIC_COLUMNS.index("gps_sats")
 
 
 class UsageError(Exception):
@@ -71,11 +72,10 @@ class Progress:
 
 
 def compiled_phase(scenario: Scenario, index: int) -> bool:
-    """Whether a phase can fly in compiled code, its entry tick included: a closed-loop phase with
-    ideal sensors that no frozen phase follows (the frozen mode averages the logged commands)."""
+    """Whether a phase can fly in compiled code, its entry tick included: a closed-loop phase
+    that no frozen phase follows (the frozen mode averages the logged commands)."""
     following = scenario.phases[index + 1].mode if index + 1 < len(scenario.phases) else None
-    return (scenario.sensors == "ideal" and scenario.phases[index].mode in ("closed_loop", "waypoint")
-            and following != "frozen")
+    return scenario.phases[index].mode in ("closed_loop", "waypoint") and following != "frozen"
 
 
 def run(scenario: Scenario, quiet: bool = True) -> tuple[np.ndarray, list[str], SimFlight]:
@@ -97,6 +97,7 @@ def run(scenario: Scenario, quiet: bool = True) -> tuple[np.ndarray, list[str], 
                 if fast:
                     n = min(end - k, chunk)
                     values[k:k + n, LOG_COLUMNS] = flight.fly_compiled(n)
+                    values[k:k + n, GPS_SATS] = flight.sensors.satellites or np.nan
                     modes.extend([phase.mode] * n)
                 else:
                     n = 1

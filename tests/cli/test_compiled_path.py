@@ -1,6 +1,7 @@
 """The compiled closed-loop path of the headless runner logs what the tick-by-tick path logs."""
 
 import numpy as np
+import pytest
 
 from server.commands.simulate import flight_for, run
 from server.phases import apply_phase
@@ -32,9 +33,11 @@ def tick_by_tick(scenario):
     return np.array(rows)
 
 
-def test_compiled_and_tick_by_tick_logs_agree():
-    compiled, modes, _ = run(SCENARIO)
-    reference = tick_by_tick(SCENARIO)
+@pytest.mark.parametrize("sensors", ["ideal", "sgps", "dgps"])
+def test_compiled_and_tick_by_tick_logs_agree(sensors):
+    scenario = SCENARIO.model_copy(update={"sensors": sensors})
+    compiled, modes, _ = run(scenario)
+    reference = tick_by_tick(scenario)
     assert compiled.shape == reference.shape
     assert np.array_equal(np.isnan(compiled), np.isnan(reference))
     assert np.nanmax(np.abs(compiled - reference)) < 1e-6
@@ -42,3 +45,17 @@ def test_compiled_and_tick_by_tick_logs_agree():
     # the waypoint phase really flew: the cross-track columns are filled there only
     x = NUMERIC_COLUMNS.index("xtrack_m")
     assert not np.isnan(compiled[600:1700, x]).any() and np.isnan(compiled[:500, x]).all()
+
+
+def test_the_controllers_fly_on_what_the_sensors_measure():
+    """With the outdoor sensors the compiled path flies on what they measure: the track wanders
+    with the GPS's metre-level error, the height holds to the sonar's centimetres (it is under
+    6 m), and the GPS's satellites are logged."""
+    ideal, _, _ = run(SCENARIO)
+    noisy, _, _ = run(SCENARIO.model_copy(update={"sensors": "sgps"}))
+    k = slice(0, round(35 / SCENARIO.dt_s))  # to the end of the waypoint phase
+    gap = {c: np.max(np.abs(noisy[k, NUMERIC_COLUMNS.index(c)] - ideal[k, NUMERIC_COLUMNS.index(c)]))
+           for c in ("north_m", "east_m", "height_m")}
+    assert 0.3 < max(gap["north_m"], gap["east_m"]) < 3.0 and gap["height_m"] < 0.5
+    sats = NUMERIC_COLUMNS.index("gps_sats")
+    assert np.all(noisy[:, sats] == 8) and np.isnan(ideal[:, sats]).all()

@@ -122,6 +122,29 @@ def test_idle_and_manual_phases_fly_too_whatever_the_threads(monkeypatch):
     assert np.array_equal(metrics[0], metrics[1], equal_nan=True)
 
 
+def test_noisy_sensors_give_each_run_its_own_noise_whatever_the_threads(monkeypatch):
+    """With the outdoor sensors (sgps) each airship flies on its own sensor noise: 1 or 3 groups
+    give the same metrics, through a manual phase in which nobody measures; the flights differ
+    from those on the true state, and complete all the same."""
+    import sim.plant
+    from server.montecarlo import METRICS, WindDraws, fly_montecarlo
+    from telemetry.scenario import parse_scenario
+
+    phases = [{"at_s": 0, "mode": "manual", "thrust_n": [1.8] * 4, "servo_deg": [0, 0, 0, 0]},
+              *({**p, "at_s": p["at_s"] + 3.1} for p in SHORT_MISSION["phases"])]
+    draws = WindDraws.uniform(5, 3, (0.0, 0.6), (0.0, 360.0), (0.0, 0.1))
+    noisy = parse_scenario({**SHORT_MISSION, "sensors": "sgps", "phases": phases})
+    metrics = []
+    for cores in ({0}, {0, 1, 2}):
+        monkeypatch.setattr(sim.plant.os, "sched_getaffinity", lambda pid, cores=cores: cores)
+        metrics.append(fly_montecarlo(noisy, draws))
+    assert np.array_equal(metrics[0], metrics[1], equal_nan=True)
+    ideal = fly_montecarlo(parse_scenario({**SHORT_MISSION, "phases": phases}), draws)
+    assert np.all(metrics[0][:, 0] == 1) and np.all(ideal[:, 0] == 1)
+    energy = METRICS.index("energy_ns")
+    assert np.all(np.abs(metrics[0][:, energy] - ideal[:, energy]) > 0.01)
+
+
 def test_interrupted_mid_flight_it_stops_within_a_chunk(tmp_path):
     """Ctrl-C while the airships fly (the progress bar moving) ends the command at once, with one
     line and exit status 130, not when the groups of airships would have finished: 8 million
