@@ -65,10 +65,11 @@ def log_row(row, t, x, act, wrench, wind, truth, setp, cmd, gstate, waypoint_mod
 
 
 @njit(cache=True, _nrt=False, error_model="numpy")
-def _accumulate(accs, truth, setps, cmds, gstates, waypoint_mode, t, dt):
+def _accumulate(accs, truth, sensing, setps, cmds, gstates, waypoint_mode, t, dt):
     """Add one tick to every airship's metric accumulators (one airship per column of each
     array), in one loop over the group's airships. The attitude and cross-track errors are the
-    true ones (`truth`, the true measurement vector), whatever the sensors made of them."""
+    true ones (`truth`, the true measurement vector), whatever the sensors made of them: with
+    `sensing`, the guidance's cross-track errors are the measured ones."""
     n = truth.shape[1]
     for i in range(n):
         for j in range(4):
@@ -82,7 +83,7 @@ def _accumulate(accs, truth, setps, cmds, gstates, waypoint_mode, t, dt):
         flying = gstates[GS_DONE, i] == 0.0
         first_done = (gstates[GS_DONE, i] != 0.0) & math.isnan(accs[A_DONE_T, i])
         accs[A_DONE_T, i] = t if first_done else accs[A_DONE_T, i]
-        yt, zt = track_position(gstates, i, truth)[1:]
+        yt, zt = track_position(gstates, i, truth)[1:] if sensing else (gstates[GS_YT, i], gstates[GS_ZT, i])
         on_line = flying & (gstates[GS_TARGET, i] >= 1) & (abs(yt) < CAPTURE_M) & (abs(zt) < CAPTURE_M)
         captured = (accs[A_CAPTURED, i] != 0.0) | on_line
         accs[A_CAPTURED, i] = 1.0 if captured else 0.0
@@ -93,27 +94,22 @@ def _accumulate(accs, truth, setps, cmds, gstates, waypoint_mode, t, dt):
 
 
 @njit(cache=True, _nrt=False)
-def _control_tick(k, t, dt, xg, ag, wrg, wind, sensors, seed, first, sensor_state, llc_params, llcs,
-                  setps, gcfg, gstates, waypoints, waypoint_mode, engage, accs, truth, meas, cmds, log):
-    """One controller tick of every airship of a group: measure, guide, (engage the LLC, on the
-    tick that enters the mode), control, accumulate and log. Every array holds one airship per
-    column (the true measurement vector `truth`, what the sensors `sensors` made of it `meas`,
-    setpoints, LLC and guidance states, and `cmds`: the previous commands in, this tick's out),
-    so the measurement, the dynamic guidance law and the LLC run on SIMD lanes; `wind` (3 x N)
-    is the wind now, read only for the log. Compiled without reference counting: the
-    per-airship views it makes would otherwise cost more than the controller."""
-    measure_columns(xg, truth)
-    if sensors.shape[0]:
-        sense_columns(sensors, seed, first, t, truth, sensor_state, meas)
-    else:
-        meas = truth
+def _control_tick(k, t, dt, xg, ag, wrg, wind, llc_params, llcs, setps, gcfg, gstates, waypoints,
+                  waypoint_mode, engage, accs, truth, meas, cmds, log):
+    """One controller tick of every airship of a group, from their true measurement vectors
+    `truth` and what the sensors made of them `meas` (the same array with ideal sensors): guide,
+    (engage the LLC, on the tick that enters the mode), control, accumulate and log. Every array
+    holds one airship per column (also the setpoints, LLC and guidance states, and `cmds`: the
+    previous commands in, this tick's out), so the dynamic guidance law and the LLC run on SIMD
+    lanes; `wind` (3 x N) is the wind now, read only for the log. Compiled without reference
+    counting: the per-airship views it makes would otherwise cost more than the controller."""
     if waypoint_mode:
         guidance_step_columns(gcfg, gstates, waypoints, meas, dt, setps)
     if engage and k == 0:
         for i in range(xg.shape[1]):
             llc_engage_at(llc_params, llcs, meas, setps, cmds, i)
     llc_step_columns(llc_params, llcs, meas, setps, dt, cmds)
-    _accumulate(accs, truth, setps, cmds, gstates, waypoint_mode, t, dt)
+    _accumulate(accs, truth, truth is not meas, setps, cmds, gstates, waypoint_mode, t, dt)  # meas: sensed
     if log.shape[1]:
         for i in range(xg.shape[1]):
             log_row(log[i, k], t, xg[:, i], ag[:, i], wrg[:, i], wind[:, i], truth[:, i],
@@ -142,7 +138,8 @@ def fly_group(n_ticks, t0, dt, sub, order, mean, gusts, phase, every, x, act, wr
     n = x.shape[1]
     xg, ag, wind = np.ascontiguousarray(x), np.ascontiguousarray(act), np.empty((3, n))
     wrg, work, meas_cols = np.ascontiguousarray(wrench), np.zeros((WORK_ROWS, n)), np.empty((MEAS_SIZE, n))
-    truth_cols = np.empty((MEAS_SIZE, n))
+    sensing = sensors.shape[0] > 0
+    truth_cols = np.empty((MEAS_SIZE, n)) if sensing else meas_cols  # ideal: they see the truth
     cmd_cols, llc_cols = np.ascontiguousarray(cmds.T), np.ascontiguousarray(llcs.T)
     setp_cols, gstate_cols = np.ascontiguousarray(setps.T), np.ascontiguousarray(gstates.T)
     acc_cols = np.ascontiguousarray(accs.T)
@@ -150,9 +147,11 @@ def fly_group(n_ticks, t0, dt, sub, order, mean, gusts, phase, every, x, act, wr
         t = t0 + k * dt
         if log.shape[1]:
             wind_at(mean, gusts, phase, every, k * sub, wind)
-        _control_tick(k, t, dt, xg, ag, wrg, wind, sensors, seed, first, sensor_state, llc_params, llc_cols,
-                      setp_cols, gcfg, gstate_cols, waypoints, waypoint_mode, engage, acc_cols, truth_cols,
-                      meas_cols, cmd_cols, log)
+        measure_columns(xg, truth_cols)
+        if sensing:
+            sense_columns(sensors, seed, first, t, truth_cols, sensor_state, meas_cols)
+        _control_tick(k, t, dt, xg, ag, wrg, wind, llc_params, llc_cols, setp_cols, gcfg, gstate_cols,
+                      waypoints, waypoint_mode, engage, acc_cols, truth_cols, meas_cols, cmd_cols, log)
         advance(xg, ag, cmd_cols, dt / sub, sub, order, mean, gusts, phase + k * sub, every, sc, inv_mass,
                 j_a, positions, work, wrg)
     x[:, :] = xg
