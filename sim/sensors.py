@@ -8,13 +8,13 @@ height switches to GPS, and back to the sonar at the next reading in range (sec 
 Each output is held between its sensor's updates. The measurement vector is the controller's
 input layout: north, east, down, vn, ve, vd, roll, pitch, yaw, p, q, r (SI, rad).
 
-`sense_columns` measures many airships at once, one per column (Monte Carlo flies it in its
-compiled loop); `Sensors` is one airship's. The noise is counter-based: each normal draw is a
-hash of the airship's key (the seed and its run number), the sensor, the update's number and
-the component, so it depends on nothing else: not on how the airships are grouped, nor on the
-ticks at which nobody measured. An update is due when a sensor's clock, t times its rate, has
-passed an integer since the last one; the GPS wander (Gauss-Markov) decays over however many
-updates were missed.
+`sense_columns` measures many airships at once, one per column (the compiled flight loop runs
+it); `Sensors` holds the sensors of one airship or of a group. The noise is counter-based: each
+normal draw is a hash of the airship's key (the seed and its run number), the sensor, the
+update's number and the component, so it depends on nothing else: not on how the airships are
+grouped, nor on the ticks at which nobody measured. An update is due when a sensor's clock,
+t times its rate, has passed an integer since the last one; the GPS wander (Gauss-Markov)
+decays over however many updates were missed.
 """
 
 from __future__ import annotations
@@ -52,8 +52,6 @@ IMU_ATTITUDE_RAD = math.radians(0.3)  # 3DM-GX3-25 attitude noise, rms
 IMU_YAW_RAD = math.radians(0.5)
 IMU_RATE_RAD_S = math.radians(0.2)
 SONAR_NOISE_M = 0.02
-
-
 
 # The layout of a sensor model's configuration (`sensor_config`), SI units.
 (K_IMU_RATE, K_ATTITUDE, K_YAW, K_GYRO, K_GPS_RATE, K_WHITE, K_WANDER, K_WANDER_TAU, K_VELOCITY,
