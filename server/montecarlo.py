@@ -113,7 +113,7 @@ def _measure(sensors: Sensors, x: np.ndarray, t: float) -> np.ndarray:
     truth = np.empty((x.shape[1], 12))
     for i in range(x.shape[1]):
         measure_truth(np.ascontiguousarray(x[:, i]), truth[i])
-    return truth if sensors.model == "ideal" else np.ascontiguousarray(sensors.measure_columns(t, truth.T).T)
+    return np.ascontiguousarray(sensors.measure_columns(t, truth.T).T)
 
 
 def _enter_mode(controllers: list[FlightController], phase: Phase, t: float, meas: np.ndarray,

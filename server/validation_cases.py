@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from server.commands.simulate import run
-from sim.dynamics import apparent_mass_matrix
+from sim.dynamics import P_KN, apparent_mass_matrix, build_model
 from sim.forces import munk_moment
 from sim.params import Params, load_params
 from sim.trim import hover_trim, thrust_fields
@@ -633,7 +633,7 @@ def carried_into_turns(log: FlightLog) -> str:
     ends = switch_samples(log) - 1
     v = log["v_mps"][ends]
     p = log.params
-    drag = 0.5 * p.rho * p.A_p * p.eta * p.C_d * float(np.mean(np.abs(v))) ** 2
+    drag = build_model(p).scalars[P_KN] * float(np.mean(np.abs(v))) ** 2
     track_rate = math.degrees(drag / (p.mass + p.m22))  # deg/s at V = 1 m/s
 
     def listed(values, fmt: str) -> str:
