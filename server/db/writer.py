@@ -2,11 +2,14 @@
 
 The 50 Hz loop never touches the database: it hands a `WriteBatch` over (a queue put) and goes on.
 Batches are written in order, each in one transaction; the thread's CPU time is counted so the
-logging cost can be measured (bench/logging_cost.py).
+logging cost can be measured (bench/logging_cost.py). A batch the database refuses because another
+connection holds its lock (a long flight delete, a backup) is written again until it goes in, so a
+busy database delays the log but loses nothing; other failures drop the batch and are counted.
 """
 
 from __future__ import annotations
 
+import itertools
 import logging
 import queue
 import threading
@@ -20,6 +23,7 @@ import sqlalchemy as sa
 from server.db.models import Event, Flight, samples
 
 log = logging.getLogger(__name__)
+LOCKED_RETRY_S = 0.25  # pause between attempts while the database stays locked (after its busy timeout)
 
 
 @dataclass
@@ -39,6 +43,7 @@ class SampleWriter:
         self.rows_written = 0
         self.batches_written = 0
         self.errors = 0
+        self.lock_retries = 0
         self._queue: queue.Queue[tuple[WriteBatch, Future] | None] = queue.Queue()
         self._thread = threading.Thread(target=self._run, name="sample-writer", daemon=True)
         self._thread.start()
@@ -62,7 +67,7 @@ class SampleWriter:
             batch, fut = item
             started = time.thread_time()
             try:
-                self.write(batch)
+                self._write_when_unlocked(batch)
             except Exception as exc:  # a failed write must not stop logging of the next batches
                 log.exception("flight %d: a batch of %d samples was not written", batch.flight_id,
                               len(batch.samples))
@@ -71,6 +76,19 @@ class SampleWriter:
             else:
                 fut.set_result(len(batch.samples))
             self.cpu_s += time.thread_time() - started
+
+    def _write_when_unlocked(self, batch: WriteBatch) -> None:
+        for attempt in itertools.count():
+            try:
+                return self.write(batch)
+            except sa.exc.OperationalError as exc:
+                if not is_locked(exc):
+                    raise
+                if attempt == 0:
+                    log.warning("flight %d: the database is locked; the log waits for it",
+                                batch.flight_id)
+                self.lock_retries += 1
+                time.sleep(LOCKED_RETRY_S)
 
     def write(self, batch: WriteBatch) -> None:
         """Write one batch in one transaction."""
@@ -83,3 +101,8 @@ class SampleWriter:
                 conn.execute(sa.update(Flight).where(Flight.id == batch.flight_id).values(**batch.flight))
         self.rows_written += len(batch.samples)
         self.batches_written += 1
+
+
+def is_locked(exc: sa.exc.OperationalError) -> bool:
+    """SQLite's "database is locked" / "database table is locked": another connection's transaction."""
+    return "locked" in str(exc.orig)

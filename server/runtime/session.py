@@ -271,7 +271,8 @@ class Session:
                      "jitter_p50_ms": _ms(percentile(jitter, 0.50)), "jitter_p99_ms": _ms(percentile(jitter, 0.99)),
                      "jitter_max_ms": _ms(max(jitter) if jitter else None)},
             "db": {"rows_written": self.writer.rows_written, "pending_batches": self.writer.pending,
-                   "writer_cpu_s": self.writer.cpu_s, "errors": self.writer.errors},
+                   "writer_cpu_s": self.writer.cpu_s, "errors": self.writer.errors,
+                   "lock_retries": self.writer.lock_retries},
             "ws": self.hub.counters(),
         }
 

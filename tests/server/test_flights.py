@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+import sqlite3
+import time
 from datetime import datetime, timedelta, timezone
 
+import numpy as np
 import sqlalchemy as sa
 
 from server.db.models import Event, samples
+from tests.server.conftest import wait_for
 
 
 def test_list_filters_and_delete(server, api):
@@ -34,3 +38,22 @@ def test_list_filters_and_delete(server, api):
         assert conn.scalar(sa.select(sa.func.count()).where(samples.c.flight_id == ids[0])) == 0
         assert conn.scalar(sa.select(sa.func.count()).select_from(Event).where(Event.flight_id == ids[0])) == 0
         assert conn.scalar(sa.select(sa.func.count()).where(samples.c.flight_id == ids[1])) > 0
+
+
+def test_a_locked_database_delays_the_log_and_loses_nothing(server, api):
+    """Another connection holding the write lock past the 5 s busy timeout (a long delete, a
+    backup): the writer writes its batch again once it can, and every sample reaches the file."""
+    flight_id = api.post("/api/session", json={"source": "sim"}).json()["flight_id"]
+    time.sleep(1.0)
+    other = sqlite3.connect(server.app.state.engine.url.database, isolation_level=None)
+    other.execute("BEGIN IMMEDIATE")
+    time.sleep(6.5)
+    other.execute("ROLLBACK")
+    other.close()
+    db = wait_for(lambda: (d := api.get("/api/session").json()["db"])["pending_batches"] == 0 and d)
+    assert db["lock_retries"] > 0 and db["errors"] == 0
+    api.delete("/api/session")
+    flight = api.get(f"/api/flights/{flight_id}").json()
+    rows = api.get(f"/api/flights/{flight_id}/log.csv", params={"columns": "t_s"}).text.splitlines()[1:]
+    assert flight["sample_count"] == len(rows) > 50 * 7
+    assert np.all(np.diff([float(t) for t in rows]) > 0)
