@@ -196,11 +196,14 @@ class FlightController:
 
     def set_setpoints(self, setpoints: Mapping[str, float | None], *, streamed: bool = False,
                       t: float | None = None) -> None:
-        """Partial setpoint update in closed_loop; `yaw_rate_rps` None returns to the yaw loop
-        (the yaw setpoint then starts from the measured yaw unless given)."""
+        """Partial setpoint update in closed_loop; `yaw_rate_rps` None, or a `yaw_rad` given
+        without a yaw rate, returns to the yaw loop (the yaw setpoint then starts from the
+        measured yaw unless given)."""
         if self._mode != "closed_loop":
             raise ValueError(f"setpoints: only accepted in closed_loop mode, not {self._mode}")
         values = self._checked_setpoints(setpoints)
+        if "yaw_rad" in values:
+            values.setdefault("yaw_rate_rps", None)
         if streamed and t is None:
             raise ValueError("t: streamed setpoints need their arrival time")
         if values.get("yaw_rate_rps", 0.0) is None and "yaw_rad" not in values \

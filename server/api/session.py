@@ -104,6 +104,7 @@ async def fly_mission(body: FlyMission, session: ActiveSession, operator: Operat
 
     def apply() -> Any:
         session.source.load_mission(mission.waypoints, mission.guidance)
+        session.load_mission(mission.id, mission.name, mission.waypoints, mission.guidance)
         session.event("mission", {"mission_id": mission.id, "name": mission.name,
                                   "waypoints": len(mission.waypoints)}, operator)
         return session.source.set_mode("waypoint", {})
@@ -141,8 +142,10 @@ async def put_sim(body: SimControl, session: ActiveSession, operator: Operator) 
         if body.wind is not None and not session.source.steps_in_time:
             raise SourceError(f"a {session.source.name} source has real wind: it cannot be set")
         session.set_sim(body.paused, body.time_warp)
-        if body.wind is not None:
-            session.source.set_wind(body.wind.speed_mps, body.wind.from_deg, body.wind.gust_sigma_mps)
+        if body.wind is not None:  # the wind's keys not given keep their values
+            wind = {**session.source.sim_settings()["wind"], **body.wind.model_dump(exclude_unset=True)}
+            session.source.set_wind(**wind)
+            changes["wind"] = wind
         session.event("sim", changes, operator)
     await run_command(session, apply, operator)
     return {"paused": session.paused, "time_warp": session.warp}

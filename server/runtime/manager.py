@@ -66,6 +66,8 @@ class Runtime:
                 source.close()
                 raise
             session = Session(flight_id, source, self.hub, self.writer, self.commit_interval_s)
+            if mission is not None:
+                session.load_mission(mission.id, mission.name, mission.waypoints, mission.guidance)
             self.sessions[flight_id] = session
             if hasattr(source, "attach"):  # a live source pushes its samples to the session
                 source.attach(session)

@@ -95,6 +95,8 @@ class Session:
         self.jitter_s: deque[float] = deque(maxlen=JITTER_WINDOW)
         self.last_sample_at: float | None = None  # monotonic time of the newest sample
         self.mode: str | None = None  # of the newest sample
+        self.mission: dict[str, Any] | None = None  # the mission loaded: id, name, waypoints, guidance
+        self._flight_changes: dict[str, Any] = {}  # Flight columns for the next write
         self.warnings = WarningMonitor()
         self.last_write: Future | None = None
         self._credit = 0.0  # controller ticks owed to a paced source
@@ -165,6 +167,12 @@ class Session:
         if paused is not None:
             self.paused = bool(paused)
 
+    def load_mission(self, mission_id: int, name: str, waypoints: list, guidance: dict[str, Any]) -> None:
+        """The mission the source has just loaded: shown by `status` and kept as the flight's."""
+        self.mission = {"id": mission_id, "name": name, "waypoints": waypoints, "guidance": guidance}
+        self._flight_changes.update(mission_id=mission_id, mission_name=name)
+        self._flush_now = True
+
     # ----- samples --------------------------------------------------------------------------
     def ingest(self, row: dict[str, Any]) -> None:
         """Broadcast and buffer one sample (the loop does this for produced rows; live sources may too)."""
@@ -182,7 +190,8 @@ class Session:
         self._rows.append(clean)
 
     def _flush(self, final: dict[str, Any] | None = None) -> None:
-        flight = {"sample_count": self.seq, "duration_s": self.t_s}
+        flight = {"sample_count": self.seq, "duration_s": self.t_s, **self._flight_changes}
+        self._flight_changes = {}
         if final:
             flight.update(final)
         self.last_write = self.writer.submit(WriteBatch(self.flight_id, self._rows, self._events, flight))
@@ -273,8 +282,14 @@ class Session:
             "db": {"rows_written": self.writer.rows_written, "pending_batches": self.writer.pending,
                    "writer_cpu_s": self.writer.cpu_s, "errors": self.writer.errors,
                    "lock_retries": self.writer.lock_retries},
-            "ws": self.hub.counters(),
+            "ws": self.hub.counters(), "sim": self.source.sim_settings(), "mission": self._mission_status(),
         }
+
+    def _mission_status(self) -> dict[str, Any] | None:
+        """The loaded mission with the guidance settings it flies with (the source's, when it has them)."""
+        if self.mission is None:
+            return None
+        return {**self.mission, "guidance": self.source.gains().get("hlc", self.mission["guidance"])}
 
 
 def _ms(seconds: float | None) -> float | None:

@@ -332,6 +332,9 @@ class MavlinkSource:
         guidance = {"where": "vehicle"} if self.ground is None else self.ground.status()
         return {"kind": "mavlink", **self.mav.status(), "guidance": guidance}
 
+    def sim_settings(self) -> None:
+        return None
+
     def close(self) -> None:
         if self.ground is not None:
             self.ground.stop("session stopped")

@@ -57,6 +57,8 @@ class SimSource:
         self.controller = self.flight.controller
         self.dt_s = self.flight.dt
         self.waypoints: list[list[float]] | None = None
+        self.preset, self.sensors = request.preset, request.sensors
+        self.wind = request.wind.model_dump()
 
     @property
     def t(self) -> float:
@@ -122,9 +124,13 @@ class SimSource:
 
     def set_wind(self, speed_mps: float, from_deg: float, gust_sigma_mps: float) -> None:
         self.flight.set_wind(speed_mps, from_deg, gust_sigma_mps)
+        self.wind = {"speed_mps": speed_mps, "from_deg": from_deg, "gust_sigma_mps": gust_sigma_mps}
 
     def link(self) -> dict[str, Any]:
         return {"kind": "simulator", "failsafe": self.controller.failsafe}
+
+    def sim_settings(self) -> dict[str, Any]:
+        return {"preset": self.preset, "sensors": self.sensors, "wind": dict(self.wind)}
 
     def close(self) -> None:
         pass

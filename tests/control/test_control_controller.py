@@ -121,6 +121,21 @@ def test_yaw_rate_setpoint_switches_loops_and_back():
     assert s["yaw_rate_d_dps"] is None and s["yaw_d_deg"] == pytest.approx(math.degrees(1.3))
 
 
+
+def test_a_yaw_setpoint_alone_returns_from_the_yaw_rate_loop_to_the_yaw_loop():
+    """The REST setpoints, a scenario's closed_loop phase and the MAVLink yaw target all mean it."""
+    fc = FlightController()
+    fc.closed_loop({"height_m": 4.0}, t=0.0)
+    fc.set_setpoints({"yaw_rate_rps": math.radians(40)})
+    _, t = ticks(fc, meas(height=4.0, yaw=1.0, r=0.7), 0.0, 5)
+    fc.set_setpoints({"yaw_rad": 0.5})
+    fc.tick(meas(height=4.0, yaw=1.3, r=0.7), t)
+    s = fc.sample()
+    assert s["yaw_rate_d_dps"] is None and s["yaw_d_deg"] == pytest.approx(math.degrees(0.5))
+    fc.set_setpoints({"yaw_rad": 0.2, "yaw_rate_rps": math.radians(10)})  # both: the rate wins
+    fc.tick(meas(height=4.0, yaw=1.3, r=0.7), t + DT)
+    assert fc.sample()["yaw_rate_d_dps"] == pytest.approx(10.0)
+
 # ----- frozen -----------------------------------------------------------------------------------
 
 def test_frozen_holds_the_average_of_the_last_seconds():

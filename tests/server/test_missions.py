@@ -113,3 +113,8 @@ def test_flying_a_stored_mission_switches_to_waypoint_mode(api, sim):
                                                   params={"columns": "mode,wp_index"}).text.splitlines()
                              if ln.startswith("waypoint,")])
     assert rows[-1] == "waypoint,1"
+    status = api.get("/api/session").json()["mission"]
+    assert status["id"] == mission_id and status["name"] == "hop"
+    assert status["waypoints"] == [[0, 0, -2], [20, 0, -2]] and status["guidance"]["law"] == "dynamic"
+    flight = wait_for(lambda: (f := api.get(f"/api/flights/{sim['flight_id']}").json())["mission_id"] and f)
+    assert flight["mission_id"] == mission_id and flight["mission_name"] == "hop"  # flown after the start

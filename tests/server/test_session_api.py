@@ -116,6 +116,10 @@ def test_pause_resume_and_time_warp(api, sim):
     wind = wait_for(lambda: (r := _csv(api, sim["flight_id"], "wind_e_mps")) and r[-1]["wind_e_mps"]
                     and float(r[-1]["wind_e_mps"]) < -1.9)
     assert wind
+    assert api.put("/api/session/sim", json={"wind": {"gust_sigma_mps": 0.2}}).status_code == 200
+    assert api.get("/api/session").json()["sim"] == {  # the keys not given kept their values
+        "preset": "mk2", "sensors": "ideal",
+        "wind": {"speed_mps": 2.0, "from_deg": 90.0, "gust_sigma_mps": 0.2}}
 
 
 def test_read_only_endpoints_need_no_token_and_mutating_ones_do(server, sim):
