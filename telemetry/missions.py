@@ -27,11 +27,14 @@ import pymap3d
 from pydantic import Field, ValidationError
 from pymavlink.dialects.v20 import common as mavlink
 
+from control.guidance import GuidanceConfig
 from telemetry.validation import (MAX_WAYPOINTS, GuidanceSettings, StrictModel, Waypoints,
                                   describe_validation_error, describe_value, loads_json)
 
 FLYABLE_FRAMES = (mavlink.MAV_FRAME_GLOBAL, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT)
 WPL_HEADER = "QGC WPL 110"
+PLAN_GROUND_STATION = "airship-gs"
+ORIGIN_ALT_RANGE_M = (-1000.0, 10000.0)  # the geodetic origin's altitude (AMSL)
 MAX_LISTED = 10
 """Unflyable items named in one error message; the rest are counted."""
 
@@ -46,7 +49,7 @@ class GeodeticOrigin(StrictModel):
 
     lat_deg: Annotated[float, Field(ge=-90, le=90)]
     lon_deg: Annotated[float, Field(ge=-180, le=180)]
-    alt_m: float
+    alt_m: Annotated[float, Field(ge=ORIGIN_ALT_RANGE_M[0], le=ORIGIN_ALT_RANGE_M[1])]
 
 
 class Mission(GuidanceSettings):
@@ -57,8 +60,14 @@ class Mission(GuidanceSettings):
     origin: GeodeticOrigin | None = None
 
 
+RECORD_KEYS = ("id", "created_at", "updated_at")
+"""What the ground station's export adds to a mission document: ignored when it is read back."""
+
+
 def parse_mission(data: Any, max_waypoints: int = MAX_WAYPOINTS) -> Mission:
     """Validate a mission in the project's format (already parsed JSON)."""
+    if isinstance(data, dict):
+        data = {k: v for k, v in data.items() if k not in RECORD_KEYS}
     try:
         return Mission.model_validate(data, context={"max_waypoints": max_waypoints})
     except ValidationError as exc:
@@ -152,8 +161,10 @@ def _switch_radius(items: list[_Item]) -> float | None:
 
 
 def _items_to_mission(items: list[_Item], where: str, home: GeodeticOrigin | None,
-                      origin: GeodeticOrigin | None, name: str, max_waypoints: int) -> Mission:
-    """Flyable items as a Mission in local NED about `origin` (default: `home`)."""
+                      origin: GeodeticOrigin | None, name: str, max_waypoints: int,
+                      settings: dict[str, Any] | None = None) -> Mission:
+    """Flyable items as a Mission in local NED about `origin` (default: `home`), with the
+    guidance `settings` the file carries."""
     if len(items) < 2:
         raise MissionError(f"{where}: expected at least 2 waypoints, got {len(items)}")
     origin = origin or home
@@ -175,7 +186,7 @@ def _items_to_mission(items: list[_Item], where: str, home: GeodeticOrigin | Non
                                "(D > 0); waypoints must be at or above the ground")
     return parse_mission({"name": name, "waypoints": waypoints.tolist(),
                           "switch_radius_m": _switch_radius(items),
-                          "origin": origin.model_dump()}, max_waypoints)
+                          "origin": origin.model_dump(), **(settings or {})}, max_waypoints)
 
 
 def _export_positions(mission: Mission, origin: GeodeticOrigin | None
@@ -199,7 +210,10 @@ def _origin_from(label: str, lat: Any, lon: Any, alt: Any) -> GeodeticOrigin:
                                f"{describe_value(value)}")
         values.append(float(value))
     _check_position(label, *values)
-    return GeodeticOrigin(lat_deg=values[0], lon_deg=values[1], alt_m=values[2])
+    try:
+        return GeodeticOrigin(lat_deg=values[0], lon_deg=values[1], alt_m=values[2])
+    except ValidationError as exc:
+        raise MissionError(f"{label}.{describe_validation_error(exc)}") from None
 
 
 # --- QGroundControl .plan ----------------------------------------------------------------
@@ -242,8 +256,11 @@ def _plan_item(index: int, raw: Any) -> _Item | str:
     if len(params) != 7:
         raise MissionError(f"{path}.params: expected 7 values, got {len(params)}")
     values = [_plan_param(v, f"{path}.params[{i}]") for i, v in enumerate(params)]
-    return _Item(path, command, frame, tuple(values[:4]), *values[4:],
-                 auto_continue=bool(raw.get("autoContinue", True)))
+    auto_continue = raw.get("autoContinue", True)
+    if not isinstance(auto_continue, bool):
+        raise MissionError(f"{path}.autoContinue: must be true or false, got "
+                           f"{describe_value(auto_continue)}")
+    return _Item(path, command, frame, tuple(values[:4]), *values[4:], auto_continue=auto_continue)
 
 
 def plan_to_mission(text: str | bytes, name: str = "QGroundControl plan",
@@ -260,7 +277,7 @@ def _plan_to_mission(plan: Any, name: str, origin: GeodeticOrigin | None,
     if plan.get("fileType") != "Plan":
         raise MissionError("fileType: must be 'Plan', got "
                            + describe_value(plan.get("fileType")))
-    if plan.get("version") != 1:
+    if type(plan.get("version")) is not int or plan["version"] != 1:
         raise MissionError("version: unsupported plan version "
                            f"{describe_value(plan.get('version'))} (expected 1)")
     mission = _field(plan, "mission", dict, "")
@@ -277,12 +294,22 @@ def _plan_to_mission(plan: Any, name: str, origin: GeodeticOrigin | None,
             raise MissionError("mission.plannedHomePosition: expected [lat, lon, alt], got "
                                f"{describe_value(home)}")
         home = _origin_from("mission.plannedHomePosition", *home)
-    return _items_to_mission(flyable, "mission.items", home, origin, name, max_waypoints)
+    return _items_to_mission(flyable, "mission.items", home, origin, name, max_waypoints,
+                             _own_plan_settings(plan, mission))
+
+
+def _own_plan_settings(plan: dict[str, Any], mission: dict[str, Any]) -> dict[str, Any]:
+    """The guidance law and speed of a plan this ground station wrote (another ground
+    station's cruiseSpeed is its vehicle's, not the airship's)."""
+    if plan.get("groundStation") != PLAN_GROUND_STATION:
+        return {}
+    return {"guidance": plan.get("guidance", "dynamic"), "u_d_mps": mission.get("cruiseSpeed")}
 
 
 def _reject_fence_and_rally(plan: dict[str, Any]) -> None:
     """Geofences and rally points cannot be honoured; dropping them would be unsafe."""
-    fence, rally = plan.get("geoFence") or {}, plan.get("rallyPoints") or {}
+    fence = _field(plan, "geoFence", dict, "") if "geoFence" in plan else {}
+    rally = _field(plan, "rallyPoints", dict, "") if "rallyPoints" in plan else {}
     if fence.get("polygons") or fence.get("circles"):
         raise MissionError("geoFence: geofences are not supported by the airship's guidance; "
                            "remove them from the plan")
@@ -307,11 +334,12 @@ def mission_to_plan(mission: Mission, origin: GeodeticOrigin | None = None) -> s
         "params": [0, radius, 0, None, float(la), float(lo), float(h)],
         "type": "SimpleItem",
     } for i, (la, lo, h) in enumerate(zip(lat, lon, rel_alt))]
-    speed = mission.u_d_mps or 1.0
+    speed = mission.u_d_mps or GuidanceConfig().u_d_mps
     plan = {
         "fileType": "Plan",
         "geoFence": {"circles": [], "polygons": [], "version": 2},
-        "groundStation": "airship-gs",
+        "groundStation": PLAN_GROUND_STATION,
+        "guidance": mission.guidance,  # read back by this ground station only
         "mission": {
             "cruiseSpeed": speed,
             "firmwareType": mavlink.MAV_AUTOPILOT_GENERIC,

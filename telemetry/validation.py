@@ -13,9 +13,12 @@ import json
 import math
 from typing import Annotated, Any, Literal
 
+import annotated_types
 from pydantic import (AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field,
                       ValidationError, ValidationInfo)
 from pydantic_core import PydanticCustomError
+
+from control.guidance import GuidanceConfig
 
 MAX_WAYPOINTS = 1000
 """Default size guard for a waypoint list; override with the validation context
@@ -41,14 +44,26 @@ def _reject_duplicate_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
     return obj
 
 
+MAX_INT_DIGITS = 18
+"""Longer integer literals are read as floats (so 10**400 is an infinite number the models
+reject by its key, not an overflow deep inside a conversion)."""
+
+
+def _int_or_float(literal: str) -> int | float:
+    return int(literal) if len(literal.lstrip("-")) <= MAX_INT_DIGITS else float(literal)
+
+
 def loads_json(text: str | bytes) -> Any:
     """Parse JSON; a syntax error raises ValueError('line L column C: problem')."""
     try:
-        return json.loads(text, parse_constant=float, object_pairs_hook=_reject_duplicate_keys)
+        return json.loads(text, parse_constant=float, parse_int=_int_or_float,
+                          object_pairs_hook=_reject_duplicate_keys)
     except json.JSONDecodeError as exc:
         raise ValueError(f"line {exc.lineno} column {exc.colno}: {exc.msg}") from None
     except UnicodeDecodeError as exc:
         raise ValueError(f"not UTF-8 text: {exc.reason} at byte {exc.start}") from None
+    except RecursionError:
+        raise ValueError("lists or objects nested too deeply") from None
 
 
 def describe_value(value: Any) -> str:
@@ -167,16 +182,27 @@ def _check_waypoint_count(value: Any, info: ValidationInfo) -> Any:
     return value
 
 
+MAX_RANGE_M = 100_000.0
+"""A waypoint's largest distance north or east of the origin (a local mission, not a voyage)."""
+MAX_ALTITUDE_M = 10_000.0
+"""A waypoint's largest height above the origin."""
+
+
 def _check_above_ground(point: list[float]) -> list[float]:
     if point[2] > 0:
         raise PydanticCustomError(
             "below_ground", "D must be <= 0 (the ground is at the origin's height), got {d}",
             {"d": point[2]})
+    if max(abs(point[0]), abs(point[1])) > MAX_RANGE_M or -point[2] > MAX_ALTITUDE_M:
+        raise PydanticCustomError(
+            "too_far", f"must be within {MAX_RANGE_M:g} m north and east of the origin and "
+            f"{MAX_ALTITUDE_M:g} m above it, got {{point}}", {"point": point})
     return point
 
 
 Waypoint = Annotated[fixed_list(float, 3), AfterValidator(_check_above_ground)]
-"""[N, E, D] in metres, local NED about the origin, at or above the ground (D <= 0)."""
+"""[N, E, D] in metres, local NED about the origin, at or above the ground (D <= 0), within
+MAX_RANGE_M and MAX_ALTITUDE_M of it."""
 
 Waypoints = Annotated[list[Waypoint], BeforeValidator(_check_waypoint_count), Field(min_length=2)]
 """At least 2 waypoints, at most the context's `max_waypoints` (default MAX_WAYPOINTS)."""
@@ -185,9 +211,16 @@ PositiveFloat = Annotated[float, Field(gt=0)]
 NonNegativeFloat = Annotated[float, Field(ge=0)]
 
 
+def upper_bound(model: type[BaseModel], name: str) -> float:
+    """The `le` bound of a model's field, so that a limit is written in one place."""
+    return next(m.le for m in model.model_fields[name].metadata if isinstance(m, annotated_types.Le))
+
+
 class GuidanceSettings(StrictModel):
-    """How the high-level controller flies a waypoint list (sec 3.3)."""
+    """How the high-level controller flies a waypoint list (sec 3.3), within the controller's
+    limits (`control.guidance.GuidanceConfig`)."""
 
     guidance: Literal["dynamic", "ghost"] = "dynamic"
-    u_d_mps: PositiveFloat | None = None
-    switch_radius_m: PositiveFloat | None = None
+    u_d_mps: Annotated[float, Field(gt=0, le=upper_bound(GuidanceConfig, "u_d_mps"))] | None = None
+    switch_radius_m: Annotated[float, Field(gt=0, le=upper_bound(GuidanceConfig, "switch_radius_m"))
+                               ] | None = None

@@ -18,7 +18,8 @@ from server.api import deps
 from server.api.schemas import RowId
 from server.auth import require_operator
 from server.db.models import Mission as MissionRow
-from telemetry.missions import GeodeticOrigin, Mission, MissionError, export_mission, import_mission
+from telemetry.missions import (ORIGIN_ALT_RANGE_M, GeodeticOrigin, Mission, MissionError, export_mission,
+                                import_mission)
 
 router = APIRouter(prefix="/api/missions", tags=["missions"])
 DB = Annotated[DBSession, Depends(deps.db)]
@@ -62,7 +63,7 @@ class OriginQuery(BaseModel):
     model_config = ConfigDict(allow_inf_nan=False)
     origin_lat_deg: float | None = Field(None, ge=-90, le=90)
     origin_lon_deg: float | None = Field(None, ge=-180, le=180)
-    origin_alt_m: float = Field(0.0, ge=-1000, le=10000)
+    origin_alt_m: float = Field(0.0, ge=ORIGIN_ALT_RANGE_M[0], le=ORIGIN_ALT_RANGE_M[1])
 
 
 def _origin(request: Request, q: OriginQuery) -> GeodeticOrigin | None:

@@ -335,6 +335,17 @@ def _item_with_params(params):
      "mission.items[0]: the waypoint is 3.00 m below the origin (D > 0)"),
     (_plan_with([dict(i, params=[0, r, *i["params"][2:]]) for i, r in zip(_qgc_items(), (2, 3, 2, 0))]),
      "acceptance radius (param 2) differs between waypoints (2 m, 3 m)"),
+    (_plan_with(top={"geoFence": [1]}), "geoFence: must be an object, got a list of 1"),
+    (_plan_with(top={"rallyPoints": 5}), "rallyPoints: must be an object, got 5"),
+    (_plan_with(top={"version": True}), "version: unsupported plan version true"),
+    (_plan_with([dict(_qgc_items()[0], autoContinue="false"), _qgc_items()[1]]),
+     "mission.items[0].autoContinue: must be true or false, got string 'false'"),
+    (_plan_with(plannedHomePosition=[47.39, 8.54, 10**400]),
+     "mission.plannedHomePosition: altitude must be a finite number, got Infinity"),
+    (_plan_with(plannedHomePosition=[47.39, 8.54, 1e300]),
+     "mission.plannedHomePosition.alt_m: must be <= 10000, got 1e+300"),
+    (_plan_with(_item_with_params([0, 0, 0, None, 10**400, 8.54, 10])),
+     r"mission.items[0]: latitude must be within [-90, 90] degrees, got Infinity"),
 ])
 def test_bad_plans_are_rejected_with_a_clear_message(text, message):
     with pytest.raises(MissionError) as info:
@@ -398,6 +409,20 @@ def _json_with(key, value):
     return json.dumps(doc)
 
 
+def test_the_ground_stations_json_export_reads_back():
+    """GET /api/missions/{id} adds the record's id and times; reading the file back ignores them."""
+    doc = {"id": 7, **GOOD_JSON, "created_at": "2026-12-15T14:00:00", "updated_at": "2026-12-15T14:00:00"}
+    assert load_mission(json.dumps(doc)) == load_mission(json.dumps(GOOD_JSON))
+
+
+def test_a_plan_written_here_keeps_its_guidance_law_and_speed_and_others_plans_do_not_set_them():
+    mission = load_mission(_json_with("guidance", "ghost")).model_copy(update={"u_d_mps": 0.8})
+    back = plan_to_mission(mission_to_plan(mission))
+    assert (back.guidance, back.u_d_mps, back.switch_radius_m) == ("ghost", 0.8, 3)
+    assert json.loads(QGC_PLAN)["mission"]["cruiseSpeed"] == 15  # a multirotor's, not ours
+    assert (plan_to_mission(QGC_PLAN).guidance, plan_to_mission(QGC_PLAN).u_d_mps) == ("dynamic", None)
+
+
 def test_own_format_round_trips_exactly():
     mission = load_mission(json.dumps(GOOD_JSON))
     assert mission.waypoints == SQUARE and mission.origin == BASE
@@ -426,6 +451,13 @@ def test_own_format_round_trips_exactly():
     (_json_with("origin", {"lat_deg": 0, "lon_deg": 0}), "origin.alt_m: is required"),
     (_json_with("colour", "red"), "colour: unknown key"),
     ("not json", "line 1 column 1: Expecting value"),
+    ("[" * 100_000, "lists or objects nested too deeply"),
+    (_json_with("u_d_mps", 6), "u_d_mps: must be <= 5, got 6"),
+    (_json_with("switch_radius_m", 500), "switch_radius_m: must be <= 100, got 500"),
+    (_json_with("waypoints", [[0, 0, -1], [1e300, 0, -1e300]]),
+     "waypoints[1]: must be within 100000 m north and east of the origin and 10000 m above it"),
+    (_json_with("origin", {"lat_deg": 0, "lon_deg": 0, "alt_m": 1e308}),
+     "origin.alt_m: must be <= 10000, got 1e+308"),
 ])
 def test_bad_own_format_is_rejected_naming_the_field(text, message):
     with pytest.raises(MissionError) as info:
