@@ -19,18 +19,21 @@ def load_or_create_token(data_dir: Path, configured: str | None) -> tuple[str, b
     if configured:
         return configured, False
     path = data_dir / TOKEN_FILE
-    if path.exists():
-        return path.read_text().strip(), False
+    if path.exists() and (stored := path.read_text().strip()):
+        return stored, False
     data_dir.mkdir(parents=True, exist_ok=True)
     token = secrets.token_urlsafe(24)
-    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+    temporary = path.with_name(f".{TOKEN_FILE}.{os.getpid()}")  # whole or absent, never empty
+    fd = os.open(temporary, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
     with os.fdopen(fd, "w") as f:
         f.write(token + "\n")
+    os.replace(temporary, path)
     return token, True
 
 
 def token_matches(expected: str, given: str | None) -> bool:
-    return given is not None and hmac.compare_digest(expected.encode(), given.encode())
+    """A non-empty token equal to the expected one (compared in constant time)."""
+    return bool(expected and given) and hmac.compare_digest(expected.encode(), given.encode())
 
 
 def operator_name(request: Request | WebSocket) -> str:

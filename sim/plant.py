@@ -28,8 +28,10 @@ INITIAL_FIELDS = (
 )
 
 
-def initial_state(initial: Mapping[str, float] | None) -> tuple[np.ndarray, np.ndarray]:
-    """State and actuator vectors from flight-log fields (scenario `initial`); the rest 0."""
+def initial_state(initial: Mapping[str, float] | None, params: Params
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """State and actuator vectors from flight-log fields (scenario `initial`); the rest 0.
+    Thrusts and servo angles must be ones the airship's thrusters can give."""
     init = dict(initial or {})
     unknown = set(init) - set(INITIAL_FIELDS)
     if unknown:
@@ -45,6 +47,13 @@ def initial_state(initial: Mapping[str, float] | None) -> tuple[np.ndarray, np.n
     act = np.zeros(N_ACT)
     act[:4] = [init.get(f"thrust{i + 1}_n", 0.0) for i in THRUSTERS]
     act[4:] = [math.radians(init.get(f"servo{i + 1}_deg", 0.0)) for i in THRUSTERS]
+    for i in THRUSTERS:
+        if not 0.0 <= act[i] <= params.thrust_max:
+            raise ValueError(f"initial.thrust{i + 1}_n: {act[i]:g} is out of range "
+                             f"[0, {params.thrust_max:g}] N (thrust_max)")
+        if abs(act[4 + i]) > params.servo_max + 1e-12:
+            raise ValueError(f"initial.servo{i + 1}_deg: {math.degrees(act[4 + i]):g} is out of "
+                             f"range +-{math.degrees(params.servo_max):g} deg (servo_max)")
     return x, act
 
 
@@ -126,7 +135,7 @@ class Airship:
         self.wind = wind or Wind(step_s=PHYSICS_STEP_S)
         if self.wind.n != 1:
             raise ValueError("Airship: the wind must be for one airship (n=1)")
-        x, act = initial_state(initial)
+        x, act = initial_state(initial, params)
         self.X, self.A = x[:, None].copy(), act[:, None].copy()
         self.x, self.act = self.X[:, 0], self.A[:, 0]
         self.work = np.zeros((WORK_ROWS, 1))
@@ -171,7 +180,7 @@ class AirshipBatch:
         self.model = build_model(params)
         self.wind = wind
         n = wind.n
-        x0, a0 = initial_state(initial)
+        x0, a0 = initial_state(initial, params)
         self.X = np.tile(x0[:, None], (1, n))
         self.A = np.tile(a0[:, None], (1, n))
         self.wrench = np.zeros((6, n))

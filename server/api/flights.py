@@ -60,6 +60,8 @@ def flight_csv(flight_id: RowId, request: Request, db: DB,
         names = parse_columns(columns)
     except ValueError as exc:
         raise HTTPException(422, str(exc)) from None
+    if t_from is not None and t_to is not None and t_from > t_to:
+        raise HTTPException(422, f"t_from: {t_from:g} is after t_to {t_to:g}")
     _flight(db, flight_id)
     return StreamingResponse(iter_flight_csv(request.app.state.engine, flight_id, names, t_from, t_to),
                              media_type="text/csv",

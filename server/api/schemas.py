@@ -14,8 +14,13 @@ MAX_ID = 2**31 - 1  # row ids fit a 32-bit INTEGER (PostgreSQL); larger ones can
 RowId = Annotated[int, Path(ge=1, le=MAX_ID)]
 
 
+ServoDeg = Annotated[float, Field(ge=-90.0, le=90.0)]  # the servos' range (sec 3.2)
+
+
 class Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+    """No unknown keys, no NaN or infinity, no coercion (true is not 1, "3" is not 3)."""
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, strict=True)
 
 
 class Setpoints(Strict):
@@ -49,8 +54,8 @@ class ModeRequest(Strict):
 
     mode: Literal["idle", "manual", "closed_loop", "frozen", "waypoint"]
     thrust_n: list[float] | None = Field(None, min_length=4, max_length=4, description="manual: per thruster, N")
-    servo_deg: list[float] | None = Field(None, min_length=4, max_length=4,
-                                          description="manual: servo angles; frozen: optional override")
+    servo_deg: list[ServoDeg] | None = Field(None, min_length=4, max_length=4,
+                                             description="manual: servo angles; frozen: optional override")
     average_s: float = Field(5.0, gt=0.0, le=60.0, description="frozen: averaging window")
     setpoints: Setpoints | None = Field(None, description="closed_loop: initial setpoints (others from the state)")
 

@@ -6,7 +6,7 @@ from collections.abc import Callable
 from typing import Annotated, Any, Union
 
 from fastapi import APIRouter, Body, Depends, HTTPException
-from pydantic import Field
+from pydantic import Field, StrictFloat
 from sqlalchemy.orm import Session as DBSession
 
 from control.gains import GAIN_MAX, GAIN_UNITS, PRESETS
@@ -119,14 +119,14 @@ async def get_gains(session: ActiveSession) -> dict[str, Any]:
 
 
 @router.put("/gains", summary="Change gains (partial, validated, applied atomically at a tick boundary)")
-async def put_gains(body: Annotated[dict[str, dict[str, float | str]], Body(
+async def put_gains(body: Annotated[dict[str, dict[str, Any]], Body(  # values checked by the gain set
         examples=[{"height": {"P": 0.5}, "filters": {"height_hz": 2.0}, "hlc": {"kp_chi": 0.2}}])],
         session: ActiveSession, operator: Operator) -> dict[str, Any]:
     return {"gains": await run_command(session, lambda: session.source.update_gains(body), operator)}
 
 
 @router.post("/iterms", summary="Set i-terms by loop (N per thruster); an empty body resets them")
-async def post_iterms(body: Annotated[dict[str, float], Body(examples=[{"height": 1.73}])],
+async def post_iterms(body: Annotated[dict[str, StrictFloat], Body(examples=[{"height": 1.73}])],
                       session: ActiveSession, operator: Operator) -> dict[str, Any]:
     await run_command(session, lambda: session.source.set_iterms(body), operator)
     return {"iterms": body}

@@ -70,8 +70,10 @@ async def control(ws: WebSocket) -> None:
     operator = operator_name(ws)
     await ws.send_text(_hello(ws))
     with contextlib.suppress(WebSocketDisconnect):
-        while True:
-            error = await _apply_setpoints(ws, await ws.receive_text(), operator)
+        while (message := await ws.receive())["type"] != "websocket.disconnect":
+            text = message.get("text")
+            error = ("a binary frame: send setpoints as JSON text" if text is None
+                     else await _apply_setpoints(ws, text, operator))
             if error:
                 await ws.send_text(json.dumps({"type": "error", "detail": error}))
 

@@ -29,16 +29,18 @@ def upgrade(engine: sa.Engine) -> None:
 
 
 def mark_interrupted(engine: sa.Engine) -> list[int]:
-    """Flights left `active` by a crash become `interrupted`, ended at their last stored sample."""
+    """Flights left `active` by a crash become `interrupted`, ended at their last stored sample
+    (at the log's last write; a flight from before that was recorded: its start plus its duration)."""
     with engine.begin() as conn:
         ids = list(conn.scalars(sa.select(Flight.id).where(Flight.status == "active")))
         for flight_id in ids:
             count, last_t = conn.execute(
                 sa.select(sa.func.count(), sa.func.max(samples.c.t_s)).where(samples.c.flight_id == flight_id)
             ).one()
-            started = conn.scalar(sa.select(Flight.started_at).where(Flight.id == flight_id))
+            started, written = conn.execute(
+                sa.select(Flight.started_at, Flight.written_at).where(Flight.id == flight_id)).one()
             duration = float(last_t or 0.0)
             conn.execute(sa.update(Flight).where(Flight.id == flight_id).values(
                 status="interrupted", sample_count=count, duration_s=duration,
-                ended_at=started + timedelta(seconds=duration)))
+                ended_at=written or started + timedelta(seconds=duration)))
     return ids

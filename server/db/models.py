@@ -57,6 +57,7 @@ class Flight(Base):
     id: Mapped[int] = mapped_column(primary_key=True)
     started_at: Mapped[datetime] = mapped_column(default=utcnow, index=True)
     ended_at: Mapped[datetime | None]
+    written_at: Mapped[datetime | None]  # the log's last write (wall clock): a crashed flight ends there
     status: Mapped[str] = mapped_column(sa.String(16), default="active", index=True)
     source: Mapped[str] = mapped_column(sa.String(32))  # "sim", "mavlink"
     source_detail: Mapped[str | None] = mapped_column(sa.String(500))  # e.g. the MAVLink URL

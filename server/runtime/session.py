@@ -190,7 +190,8 @@ class Session:
         self._rows.append(clean)
 
     def _flush(self, final: dict[str, Any] | None = None) -> None:
-        flight = {"sample_count": self.seq, "duration_s": self.t_s, **self._flight_changes}
+        flight = {"sample_count": self.seq, "duration_s": self.t_s, "written_at": datetime.now(timezone.utc),
+                  **self._flight_changes}
         self._flight_changes = {}
         if final:
             flight.update(final)

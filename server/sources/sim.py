@@ -10,11 +10,12 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from server.phases import setpoints_si
 from server.sources.base import SourceSpec, one_line
+from telemetry.scenario import Initial
 
 
 
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, strict=True)
 
 
 class WindRequest(_Strict):
@@ -34,7 +35,7 @@ class SimSessionRequest(_Strict):
     wind: WindRequest = Field(default_factory=WindRequest)
     sensors: Literal["ideal", "sgps", "dgps"] = "ideal"
     seed: int = Field(0, ge=0, le=2**31 - 1)
-    initial: dict[str, float] = Field(default_factory=dict, description="flight-log state fields, e.g. height_m")
+    initial: Initial = Field(default_factory=Initial, description="flight-log state fields, e.g. height_m")
     mission_id: int | None = Field(None, ge=1, le=2**31 - 1, description="load this stored mission (fly it with mode waypoint)")
 
 
@@ -53,7 +54,7 @@ class SimSource:
         self.flight = SimFlight(preset=request.preset, params=request.params, gains=gains.as_dict(),
                                 wind_speed_mps=request.wind.speed_mps, wind_from_deg=request.wind.from_deg,
                                 gust_sigma_mps=request.wind.gust_sigma_mps, sensors=request.sensors,
-                                seed=request.seed, initial=request.initial)
+                                seed=request.seed, initial=request.initial.given())
         self.controller = self.flight.controller
         self.dt_s = self.flight.dt
         self.waypoints: list[list[float]] | None = None
@@ -167,7 +168,7 @@ def _event(evt: dict[str, Any]) -> dict[str, Any]:
 
 
 def _config(request: SimSessionRequest) -> dict[str, Any]:
-    return request.model_dump(exclude={"source", "mission_id"})
+    return request.model_dump(exclude={"source", "mission_id"}, exclude_none=True)
 
 
 def _warm_up() -> None:

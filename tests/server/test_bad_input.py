@@ -24,6 +24,7 @@ def _detail(r) -> str:
     ('{"mode": "frozen", "average_s": Infinity}', "average_s"),
     ('{"mode": "idle", "colour": "red"}', "colour"),
     ('[]', "body"),
+    ('{"mode": "manual", "thrust_n": [1, 1, 1, 1], "servo_deg": [1e6, 0, 0, 0]}', "servo_deg.0"),
 ])
 def test_bad_mode_requests(api, sim, body, named):
     before = api.get("/api/session").json()["samples"]
@@ -41,6 +42,8 @@ def test_bad_mode_requests(api, sim, body, named):
     ('{"roll_deg": 80}', "roll_deg"),
     ('{}', "at least one"),
     ('{"altitude": 3}', "altitude"),
+    ('{"height_m": "3"}', "height_m"),  # no coercion: a string is not a number
+    ('{"height_m": true}', "height_m"),
 ])
 def test_bad_setpoints(api, sim, body, named):
     api.put("/api/session/mode", json={"mode": "closed_loop", "setpoints": {"height_m": 1}})
@@ -56,6 +59,7 @@ def test_bad_setpoints(api, sim, body, named):
     ({"filters": {"height_hz": 1000}}, "filters.height_hz"),
     ({"hlc": {"chi_max_deg": 500}}, "hlc.chi_max_deg"),
     ({"hlc": {"law": "teleport"}}, "hlc.law"),
+    ({"height": {"P": True}}, "height.P"),
 ])
 def test_gains_out_of_range_change_nothing(api, sim, body, named):
     before = api.get("/api/session/gains").json()["gains"]
@@ -76,7 +80,13 @@ def test_bad_session_start_names_the_field_and_starts_nothing(api):
                         ({"source": "sim", "initial": {"altitude": 3}}, "altitude"),
                         ({"source": "sim", "wind": {"speed_mps": -1}}, "wind.speed_mps"),
                         ({"source": "warp-drive"}, "source"),
-                        ({"source": "sim", "gain_preset": "best"}, "preset")):
+                        ({"source": "sim", "gain_preset": "best"}, "preset"),
+                        ({"source": "sim", "params": {"k_omega": 1e9}}, "k_omega"),
+                        ({"source": "sim", "initial": {"thrust1_n": 1e6}}, "thrust1_n"),
+                        ({"source": "sim", "initial": {"height_m": -10}}, "height_m"),
+                        ({"source": "sim", "initial": {"servo1_deg": 500}}, "servo1_deg"),
+                        ({"source": "sim", "seed": "1"}, "seed"),
+                        ({"source": "sim", "mission_id": 1.0}, "mission_id")):
         r = api.post("/api/session", json=body)
         assert r.status_code == 422 and named in _detail(r), (body, r.text)
     assert api.get("/api/session").json()["active"] is False
@@ -95,6 +105,8 @@ def test_bad_csv_selection_and_unknown_flight(api):
     if flights:
         r = api.get(f"/api/flights/{flights[0]['id']}/log.csv", params={"columns": "t_s,altitude"})
         assert r.status_code == 422 and "altitude" in _detail(r)
+        r = api.get(f"/api/flights/{flights[0]['id']}/log.csv", params={"t_from": 5, "t_to": 1})
+        assert r.status_code == 422 and "t_from" in _detail(r)
     assert api.get("/api/flights", params={"status": "lost"}).status_code == 422
 
 
@@ -140,3 +152,11 @@ def test_a_chunked_upload_without_length_is_cut_off_at_the_limit(server):
     response, sent = _raw_request(server.port, head, (chunk for _ in range(800)))  # 50 MB offered
     assert response.startswith(b"HTTP/1.1 413"), response[:200]
     assert sent < 25 * 1024 * 1024
+
+
+def test_wrong_types_are_not_coerced(api, sim):
+    assert api.post("/api/session/iterms", json={"height": True}).status_code == 422
+    r = api.put("/api/session/sim", json={"paused": "yes"})
+    assert r.status_code == 422 and "paused" in _detail(r)
+    assert api.get("/api/session").json()["paused"] is False
+    assert api.post("/api/session/mission", json={"mission_id": "1"}).status_code == 422

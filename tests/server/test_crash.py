@@ -4,6 +4,7 @@ up to at most one second before the kill (a real uvicorn process, a real SQLite 
 from __future__ import annotations
 
 import csv
+from datetime import datetime, timedelta, timezone
 import io
 import json
 import os
@@ -46,12 +47,16 @@ def serve(data_dir):
             proc.wait(30)
 
 
+WARP = 4.0
+
+
 @pytest.mark.slow
 def test_kill_9_mid_flight_loses_at_most_the_last_second(tmp_path):
     with serve(tmp_path) as (proc, url):
         api = httpx.Client(base_url=url, headers=AUTH, timeout=30)
         flight_id = api.post("/api/session", json={"source": "sim"}).json()["flight_id"]
         api.put("/api/session/mode", json={"mode": "closed_loop", "setpoints": {"height_m": 2.0}})
+        api.put("/api/session/sim", json={"time_warp": WARP})  # flight time runs ahead of the clock
         with connect(url.replace("http", "ws") + "/ws/telemetry") as ws:
             last_seen, started = None, time.monotonic()
             while time.monotonic() - started < 3.0:
@@ -59,6 +64,7 @@ def test_kill_9_mid_flight_loses_at_most_the_last_second(tmp_path):
                 if msg["type"] == "sample":
                     last_seen = msg["t_s"]
             os.kill(proc.pid, signal.SIGKILL)  # right after a sample: nothing gets to shut down
+            killed_at = datetime.now(timezone.utc)
         proc.wait(10)
     assert last_seen is not None and last_seen > 2.0
 
@@ -70,5 +76,9 @@ def test_kill_9_mid_flight_loses_at_most_the_last_second(tmp_path):
         rows = list(csv.DictReader(io.StringIO(api.get(f"/api/flights/{flight_id}/log.csv").text)))
     times = [float(r["t_s"]) for r in rows]
     assert times[0] == 0.0 and all(abs(b - a - 0.02) < 1e-9 for a, b in zip(times, times[1:]))  # no gaps
-    assert times[-1] >= last_seen - 1.0, (times[-1], last_seen)
+    assert times[-1] >= last_seen - WARP * 1.0, (times[-1], last_seen)  # 1 s of the clock
     assert flight["sample_count"] == len(rows) and rows[-1]["mode"] == "closed_loop"
+    # it ended when its log was last written, not at its start plus 4x its wall-clock time
+    ended = datetime.fromisoformat(flight["ended_at"])
+    assert timedelta(0) <= killed_at - ended < timedelta(seconds=1.5), (killed_at, ended)
+    assert flight["duration_s"] > 2 * (ended - datetime.fromisoformat(flight["started_at"])).total_seconds()

@@ -12,7 +12,7 @@ import sqlalchemy as sa
 from alembic.autogenerate import compare_metadata
 from alembic.migration import MigrationContext
 
-from server.auth import TOKEN_FILE, load_or_create_token
+from server.auth import TOKEN_FILE, load_or_create_token, token_matches
 from server.db.engine import make_engine
 from server.db.migrate import mark_interrupted, upgrade
 from server.db.models import Base, Flight, samples
@@ -39,6 +39,16 @@ def test_a_generated_token_is_stored_0600_and_reused_and_the_configured_one_wins
     assert stat.S_IMODE(os.stat(tmp_path / TOKEN_FILE).st_mode) == 0o600
     assert load_or_create_token(tmp_path, None) == (token, False)
     assert load_or_create_token(tmp_path, "from-env") == ("from-env", False)
+
+
+def test_an_empty_token_file_gets_a_new_token_and_an_empty_token_never_matches(tmp_path):
+    """A crash between creating the file and writing it must not leave a blank token that an
+    empty `?token=` would match."""
+    (tmp_path / TOKEN_FILE).write_text("\n")
+    token, created = load_or_create_token(tmp_path, None)
+    assert created and len(token) >= 24 and (tmp_path / TOKEN_FILE).read_text().strip() == token
+    assert stat.S_IMODE(os.stat(tmp_path / TOKEN_FILE).st_mode) == 0o600
+    assert not token_matches("", "") and not token_matches(token, "") and token_matches(token, token)
 
 
 def test_cors_allows_only_the_servers_own_origin(tmp_path):

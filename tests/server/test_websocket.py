@@ -64,6 +64,9 @@ def test_joystick_setpoints_reach_the_controller_and_the_failsafe_takes_over_whe
             control.send(json.dumps({"u_mps": float("nan")}))  # Python writes the NaN literal
             error = json.loads(control.recv(timeout=5))
             assert error["type"] == "error" and error["detail"].startswith("u_mps")
+            control.send(b"\x01\x02")  # a binary frame: answered, and the channel stays open
+            error = json.loads(control.recv(timeout=5))
+            assert error["type"] == "error" and "binary" in error["detail"]
             samples = wait_for(lambda: [s for s in _messages(telemetry, 5) if s["yaw_d_deg"] == pytest.approx(42)])
             assert samples[-1]["u_d_mps"] == pytest.approx(0.5)
         failsafe = _messages(telemetry, 1, kind="event", timeout=5)  # the stick went quiet

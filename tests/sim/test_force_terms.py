@@ -1,6 +1,7 @@
 """Sign and magnitude of each force term of eq 2.10 and of the thruster model."""
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -123,8 +124,20 @@ def test_hover_trim_holds_level_and_still_without_reaction_torque():
     assert np.abs(np.degrees(truth[6:9])).max() < 0.1
 
 
+@pytest.mark.parametrize("initial, message", [
+    ({"thrust2_n": 11.0}, "initial.thrust2_n: 11 is out of range [0, 10] N (thrust_max)"),
+    ({"thrust1_n": -1.0}, "initial.thrust1_n: -1 is out of range [0, 10] N"),
+    ({"servo4_deg": 91.0}, "initial.servo4_deg: 91 is out of range +-90 deg (servo_max)"),
+])
+def test_an_initial_thrust_or_servo_angle_the_thrusters_cannot_give_is_refused(initial, message):
+    with pytest.raises(ValueError, match=re.escape(message)):
+        initial_state(initial, P)
+    assert initial_state({"thrust1_n": 10.0, "servo1_deg": -90.0}, P)[1][[0, 4]] == pytest.approx(
+        [10.0, -math.pi / 2])
+
+
 def test_kinetic_energy_of_state():
-    x, _ = initial_state({"u_mps": 1.0})
+    x, _ = initial_state({"u_mps": 1.0}, P)
     assert kinetic_energy(P, x) == pytest.approx(0.5 * (P.mass + P.m11))
 
 

@@ -17,7 +17,7 @@ def coast(order: int, h: float, seconds: float = 2.0) -> np.ndarray:
     """The state after `seconds` of a tumbling, sinking airship with its thrusters off, in still
     air, stepped at h."""
     m = build_model(P)
-    x, act = initial_state(TUMBLING)
+    x, act = initial_state(TUMBLING, P)
     X, A, n = x[:, None].copy(), act[:, None].copy(), round(seconds / h)
     advance(X, A, np.zeros((8, 1)), h, n, order, *Wind(step_s=h).block(n), m.scalars, m.inv_mass,
             m.j_a, m.positions, np.zeros((WORK_ROWS, 1)), np.zeros((6, 0)))
