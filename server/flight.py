@@ -15,7 +15,7 @@ from control.gains import GainSet
 from sim.params import load_params
 from server.compiled_flight import LOG_FIELDS, N_ACC, fly_group
 from sim.dynamics import RK4
-from sim.plant import PHYSICS_STEP_S, Airship, substeps
+from sim.plant import Airship, substeps
 from sim.sensors import Sensors
 from sim.wind import Wind
 
@@ -30,7 +30,8 @@ class SimFlight:
         self.params = load_params(preset, params)
         self.dt = dt
         self.t = 0.0
-        wind = Wind(wind_speed_mps, wind_from_deg, gust_sigma_mps, seed=seed, step_s=PHYSICS_STEP_S)
+        wind = Wind(wind_speed_mps, wind_from_deg, gust_sigma_mps, seed=seed,
+                    step_s=dt / substeps(dt))  # the physics step: the gusts' clock
         self.airship = Airship(self.params, wind, initial)
         self.sensors = Sensors(sensors, seed)
         gain_set = GainSet.preset().updated(gains or {})

@@ -26,7 +26,7 @@ from sim.dynamics import MIDPOINT, WORK_ROWS, advance
 from sim.params import load_params
 from sim.plant import AirshipBatch, measure_truth, substeps
 from sim.sensors import Sensors
-from sim.wind import Wind, WindBlock
+from sim.wind import DRAW_STREAM, Wind, WindBlock, run_rng
 from telemetry.scenario import Phase, Scenario
 
 # The physics step of Monte Carlo flights, one per 50 Hz tick, and its integrator: the explicit
@@ -55,8 +55,10 @@ class WindDraws:
     @classmethod
     def uniform(cls, runs: int, seed: int, speed: tuple[float, float], from_deg: tuple[float, float],
                 gust: tuple[float, float]) -> WindDraws:
-        rng = np.random.default_rng(seed)
-        return cls(rng.uniform(*speed, runs), rng.uniform(*from_deg, runs), rng.uniform(*gust, runs))
+        """Each run's draws from its own generator: run i's wind does not depend on `runs`."""
+        draws = np.array([run_rng(seed, i, DRAW_STREAM).uniform(*zip(speed, from_deg, gust))
+                          for i in range(runs)]).reshape(runs, 3)
+        return cls(*draws.T.copy())
 
 
 def _metrics(acc: np.ndarray) -> np.ndarray:
@@ -151,7 +153,7 @@ def fly_montecarlo(scenario: Scenario, draws: WindDraws,
     params = load_params(scenario.preset, scenario.params)
     gains = GainSet.preset().updated({k: g.model_dump(exclude_none=True) for k, g in scenario.gains.items()})
     wind = Wind(draws.speed_mps, draws.from_deg, draws.gust_sigma_mps, n=runs, seed=scenario.seed,
-                step_s=min(dt, MONTECARLO_STEP_S))
+                step_s=dt / substeps(dt, MONTECARLO_STEP_S))
     batch = AirshipBatch(params, wind, scenario.initial.given(), order=MONTECARLO_ORDER)
     # no frozen phases, so no command history to keep (a 60 s one per airship costs 0.1 s per 1,000)
     controllers = [FlightController(gains, thrust_max_n=params.thrust_max, dt_s=dt, history_s=dt)

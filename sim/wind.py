@@ -98,6 +98,15 @@ def _unit_gain_std(a: np.ndarray, second_order: bool) -> np.ndarray:
     return np.sqrt(c1 * c1 * p11 + 2.0 * c1 * c2 * p12 + c2 * c2 * p22)
 
 
+GUST_STREAM, DRAW_STREAM = 0, 1  # the random streams of a run: its gusts, its drawn wind
+
+
+def run_rng(seed: int, run: int, stream: int) -> np.random.Generator:
+    """The random generator of run `run`'s `stream` under `seed`: the same however many runs
+    are flown (numpy's SeedSequence with the run and stream as its spawn key)."""
+    return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(run, stream)))
+
+
 class Wind:
     """Steady wind plus optional Dryden gusts for N airships, handed to the plant a block of
     physics steps at a time (`block`: the mean and the gust samples, interpolated at each step
@@ -108,9 +117,9 @@ class Wind:
 
     def __init__(self, speed_mps=0.0, from_deg=0.0, sigma_mps=0.0, *, n: int = 1, seed: int = 0,
                  height_m: float = 5.0, step_s: float = 0.01) -> None:
-        self.n, self.step_s, self.height_m = n, step_s, height_m
+        self.n, self.step_s, self.height_m, self.seed = n, step_s, height_m, seed
         self.every = max(1, round(GUST_STEP_S / step_s))  # physics steps per filter step
-        self.rng = np.random.default_rng(seed)
+        self._rngs: list[np.random.Generator] = []  # one per airship, made at the first gust
         self.state = np.zeros((n, 5))
         self.no_gusts = np.zeros((0, 3, n))
         self.set(speed_mps, from_deg, sigma_mps)
@@ -139,9 +148,13 @@ class Wind:
         self.gusty = bool(np.any(self.sigma > 0.0))
 
     def _draw(self, out: np.ndarray) -> None:
-        """The next len(out) gust samples of the shaping filters into `out` (m x 3 x N)."""
-        _gust_samples(self.state, self.rng.standard_normal((self.n, out.shape[0], 3)), self.a,
-                      self.gains, self.axes, out)
+        """The next len(out) gust samples of the shaping filters into `out` (m x 3 x N). Each
+        airship draws its white noise from its own generator, so its gusts do not depend on
+        how many airships fly beside it or on how the flight is cut into blocks."""
+        if not self._rngs:
+            self._rngs = [run_rng(self.seed, i, GUST_STREAM) for i in range(self.n)]
+        noise = np.stack([rng.standard_normal((out.shape[0], 3)) for rng in self._rngs])
+        _gust_samples(self.state, noise, self.a, self.gains, self.axes, out)
 
     def block(self, n_steps: int) -> WindBlock:
         """The wind over the next n_steps physics steps (boundaries 0..n_steps)."""

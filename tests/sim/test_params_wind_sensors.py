@@ -33,6 +33,8 @@ def test_overrides_by_key_and_diagonal_inertia():
     ({"J": [[1, 0, 0], [0, -1, 0], [0, 0, 1]]}, "J"),
     ({"C_d": "big"}, "C_d"),
     ({"gyroscopic": 0.5}, "gyroscopic"),
+    ({"k_omega": 1e9}, "k_omega"),  # more than 100 times the Mk-II's: no longer this airship
+    ({"mass": 0.01}, "mass"),
 ])
 def test_bad_overrides_are_rejected_naming_the_key(overrides, key):
     with pytest.raises(ParamError) as err:
@@ -69,6 +71,16 @@ def test_dryden_gusts_have_the_set_intensity_and_are_seeded():
     assert abs(gust[2].std()) < 0.5  # vertical gusts weaker near the ground
     again = Wind(1.0, 0.0, 0.5, n=runs, seed=4)
     assert np.array_equal(np.concatenate([again.block(1000).gusts for _ in range(5)]), blocks)
+
+
+def test_an_airships_gusts_do_not_depend_on_the_others_or_on_the_blocks():
+    """Run i of a Monte Carlo gets the gusts of run i, however many runs fly and however the
+    flight is cut into blocks (the scenario's duration, the chunks)."""
+    many = Wind([1.0, 0.5, 2.0], [0, 90, 180], [0.3, 0.2, 0.4], n=3, seed=7)
+    one = Wind(1.0, 0.0, 0.3, n=1, seed=7)
+    a = np.concatenate([many.block(500).gusts[2:] for _ in range(4)])[:, :, 0]
+    b = np.concatenate([one.block(n).gusts[2:] for n in (300, 700, 1000)])[:, :, 0]
+    assert np.array_equal(a, b) and np.abs(a).max() > 0.05
 
 
 def test_ideal_sensors_pass_the_truth_through():
