@@ -17,7 +17,7 @@ from server.db.models import Mission
 from server.runtime.manager import Runtime, SessionConflict
 from server.runtime.session import Session
 from server.sources import SOURCES
-from server.sources.base import SourceError
+from server.sources.base import SourceError, error_line
 
 router = APIRouter(prefix="/api/session", tags=["session"])
 Operator = Annotated[str, Depends(require_operator)]
@@ -41,7 +41,7 @@ async def run_command(session: Session, fn: Callable[[], Any], operator: str | N
     except SourceError as exc:
         raise HTTPException(409, str(exc)) from None
     except ValueError as exc:
-        raise HTTPException(422, str(exc)) from None
+        raise HTTPException(422, error_line(exc)) from None
 
 
 def status_of(session: Session | None) -> dict[str, Any]:
@@ -60,7 +60,7 @@ async def start_session(request: Annotated[SessionRequest, Body()], operator: Op
     except LookupError as exc:
         raise HTTPException(404, str(exc).strip("'\"")) from None
     except ValueError as exc:
-        raise HTTPException(422, str(exc)) from None
+        raise HTTPException(422, error_line(exc)) from None
     return status_of(session)
 
 

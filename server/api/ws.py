@@ -21,7 +21,7 @@ from pydantic import ValidationError
 from server.api.schemas import Setpoints
 from server.auth import operator_name, token_matches, websocket_token
 from server.runtime.hub import CLOSE_TOO_SLOW
-from server.sources.base import SourceError, one_line
+from server.sources.base import error_line, one_line
 from telemetry.columns import COLUMNS
 
 router = APIRouter()
@@ -89,6 +89,6 @@ async def _apply_setpoints(ws: WebSocket, text: str, operator: str) -> str | Non
         return "no active session"
     try:
         await session.command(lambda: session.source.set_setpoints(values, streamed=True), operator)
-    except (SourceError, ValueError) as exc:
-        return str(exc)
+    except ValueError as exc:  # SourceError too
+        return error_line(exc)
     return None

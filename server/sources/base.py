@@ -32,6 +32,11 @@ def one_line(exc: ValidationError, prefix: str = "") -> str:
     return f"{path}: {first['msg']}" if path else first["msg"]
 
 
+def error_line(exc: ValueError) -> str:
+    """A refused request's message in one line (a pydantic ValidationError's first error)."""
+    return one_line(exc) if isinstance(exc, ValidationError) else str(exc)
+
+
 class VehicleSource(Protocol):
     name: str  # "sim", "mavlink"
     detail: str | None  # shown with the flight, e.g. the MAVLink URL

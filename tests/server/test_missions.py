@@ -7,6 +7,9 @@ import time
 
 import pymap3d
 import pytest
+import sqlalchemy as sa
+
+from server.db.models import Mission as MissionRow
 
 from .conftest import wait_for
 
@@ -118,3 +121,12 @@ def test_flying_a_stored_mission_switches_to_waypoint_mode(api, sim):
     assert status["waypoints"] == [[0, 0, -2], [20, 0, -2]] and status["guidance"]["law"] == "dynamic"
     flight = wait_for(lambda: (f := api.get(f"/api/flights/{sim['flight_id']}").json())["mission_id"] and f)
     assert flight["mission_id"] == mission_id and flight["mission_name"] == "hop"  # flown after the start
+
+
+def test_a_stored_mission_the_controller_refuses_is_refused_in_one_line(api, sim, server):
+    """A mission stored before the limits were checked at upload (u_d 6 m/s) answers one line."""
+    mission_id = api.post("/api/missions", json={"name": "fast", "waypoints": [[0, 0, -2], [9, 0, -2]]}).json()["id"]
+    with server.app.state.engine.begin() as conn:
+        conn.execute(sa.update(MissionRow).where(MissionRow.id == mission_id).values(guidance={"u_d_mps": 6.0}))
+    r = api.post("/api/session/mission", json={"mission_id": mission_id})
+    assert r.status_code == 422 and r.json()["detail"].startswith("u_d_mps: ") and "\n" not in r.json()["detail"]
