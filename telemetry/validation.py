@@ -204,8 +204,23 @@ Waypoint = Annotated[fixed_list(float, 3), AfterValidator(_check_above_ground)]
 """[N, E, D] in metres, local NED about the origin, at or above the ground (D <= 0), within
 MAX_RANGE_M and MAX_ALTITUDE_M of it."""
 
-Waypoints = Annotated[list[Waypoint], BeforeValidator(_check_waypoint_count), Field(min_length=2)]
-"""At least 2 waypoints, at most the context's `max_waypoints` (default MAX_WAYPOINTS)."""
+MIN_LEG_M = 0.001
+"""Consecutive waypoints closer than this make a wayline without a direction."""
+
+
+def _check_legs(points: list[list[float]]) -> list[list[float]]:
+    for i in range(1, len(points)):
+        if math.dist(points[i - 1], points[i]) < MIN_LEG_M:
+            raise PydanticCustomError(
+                "zero_leg", "waypoints {a} and {b} are the same point: a wayline needs a length",
+                {"a": i - 1, "b": i})
+    return points
+
+
+Waypoints = Annotated[list[Waypoint], BeforeValidator(_check_waypoint_count), Field(min_length=2),
+                      AfterValidator(_check_legs)]
+"""At least 2 waypoints, at most the context's `max_waypoints` (default MAX_WAYPOINTS), no two
+consecutive ones at the same point."""
 
 PositiveFloat = Annotated[float, Field(gt=0)]
 NonNegativeFloat = Annotated[float, Field(ge=0)]

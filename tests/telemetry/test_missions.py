@@ -453,6 +453,8 @@ def test_own_format_round_trips_exactly():
     ("not json", "line 1 column 1: Expecting value"),
     ("[" * 100_000, "lists or objects nested too deeply"),
     (_json_with("u_d_mps", 6), "u_d_mps: must be <= 5, got 6"),
+    (_json_with("waypoints", [[5, 0, -3], [5, 0, -3], [9, 0, -3]]),
+     "waypoints: waypoints 0 and 1 are the same point: a wayline needs a length"),
     (_json_with("switch_radius_m", 500), "switch_radius_m: must be <= 100, got 500"),
     (_json_with("waypoints", [[0, 0, -1], [1e300, 0, -1e300]]),
      "waypoints[1]: must be within 100000 m north and east of the origin and 10000 m above it"),
