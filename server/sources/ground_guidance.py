@@ -74,7 +74,8 @@ class GroundGuidance:
     def __init__(self, link: Any, emit: Callable[[dict[str, Any]], None]) -> None:
         self.link = link
         self.emit = emit
-        self.config = GuidanceConfig()
+        self.config = GuidanceConfig()  # in force: the operator's settings with the mission's on top
+        self.operator_config = GuidanceConfig()  # the operator's (PUT gains `hlc`) alone
         self.waypoints: list[list[float]] | None = None
         self.steps = 0
         self._runner: GuidanceRunner | None = None
@@ -89,7 +90,7 @@ class GroundGuidance:
     # -- what the operator asks -------------------------------------------------------------
     def load(self, waypoints: Sequence[Sequence[float]], update: dict[str, Any]) -> None:
         """Keep a mission (checked) and its guidance settings; a running guidance starts over on it."""
-        config = self.config.updated(update)  # ValidationError (a ValueError) naming the setting
+        config = self.operator_config.updated(update)  # ValidationError (a ValueError) naming the setting
         runner = GuidanceRunner(waypoints, config)  # ValueError naming the waypoints
         with self._lock:
             self.waypoints = runner.waypoints.tolist()
@@ -98,10 +99,11 @@ class GroundGuidance:
                 self._runner, self._last_at = runner, None
         self.emit({"kind": "mission_loaded", "waypoints": len(self.waypoints), "guidance": "ground"})
 
-    def set_config(self, config: GuidanceConfig) -> None:
-        """New guidance settings, in force from the next sample on."""
+    def tune(self, hlc: dict[str, Any]) -> None:
+        """The operator's change of guidance settings, in force from the next sample on."""
+        operator_config, config = self.operator_config.updated(hlc), self.config.updated(hlc)
         with self._lock:
-            self.config = config
+            self.operator_config, self.config = operator_config, config
             if self._runner is not None:
                 self._runner.set_config(config)
 

@@ -310,7 +310,7 @@ class MavlinkSource:
         def apply() -> dict[str, Any]:
             self._set_params(params)
             if self.ground is not None and hlc is not None:
-                self.ground.set_config(self.ground.config.updated(hlc))
+                self.ground.tune(hlc)
             return self.gains()
         return self._run(apply)
 

@@ -59,6 +59,9 @@ class SimSource:
         self.dt_s = self.flight.dt
         self.waypoints: list[list[float]] | None = None
         self.preset, self.sensors = request.preset, request.sensors
+        # The operator's guidance settings (PUT gains `hlc`): each mission's own go on top of these,
+        # so one mission's settings do not carry over to the next.
+        self.operator_guidance = self.controller.guidance
         self.wind = request.wind.model_dump()
 
     @property
@@ -97,7 +100,7 @@ class SimSource:
         from control.guidance import checked_waypoints
 
         checked_waypoints(waypoints)
-        self.controller.set_guidance(_guidance_update(guidance), self.t)
+        self.controller.set_guidance(self.operator_guidance.updated(_guidance_update(guidance)), self.t)
         self.waypoints = [list(map(float, w)) for w in waypoints]
 
     def gains(self) -> dict[str, Any]:
@@ -111,10 +114,12 @@ class SimSource:
         new_gains = c.gains.updated(update)
         try:
             new_guidance = c.guidance if hlc is None else c.guidance.updated(_mapping("hlc", hlc))
+            operator_guidance = self.operator_guidance.updated(hlc or {})
         except ValidationError as exc:
             raise ValueError(one_line(exc, "hlc")) from None
         c.set_gains(new_gains, self.t)
         c.set_guidance(new_guidance, self.t)
+        self.operator_guidance = operator_guidance
         return self.gains()
 
     def set_iterms(self, iterms: dict[str, float]) -> None:

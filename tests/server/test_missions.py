@@ -130,3 +130,21 @@ def test_a_stored_mission_the_controller_refuses_is_refused_in_one_line(api, sim
         conn.execute(sa.update(MissionRow).where(MissionRow.id == mission_id).values(guidance={"u_d_mps": 6.0}))
     r = api.post("/api/session/mission", json={"mission_id": mission_id})
     assert r.status_code == 422 and r.json()["detail"].startswith("u_d_mps: ") and "\n" not in r.json()["detail"]
+
+
+def test_a_missions_guidance_settings_do_not_carry_over_to_the_next_mission(api, sim):
+    """Each mission flies with the operator's guidance settings (PUT gains `hlc`) and its own on
+    top: a mission without settings of its own does not inherit the last mission's."""
+    def mission(name, **settings):
+        body = {"name": name, "waypoints": [[0, 0, -2], [12, 0, -2]], **settings}
+        return api.post("/api/missions", json=body).json()["id"]
+
+    def fly(mission_id):
+        assert api.post("/api/session/mission", json={"mission_id": mission_id}).status_code == 200
+        return api.get("/api/session/gains").json()["gains"]["hlc"]
+
+    slow, plain = mission("slow", u_d_mps=0.3, switch_radius_m=10, guidance="ghost"), mission("plain")
+    assert [fly(slow)[k] for k in ("u_d_mps", "switch_radius_m", "law")] == [0.3, 10, "ghost"]
+    assert [fly(plain)[k] for k in ("u_d_mps", "switch_radius_m", "law")] == [1.0, 4.0, "dynamic"]
+    assert api.put("/api/session/gains", json={"hlc": {"u_d_mps": 0.7}}).status_code == 200
+    assert fly(slow)["u_d_mps"] == 0.3 and fly(plain)["u_d_mps"] == 0.7  # the operator's, kept
