@@ -45,7 +45,8 @@ from control.llc import llc_engage, llc_initial_state, llc_reset, llc_retune, ll
 MODES = ("idle", "manual", "closed_loop", "frozen", "waypoint")
 SETPOINTS = {"roll_rad": S_ROLL, "pitch_rad": S_PITCH, "yaw_rad": S_YAW, "u_mps": S_U,
              "height_m": S_HEIGHT, "yaw_rate_rps": S_YAW_RATE}
-_SETPOINT_RANGE = {"roll_rad": (-math.pi / 2, math.pi / 2), "pitch_rad": (-math.pi / 2, math.pi / 2),
+HISTORY_S = 60.0  # s of commands kept: the longest frozen-mode averaging window
+SETPOINT_RANGE = {"roll_rad": (-math.pi / 2, math.pi / 2), "pitch_rad": (-math.pi / 2, math.pi / 2),
                    "yaw_rad": (-1e6, 1e6), "u_mps": (-5.0, 5.0), "height_m": (0.0, 1000.0),
                    "yaw_rate_rps": (-math.pi, math.pi)}
 _CLOSED = ("closed_loop", "waypoint")
@@ -94,7 +95,7 @@ class FlightController:
 
     def __init__(self, gains: GainSet | None = None, *, guidance: GuidanceConfig | None = None,
                  thrust_max_n: float = THRUST_MAX_N, hover_trim_n: float = HOVER_TRIM_N,
-                 dt_s: float = 0.02, failsafe_timeout_s: float = 1.0, history_s: float = 60.0):
+                 dt_s: float = 0.02, failsafe_timeout_s: float = 1.0, history_s: float = HISTORY_S):
         """`hover_trim_n` is the default height i-term [N per thruster]: 6.91 N / 4, the hover
         thrust measured in sec 4.2.2. `history_s` bounds the frozen mode's averaging window."""
         self._gains = gains if gains is not None else GainSet.preset()
@@ -408,7 +409,7 @@ class FlightController:
                 values[key] = None
                 continue
             v = _finite(key, value)
-            lo, hi = _SETPOINT_RANGE[key]
+            lo, hi = SETPOINT_RANGE[key]
             if not lo <= v <= hi:
                 raise ValueError(f"{key}: {v:g} is out of range [{lo:g}, {hi:g}]")
             values[key] = v

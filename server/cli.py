@@ -6,6 +6,7 @@ import argparse
 import gc
 import importlib
 import os
+import signal
 import sys
 
 # Our linear algebra is 3x3 and 6x6: OpenBLAS's worker threads would only spin after each call
@@ -59,8 +60,22 @@ def main(argv: list[str] | None = None) -> int:
     batch = own and only in BATCH_COMMANDS
     if batch:
         gc.disable()
-    args = build_parser(only).parse_args(argv)
+    interrupted = f"airship-gs{f' {only}' if only else ''}: interrupted\n"
+    # While the command's modules load, nothing is written yet and Ctrl-C ends the process at
+    # once: a KeyboardInterrupt inside an import can surface as another error (numpy's
+    # ImportError) or end Python by SIGINT at exit, with a traceback. Not if SIGINT is ignored.
+    def stop_at_once(*_) -> None:
+        os.write(2, interrupted.encode())
+        os._exit(130)
+
+    loading = own and signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    if loading:
+        signal.signal(signal.SIGINT, stop_at_once)
     try:
+        parser = build_parser(only)
+        if loading:
+            signal.signal(signal.SIGINT, signal.default_int_handler)
+        args = parser.parse_args(argv)
         code = int(args.func(args) or 0)
         sys.stdout.flush()  # here, not at exit, where a closed pipe could no longer be caught
         return code
@@ -68,7 +83,7 @@ def main(argv: list[str] | None = None) -> int:
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no second error at exit
         return 141  # what a shell reports for a command ended by SIGPIPE
     except KeyboardInterrupt:  # Ctrl-C: one line, no traceback; outputs are written whole or not at all
-        sys.stderr.write(f"airship-gs {args.command}: interrupted\n")
+        sys.stderr.write(interrupted)
         return 130  # what a shell reports for a command ended by SIGINT
     finally:
         if batch:

@@ -20,7 +20,7 @@ class Settings(BaseSettings):
     host: str = "127.0.0.1"
     port: int = Field(8000, ge=0, le=65535)
     data_dir: Path = Path("data")
-    db: str | None = Field(None, description="SQLAlchemy URL; default an SQLite file in data_dir")
+    db: str | None = Field(None, min_length=1, description="SQLAlchemy URL; default an SQLite file in data_dir")
     source: str = Field("sim", description="vehicle source started by `serve`: sim (idle until POST /api/session)")
     guidance: Literal["vehicle", "ground"] = Field(
         "vehicle", description="with source mavlink:URL: who flies mode waypoint (ground: this station's "

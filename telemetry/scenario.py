@@ -3,8 +3,10 @@
 A scenario fully describes a headless flight: preset and parameter overrides, controller gain
 overrides, sensors, wind, initial state and a timeline of phases (plus, our addition, the wind
 ranges of Monte Carlo runs). Everything is validated
-before anything runs; `load_scenario` raises `ScenarioError` whose message is one line naming
-the key path and the problem, e.g. ``phases[1].thrust_n: expected 4 values, got 3``.
+before anything runs, against the limits of the controller that flies it (its setpoint ranges,
+gain and guidance checks, the parameters' thrust_max); `load_scenario` raises `ScenarioError`
+whose message is one line naming the key path and the problem, e.g.
+``phases[1].thrust_n: expected 4 values, got 3``.
 Angles are in degrees here, as in the file; the runner converts them.
 """
 
@@ -17,13 +19,26 @@ from typing import Annotated, Any, Literal, Union
 from pydantic import AfterValidator, BeforeValidator, Field, ValidationError, model_validator
 from pydantic_core import PydanticCustomError
 
+from control.controller import HISTORY_S, SETPOINT_RANGE
+from control.gains import GainSet
+from control.guidance import GuidanceConfig
 from sim.params import PRESETS, ParamError, load_params
+from sim.plant import initial_state
 from telemetry.validation import (GuidanceSettings, NonNegativeFloat, PositiveFloat,
                                   StrictModel, Waypoints, describe_validation_error,
                                   describe_value, fixed_list, loads_json, rule_error)
 
 MAX_DURATION_S = 86_400.0
 """Longest scenario accepted (one day), a guard against runaway runs."""
+DEFAULT_DT_S = 0.02
+MIN_DT_S = 0.001
+"""Shortest controller/log period accepted (1 kHz, the controller being designed for 50 Hz):
+the frozen mode's command history holds a minute of ticks."""
+MAX_TICKS = round(MAX_DURATION_S / DEFAULT_DT_S)
+"""Most ticks a scenario may have (the longest one at the default period): the log of
+`simulate` holds every tick in memory (54 columns of 8 bytes: 1.9 GB at this limit)."""
+SEED_MAX = 2**63 - 1
+"""The native sensor kernels take the seed as a signed 64-bit integer."""
 
 ServoAngle = Annotated[float, Field(ge=-90, le=90)]
 ThrustList = fixed_list(NonNegativeFloat, 4)
@@ -52,15 +67,27 @@ class ManualPhase(_Phase):
     servo_deg: ServoList
 
 
+def _setpoint(key: str, unit: Any = float) -> Any:
+    """A setpoint within the controller's range for its SI setpoint `key`, given in `unit`
+    (math.degrees for the angles in degrees)."""
+    lo, hi = SETPOINT_RANGE[key]
+    return Annotated[float, Field(ge=unit(lo), le=unit(hi))] | None
+
+
+RollDeg, PitchDeg = _setpoint("roll_rad", math.degrees), _setpoint("pitch_rad", math.degrees)
+YawDeg, YawRateDps = _setpoint("yaw_rad", math.degrees), _setpoint("yaw_rate_rps", math.degrees)
+SpeedMps, HeightM = _setpoint("u_mps"), _setpoint("height_m")
+
+
 class Setpoints(StrictModel):
     """Low-level controller setpoints; a missing one keeps its last value."""
 
-    roll_deg: Annotated[float, Field(ge=-90, le=90)] | None = None
-    pitch_deg: Annotated[float, Field(ge=-90, le=90)] | None = None
-    yaw_deg: float | None = None
-    u_mps: float | None = None
-    height_m: NonNegativeFloat | None = None
-    yaw_rate_dps: float | None = None
+    roll_deg: RollDeg = None
+    pitch_deg: PitchDeg = None
+    yaw_deg: YawDeg = None
+    u_mps: SpeedMps = None
+    height_m: HeightM = None
+    yaw_rate_dps: YawRateDps = None
 
     @model_validator(mode="after")
     def _one_yaw_loop(self) -> Setpoints:
@@ -92,10 +119,24 @@ class WaypointPhase(_Phase, GuidanceSettings):
     waypoints: Waypoints
     hlc: dict[str, float] = {}
 
+    def guidance_update(self) -> dict[str, Any]:
+        """The update of the controller's guidance settings (GuidanceConfig) this phase makes."""
+        return {"law": self.guidance, **self.hlc,
+                **self.model_dump(include={"u_d_mps", "switch_radius_m"}, exclude_none=True)}
+
 
 Phase = Annotated[Union[IdlePhase, ManualPhase, ClosedLoopPhase, FrozenPhase, WaypointPhase],
                   Field(discriminator="mode")]
 MODES = frozenset({"idle", "manual", "closed_loop", "frozen", "waypoint"})
+
+
+def _check_mode_types(phases: Any) -> Any:
+    """A mode that is not a string is named by its type (the tagged union would show 3 as '3')."""
+    for i, phase in enumerate(phases if isinstance(phases, list) else []):
+        mode = phase.get("mode") if isinstance(phase, dict) else None
+        if mode is not None and not isinstance(mode, str):
+            raise rule_error(f"phases[{i}].mode", f"must be a string, got {describe_value(mode)}")
+    return phases
 
 
 class Gust(StrictModel):
@@ -210,20 +251,26 @@ ParamValue = Annotated[Any, BeforeValidator(_check_param_value)]
 PresetName = Literal[tuple(PRESETS)]  # type: ignore[valid-type]
 
 
+def _check_seed(seed: int) -> int:
+    if seed > SEED_MAX:
+        raise ValueError(f"must be at most 2**63 - 1 = {SEED_MAX}, got {seed}")
+    return seed
+
+
 class Scenario(StrictModel):
     """One simulated flight; `phases` is a timeline, each phase lasting until the next."""
 
     name: str | None = None
     duration_s: Annotated[float, Field(gt=0, le=MAX_DURATION_S)]
-    dt_s: Annotated[float, Field(gt=0, le=0.1)] = 0.02
-    seed: Annotated[int, Field(ge=0)] = 0
+    dt_s: Annotated[float, Field(gt=0, le=0.1)] = DEFAULT_DT_S
+    seed: Annotated[int, Field(ge=0), AfterValidator(_check_seed)] = 0
     preset: PresetName = "mk2"
     params: dict[str, ParamValue] = {}
     gains: dict[GainLoop, LoopGains] = {}
     sensors: Literal["ideal", "sgps", "dgps"] = "ideal"
     wind: Wind = Wind()
     initial: Initial = Initial()
-    phases: Annotated[list[Phase], Field(min_length=1)]
+    phases: Annotated[list[Phase], BeforeValidator(_check_mode_types), Field(min_length=1)]
     montecarlo: MonteCarloRanges = MonteCarloRanges()
 
     @model_validator(mode="after")
@@ -240,12 +287,45 @@ class Scenario(StrictModel):
         if self.phases[last].at_s >= self.duration_s:
             raise rule_error(f"phases[{last}].at_s", f"must be less than duration_s "
                              f"({self.duration_s:g}), got {self.phases[last].at_s:g}")
+        if self.dt_s < MIN_DT_S:
+            raise rule_error("dt_s", f"must be >= {MIN_DT_S:g}, got {self.dt_s:g}")
+        if self.duration_s / self.dt_s > MAX_TICKS:
+            raise rule_error("duration_s", f"{self.duration_s:g} s at dt_s {self.dt_s:g} are "
+                             f"{self.duration_s / self.dt_s:.0f} ticks, at most {MAX_TICKS} allowed")
         try:
-            load_params(self.preset, self.params)
+            params = load_params(self.preset, self.params)
         except ParamError as exc:  # its message is "key: problem"
             key, _, problem = str(exc).partition(": ")
             raise rule_error(f"params.{key}", problem) from None
+        try:
+            initial_state(self.initial.given(), params)  # thrusts and servos the thrusters can give
+        except ValueError as exc:  # its message is "initial.key: problem"
+            raise rule_error(*str(exc).split(": ", 1)) from None
+        self._check_against_the_controller(params.thrust_max)
         return self
+
+    def _check_against_the_controller(self, thrust_max: float) -> None:
+        """What the flight controller would refuse mid-flight: its gain, guidance, thrust and
+        averaging-window limits (the setpoint ranges are the Setpoints fields' bounds)."""
+        try:
+            GainSet.preset().updated(self.gain_updates())
+        except ValueError as exc:  # its message is "loop.term: problem"
+            key, _, problem = str(exc).partition(": ")
+            raise rule_error(f"gains.{key}", problem) from None
+        for i, phase in enumerate(self.phases):
+            where = f"phases[{i}]"
+            if phase.mode == "manual":
+                for j, thrust in enumerate(phase.thrust_n):
+                    _check_thrust(f"{where}.thrust_n[{j}]", thrust, thrust_max)
+            elif phase.mode == "frozen" and phase.average_s > HISTORY_S:
+                raise rule_error(f"{where}.average_s", f"must be <= {HISTORY_S:g} (the "
+                                 f"controller's command history), got {phase.average_s:g}")
+            elif phase.mode == "waypoint":
+                _check_guidance(where, phase)
+
+    def gain_updates(self) -> dict[str, dict[str, float]]:
+        """The gain overrides as an update of the controller's gains (`GainSet.updated`)."""
+        return {loop: gains.model_dump(exclude_none=True) for loop, gains in self.gains.items()}
 
     def phase_index_at(self, t_s: float) -> int:
         """Index of the phase active at time `t_s` (the last one starting at or before it)."""
@@ -255,6 +335,23 @@ class Scenario(StrictModel):
     def phase_at(self, t_s: float) -> Phase:
         """The phase active at time `t_s`."""
         return self.phases[self.phase_index_at(t_s)]
+
+
+def _check_thrust(key: str, thrust: float | None, thrust_max: float) -> None:
+    if thrust is not None and thrust > thrust_max:
+        raise rule_error(key, f"must be <= {thrust_max:g} (params.thrust_max), got {thrust:g}")
+
+
+def _check_guidance(where: str, phase: WaypointPhase) -> None:
+    """A waypoint phase's guidance settings, as the controller validates them."""
+    if "law" in phase.hlc:
+        raise rule_error(f"{where}.hlc.law", "unknown key (the law is the phase's guidance)")
+    try:
+        GuidanceConfig().updated(phase.guidance_update())
+    except ValidationError as exc:
+        key, _, problem = describe_validation_error(exc).partition(": ")
+        in_hlc = key in phase.hlc and getattr(phase, key, None) is None  # the phase's own key wins
+        raise rule_error(f"{where}.hlc.{key}" if in_hlc else f"{where}.{key}", problem) from None
 
 
 def parse_scenario(data: Any) -> Scenario:

@@ -44,7 +44,7 @@ def _reject_duplicate_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
     return obj
 
 
-MAX_INT_DIGITS = 18
+MAX_INT_DIGITS = 19
 """Longer integer literals are read as floats (so 10**400 is an infinite number the models
 reject by its key, not an overflow deep inside a conversion)."""
 

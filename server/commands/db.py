@@ -16,17 +16,29 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run_upgrade(args: argparse.Namespace) -> int:
     import sys
 
-    from server.db.engine import make_engine, url_problem
+    import sqlalchemy as sa
+
+    from server.db.engine import make_engine, url_problem, without_password
     from server.db.migrate import upgrade
     from server.settings import Settings
 
-    settings = Settings(**({"db": args.db} if args.db else {}))
-    url = settings.database_url()
-    if problem := url_problem(url):
+    def fail(problem: str) -> int:
         sys.stderr.write(f"airship-gs db upgrade: error: {problem}\n")
         return 2
-    engine = make_engine(url)
-    upgrade(engine)
-    engine.dispose()
-    print(f"airship-gs: database {engine.url.render_as_string(hide_password=True)} is up to date")
+
+    if args.db is not None and not args.db.strip():
+        return fail("--db: must not be empty (leave it out for the data folder's SQLite file)")
+    url = Settings(**({"db": args.db} if args.db else {})).database_url()
+    if problem := url_problem(url):
+        return fail(problem)
+    shown = without_password(url)
+    try:
+        engine = make_engine(url)
+        upgrade(engine)
+        engine.dispose()
+    except OSError as exc:  # the SQLite file's folder could not be made
+        return fail(f"db: cannot upgrade {shown}: {exc.filename}: {exc.strerror}")
+    except sa.exc.DBAPIError as exc:  # no database there, or not one we may write
+        return fail(f"db: cannot upgrade {shown}: {' '.join(str(exc.orig).split())}")
+    print(f"airship-gs: database {shown} is up to date")
     return 0

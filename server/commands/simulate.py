@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 import argparse
+import errno
 import math
 import os
+import signal
+import stat
 import sys
 import tempfile
 import time
@@ -30,8 +33,10 @@ class UsageError(Exception):
 
 def read_scenario(source: str) -> Scenario:
     """The scenario at `source` (a path, or - for stdin), validated."""
-    try:
-        text = sys.stdin.read() if source == "-" else Path(source).read_text()
+    if source == "-" and sys.stdin is None:
+        raise UsageError("-: standard input is closed")
+    try:  # bytes: the JSON parser names text that is not UTF-8
+        text = sys.stdin.buffer.read() if source == "-" else Path(source).read_bytes()
     except OSError as exc:
         raise UsageError(f"{source}: {exc.strerror}") from None
     try:
@@ -45,7 +50,7 @@ def flight_for(scenario: Scenario) -> SimFlight:
     gust = scenario.wind.gust
     return SimFlight(
         preset=scenario.preset, params=scenario.params,
-        gains={loop: g.model_dump(exclude_none=True) for loop, g in scenario.gains.items()},
+        gains=scenario.gain_updates(),
         wind_speed_mps=scenario.wind.speed_mps, wind_from_deg=scenario.wind.from_deg,
         gust_sigma_mps=gust.sigma_mps if gust else 0.0, sensors=scenario.sensors,
         seed=scenario.seed, initial=scenario.initial.given(), dt=scenario.dt_s)
@@ -111,36 +116,103 @@ def run(scenario: Scenario, quiet: bool = True) -> tuple[np.ndarray, list[str], 
     return values, modes, flight
 
 
-def write_atomically(path: Path, write) -> None:
-    """Write a file through a temporary beside it, so a failed run leaves nothing behind."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent or ".", prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
-    try:
-        write(Path(tmp))
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+class Outputs:
+    """Output files, written all or none. Each is reserved before the flight, so that a path
+    that cannot be written is bad input (UsageError) before anything flies: a regular file (or
+    the file a symlink points to) as a temporary beside it, which `commit` moves into place
+    together with the others, and the end of the `with` block deletes if it was not; a device
+    or a FIFO (/dev/null, a pipe) is written directly. New files get the mode open() gives
+    them (0666 less the umask), a replaced one keeps its mode."""
+
+    def __init__(self, *paths: Path | None) -> None:
+        self._files: dict[Path, tuple[Path, Path | None]] = {}  # path -> (target, temporary)
+        try:
+            for path in paths:
+                if path is not None:
+                    self._reserve(path)
+        except BaseException:
+            self._discard()
+            raise
+
+    def _reserve(self, path: Path) -> None:
+        try:
+            mode = os.stat(path).st_mode  # through symlinks
+        except FileNotFoundError:
+            mode = None
+        except OSError as exc:
+            raise UsageError(f"{path}: {exc.strerror}") from None
+        if mode is not None and stat.S_ISDIR(mode):
+            raise UsageError(f"{path}: is a folder")
+        if mode is not None and not os.access(path, os.W_OK):
+            raise UsageError(f"{path}: {os.strerror(errno.EACCES)}")
+        special = mode is not None and not stat.S_ISREG(mode)  # a device or a FIFO: written in place
+        target = path if special else Path(os.path.realpath(path))
+        if any(target == other for other, _ in self._files.values()):
+            raise UsageError(f"{path}: given for two outputs")
+        self._files[path] = (target, None if special else self._temporary(path, target))
+
+    @staticmethod
+    def _temporary(path: Path, target: Path) -> Path:
+        if not target.parent.is_dir():
+            raise UsageError(f"{path}: the folder does not exist")
+        try:
+            fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
+        except OSError as exc:
+            raise UsageError(f"{path}: {exc.strerror}") from None
+        os.close(fd)
+        return Path(tmp)
+
+    def __getitem__(self, path: Path) -> Path:
+        """Where to write the output given as `path`."""
+        target, tmp = self._files[path]
+        return tmp or target
+
+    def __enter__(self) -> Outputs:
+        return self
+
+    def __exit__(self, *_) -> None:
+        self._discard()
+
+    def commit(self) -> None:
+        """Move every output into place (a Ctrl-C meanwhile is ignored: all of them, not some)."""
+        umask = os.umask(0)
+        os.umask(umask)
+        handler = signal.signal(signal.SIGINT, signal.SIG_IGN)
+        try:
+            for target, tmp in self._files.values():
+                if tmp is not None:
+                    try:
+                        os.chmod(tmp, stat.S_IMODE(os.stat(target).st_mode))
+                    except FileNotFoundError:
+                        os.chmod(tmp, 0o666 & ~umask)
+                    os.replace(tmp, target)
+            self._files.clear()
+        finally:
+            signal.signal(signal.SIGINT, handler)
+
+    def _discard(self) -> None:
+        for _, tmp in self._files.values():
+            if tmp is not None:
+                tmp.unlink(missing_ok=True)
 
 
 def command(args: argparse.Namespace) -> int:
     try:
         scenario = read_scenario(args.scenario)
-        for target in (args.csv, args.plot):
-            if target is not None and not target.resolve().parent.is_dir():
-                raise UsageError(f"{target}: the folder does not exist")
+        outputs = Outputs(args.csv, args.plot)
     except UsageError as exc:
         sys.stderr.write(f"airship-gs simulate: {exc}\n")
         return 2
-    values, modes, _ = run(scenario, quiet=args.quiet)
-    columns = {name: values[:, j] for j, name in enumerate(NUMERIC_COLUMNS)}
-    if args.csv is not None:
-        write_atomically(args.csv, lambda tmp: write_csv(tmp, columns, modes))
-    if args.plot is not None:
-        from telemetry.plots import flight_overview
-        waylines = next((np.array(p.waypoints) for p in scenario.phases if p.mode == "waypoint"), None)
-        write_atomically(args.plot, lambda tmp: flight_overview(columns, scenario.name or "flight", tmp,
-                                                               waylines))
+    with outputs:
+        values, modes, _ = run(scenario, quiet=args.quiet)
+        columns = {name: values[:, j] for j, name in enumerate(NUMERIC_COLUMNS)}
+        if args.csv is not None:
+            write_csv(outputs[args.csv], columns, modes)
+        if args.plot is not None:
+            from telemetry.plots import flight_overview
+            waylines = next((np.array(p.waypoints) for p in scenario.phases if p.mode == "waypoint"), None)
+            flight_overview(columns, scenario.name or "flight", outputs[args.plot], waylines)
+        outputs.commit()
     return 0
 
 

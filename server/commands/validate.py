@@ -12,7 +12,7 @@ import sys
 import time
 from pathlib import Path
 
-from server.commands.simulate import UsageError
+from server.commands.simulate import Outputs, UsageError
 from server.validation_cases import CASES, Case, Outcome, run_case
 
 DEFAULT_OUT = Path("out/validation")
@@ -59,6 +59,17 @@ def write_scenarios(case: Case, outcome: Outcome, folder: Path) -> None:
         (folder / name).write_text(json.dumps(outcome.logs[label].document, indent=2) + "\n")
 
 
+def remove_stale(folder: Path, results: list[tuple[Case, Outcome]]) -> None:
+    """Delete the case files an earlier run left (V3.png, V3-drop.json) that this one did not
+    write, so that the folder holds what report.md lists. Other files are left alone."""
+    written = {name for case, outcome in results
+               for name in (plot_name(case), *scenario_names(case, outcome).values())}
+    for case_id in CASES:
+        for path in (folder / f"{case_id}.png", *folder.glob(f"{case_id}-*.json")):
+            if path.name not in written:
+                path.unlink(missing_ok=True)
+
+
 def write_plot(case: Case, outcome: Outcome, folder: Path) -> None:
     from telemetry.plots import thesis_figure
     name = plot_name(case)
@@ -102,21 +113,25 @@ def command(args: argparse.Namespace) -> int:
     try:
         ids = selected_cases(args.cases)
         folder = output_folder(args.out)
+        outputs = Outputs(folder / "report.md")  # and so the folder can be written
     except UsageError as exc:
         sys.stderr.write(f"airship-gs validate: {exc}\n")
         return 2
-    results = []
-    for case_id in ids:
-        start = time.perf_counter()
-        case, outcome = CASES[case_id], run_case(case_id)
-        write_scenarios(case, outcome, folder)
-        write_plot(case, outcome, folder)
-        results.append((case, outcome))
-        print(f"{case.id:8} {'pass' if outcome.passed else 'FAIL'}  {outcome.simulated}  "
-              f"({time.perf_counter() - start:.1f} s)", flush=True)
-        for failure in outcome.failures():
-            print(f"{'':8} {failure}")
-    (folder / "report.md").write_text(report(results))
+    with outputs:
+        results = []
+        for case_id in ids:
+            start = time.perf_counter()
+            case, outcome = CASES[case_id], run_case(case_id)
+            write_scenarios(case, outcome, folder)
+            write_plot(case, outcome, folder)
+            results.append((case, outcome))
+            print(f"{case.id:8} {'pass' if outcome.passed else 'FAIL'}  {outcome.simulated}  "
+                  f"({time.perf_counter() - start:.1f} s)", flush=True)
+            for failure in outcome.failures():
+                print(f"{'':8} {failure}")
+        remove_stale(folder, results)
+        outputs[folder / "report.md"].write_text(report(results))
+        outputs.commit()
     print(f"{sum(o.passed for _, o in results)} of {len(results)} cases pass; report: "
           f"{folder / 'report.md'}")
     return 0 if all(outcome.passed for _, outcome in results) else 1

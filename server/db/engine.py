@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import sqlalchemy as sa
@@ -35,8 +36,13 @@ def url_problem(url: str) -> str | None:
     try:
         sa.create_engine(url).dispose()
     except (sa.exc.ArgumentError, ImportError) as exc:
-        return f"db: cannot use {url!r}: {exc}"
+        return f"db: cannot use {without_password(url)!r}: {exc}"
     return None
+
+
+def without_password(url: str) -> str:
+    """`url` with the password of its user:password@ part written as ***."""
+    return re.sub(r"(://[^:/@]*:)[^@]*@", r"\1***@", url)
 
 
 def make_sessionmaker(engine: sa.Engine) -> sessionmaker[Session]:
