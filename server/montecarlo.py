@@ -151,7 +151,7 @@ def fly_montecarlo(scenario: Scenario, draws: WindDraws,
         raise ValueError("montecarlo flies idle, manual, closed_loop and waypoint phases, not frozen")
     runs, dt = len(draws.speed_mps), scenario.dt_s
     params = load_params(scenario.preset, scenario.params)
-    gains = GainSet.preset().updated({k: g.model_dump(exclude_none=True) for k, g in scenario.gains.items()})
+    gains = GainSet.preset().updated(scenario.gain_updates())
     wind = Wind(draws.speed_mps, draws.from_deg, draws.gust_sigma_mps, n=runs, seed=scenario.seed,
                 step_s=dt / substeps(dt, MONTECARLO_STEP_S))
     batch = AirshipBatch(params, wind, scenario.initial.given(), order=MONTECARLO_ORDER)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 from control.controller import FlightController
+from control.guidance import GuidanceConfig
 from telemetry.scenario import Phase
 
 # operator setpoints at the edge (degrees) -> the controller's SI keys
@@ -35,10 +36,5 @@ def apply_phase(fc: FlightController, phase: Phase, t: float) -> None:
     elif phase.mode == "frozen":
         servo = None if phase.servo_deg is None else [math.radians(a) for a in phase.servo_deg]
         fc.frozen(phase.average_s, servo, t)
-    else:
-        config = {"law": phase.guidance, **phase.hlc}
-        if phase.u_d_mps is not None:
-            config["u_d_mps"] = phase.u_d_mps
-        if phase.switch_radius_m is not None:
-            config["switch_radius_m"] = phase.switch_radius_m
-        fc.waypoint(phase.waypoints, config, t)
+    else:  # each waypoint phase's own settings on Table 4-9's: none carry over from the last
+        fc.waypoint(phase.waypoints, GuidanceConfig().updated(phase.guidance_update()), t)

@@ -108,3 +108,18 @@ def test_long_runs_show_a_progress_bar_unless_quiet(tmp_path):
     assert proc.returncode == 0 and proc.stderr == ""
     proc, _ = simulate(tmp_path, MANUAL)  # a 4 s flight takes well under the default 2 s
     assert proc.returncode == 0 and proc.stderr == ""
+
+
+def test_a_waypoint_phase_flies_its_own_guidance_settings_none_carried_from_the_last():
+    from server.commands.simulate import run
+    from telemetry.columns import NUMERIC_COLUMNS
+    from telemetry.scenario import parse_scenario
+
+    legs = [[0, 0, -3], [0, 20, -3]]
+    scenario = parse_scenario({"duration_s": 30, "phases": [
+        {"at_s": 0, "mode": "waypoint", "waypoints": legs, "u_d_mps": 0.5, "switch_radius_m": 6},
+        {"at_s": 15, "mode": "waypoint", "waypoints": legs}]})
+    values, _, _ = run(scenario)
+    u_d = values[:, NUMERIC_COLUMNS.index("u_d_mps")]
+    t = values[:, NUMERIC_COLUMNS.index("t_s")]
+    assert np.all(u_d[(t > 1) & (t < 14)] == 0.5) and np.all(u_d[(t > 16) & (t < 20)] == 1.0)
