@@ -86,8 +86,8 @@ _POSITIVE = {"rho", "g", "mass", "volume", "length", "d_max", "A_f", "A_p", "tau
              "thrust_max", "k_T", "servo_max", "servo_rate", "x_m"}
 _FLAGS = {"gyroscopic", "reaction_torque"}
 MAX_SCALE = 100.0
-"""A scalar override stays within this factor of the Mk-II's value (0 is allowed where the
-value may be 0: a term left out): beyond it the model is no longer an airship like it."""
+"""A scalar override is at most this many times the Mk-II's value: beyond it the model is no
+longer an airship like it (and a stiff one, k_omega 1e9, fails on its first step)."""
 
 PRESETS: dict[str, dict[str, Any]] = {
     "mk2": {},
@@ -124,9 +124,8 @@ def _coerce(key: str, value: Any) -> float | tuple[float, ...]:
     if number < 0 and key not in _FLAGS:
         raise ParamError(f"{key}: must not be negative, got {value}")
     mk2 = getattr(Params, key)
-    if mk2 > 0 and not mk2 / MAX_SCALE <= number <= mk2 * MAX_SCALE and (number or key in _POSITIVE):
-        raise ParamError(f"{key}: {value:g} is not within a factor of {MAX_SCALE:g} of the "
-                         f"Mk-II's {mk2:g}")
+    if mk2 > 0 and number > mk2 * MAX_SCALE:
+        raise ParamError(f"{key}: {value:g} is more than {MAX_SCALE:g} times the Mk-II's {mk2:g}")
     return number
 
 

@@ -34,7 +34,7 @@ def test_overrides_by_key_and_diagonal_inertia():
     ({"C_d": "big"}, "C_d"),
     ({"gyroscopic": 0.5}, "gyroscopic"),
     ({"k_omega": 1e9}, "k_omega"),  # more than 100 times the Mk-II's: no longer this airship
-    ({"mass": 0.01}, "mass"),
+    ({"mass": 1000.0}, "mass"),
 ])
 def test_bad_overrides_are_rejected_naming_the_key(overrides, key):
     with pytest.raises(ParamError) as err:
