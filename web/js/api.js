@@ -1,6 +1,6 @@
 // REST client for the server's API (issue 4 sec 4): every path the GUI uses is here.
 import { state } from "./bus.js";
-import { getToken, tokenRejected } from "./auth.js";
+import { getToken, tokenAccepted, tokenRejected } from "./auth.js";
 import { toast } from "./format.js";
 
 /** An HTTP error with a one-line message naming the field the server rejected. */
@@ -43,6 +43,7 @@ async function request(method, path, { json, form, raw = false } = {}) {
     if ((res.status === 401 || res.status === 403) && method !== "GET") tokenRejected(message);
     throw new ApiError(res.status, message, fields);
   }
+  if (method !== "GET" && token) tokenAccepted();
   if (raw) return res;
   if (res.status === 204) return null;
   const type = res.headers.get("content-type") ?? "";

@@ -1,10 +1,15 @@
 // The operator token: asked for once, kept in localStorage; without it the GUI is read-only and says so.
-import { emit, state } from "./bus.js";
+// A token is "unverified" until the server accepts it (the /ws/control greeting, or a command that succeeds).
+import { emit, on, state } from "./bus.js";
 import { toast } from "./format.js";
+import { wsUrl } from "./telemetry.js";
 import { setClientWarning } from "./warnings.js";
 
 const TOKEN_KEY = "airship-gs.token";
 const ASKED_KEY = "airship-gs.token-asked";
+const CLOSE_UNAUTHORIZED = 4401;   // /ws/control closes with it on a wrong token
+
+let verdict = "unverified";   // of the stored token: "unverified", "accepted"; "refused" once dropped
 
 export function getToken() {
   return localStorage.getItem(TOKEN_KEY) || "";
@@ -14,7 +19,9 @@ function setToken(token) {
   if (token) localStorage.setItem(TOKEN_KEY, token);
   else localStorage.removeItem(TOKEN_KEY);
   localStorage.setItem(ASKED_KEY, "1");
+  verdict = "unverified";
   applyAccess();
+  if (token) verifyToken();
 }
 
 /** Enable or disable every control that changes something, and show who the user is. */
@@ -23,19 +30,42 @@ export function applyAccess() {
   document.body.classList.toggle("readonly", !state.canWrite);
   for (const el of document.querySelectorAll(".mutating")) el.disabled = !state.canWrite;
   const badge = document.getElementById("auth-status");
-  badge.textContent = state.canWrite ? "operator" : "read-only: no operator token";
-  badge.className = `badge ${state.canWrite ? "ok" : "warn"}`;
-  badge.title = state.canWrite ? "commands are sent with the operator token"
-    : "viewing only; enter the operator token to send commands";
+  const [text, cls, title] = state.canWrite
+    ? verdict === "accepted" ? ["operator", "ok", "commands are sent with the operator token"]
+      : ["operator (token not verified yet)", "warn", "the server has not confirmed the token yet"]
+    : verdict === "refused" ? ["token refused", "bad", "the server refused the token: enter the right one (Token...)"]
+      : ["read-only: no operator token", "warn", "viewing only; enter the operator token to send commands"];
+  badge.textContent = text;
+  badge.className = `badge ${cls}`;
+  badge.title = title;
   setClientWarning("access", state.canWrite ? null : "read-only: no operator token, commands are disabled (Token... to enter it)", true);
   emit("access", state.canWrite);
+}
+
+/** The server accepted the token (a command succeeded). */
+export function tokenAccepted() {
+  if (verdict === "accepted" || !getToken()) return;
+  verdict = "accepted";
+  applyAccess();
 }
 
 /** The server refused the token: say so, drop it, and ask again. */
 export function tokenRejected(message) {
   setToken("");
+  verdict = "refused";
+  applyAccess();
   toast(`Operator token rejected (${message}); the GUI is read-only now.`, true);
   openDialog(`The server rejected the token: ${message}`);
+}
+
+/** Check the token without sending a command: /ws/control greets a valid one and closes on a wrong one. */
+function verifyToken() {
+  const token = getToken();
+  const socket = new WebSocket(`${wsUrl("/ws/control")}?token=${encodeURIComponent(token)}`);
+  socket.addEventListener("message", () => { socket.close(); if (getToken() === token) tokenAccepted(); });
+  socket.addEventListener("close", (e) => {
+    if (e.code === CLOSE_UNAUTHORIZED && getToken() === token) tokenRejected(e.reason || "token refused");
+  });
 }
 
 function openDialog(error = "") {
@@ -63,4 +93,6 @@ export function initAuth() {
   document.getElementById("btn-token").addEventListener("click", () => openDialog());
   applyAccess();
   if (!getToken() && !localStorage.getItem(ASKED_KEY)) openDialog();
+  // check the stored token once the server answers (at load, and when it is back after a break)
+  on("telemetry-link", (up) => { if (up && getToken() && verdict === "unverified") verifyToken(); });
 }

@@ -1,6 +1,6 @@
 // Past flights: the list (status, duration, mission), one flight's events and plots, CSV download by column.
 import { api, guarded } from "./api.js";
-import { $, duration } from "./format.js";
+import { $, duration, parseNum } from "./format.js";
 import { parseCsv } from "./csv.js";
 import { fromServer } from "./mission.js";
 import { PlanView } from "./planview.js";
@@ -101,15 +101,20 @@ export class FlightsPanel {
     this.updateLink();
   }
 
+  /** The download link of the chosen columns and time range; disabled, with the reason shown, when it would be wrong. */
   updateLink() {
-    if (this.selected === null) return;
     const boxes = [...document.querySelectorAll("#csv-columns input")];
     const chosen = boxes.filter((b) => b.checked).map((b) => b.value);
-    const params = {
-      columns: chosen.length && chosen.length < boxes.length ? chosen.join(",") : null,
-      t_from: $("csv-from").value, t_to: $("csv-to").value,
-    };
+    const from = parseNum($("csv-from").value), to = parseNum($("csv-to").value);
+    const reason = this.selected === null ? "choose a flight"
+      : !chosen.length ? "choose at least one column"
+        : from !== null && to !== null && from >= to ? "the time range is empty: from must be before to" : "";
     const link = $("csv-link");
+    link.classList.toggle("disabled", Boolean(reason));
+    link.setAttribute("aria-disabled", String(Boolean(reason)));
+    $("csv-reason").textContent = reason;
+    if (reason) { link.removeAttribute("href"); return; }
+    const params = { columns: chosen.length < boxes.length ? chosen.join(",") : null, t_from: from, t_to: to };
     link.href = api.flightCsvUrl(this.selected, params);
     link.download = `flight-${this.selected}.csv`;
   }
@@ -118,10 +123,12 @@ export class FlightsPanel {
   async renderPlots(id, header, missionId) {
     for (const p of this.plots) p.destroy();
     this.plots = [];
-    const wanted = [...PLOT_COLUMNS, "north_m", "east_m", "yaw_deg", "yaw_d_deg"];
+    const wanted = [...PLOT_COLUMNS, "north_m", "east_m", "yaw_deg", "yaw_d_deg", "yaw_rate_d_dps"];
     const cols = [...new Set(wanted)].filter((c) => header.includes(c));
     const res = await fetch(api.flightCsvUrl(id, { columns: cols.join(",") }));
     const { columns } = parseCsv(await res.text());
+    // as maskYawSetpoint() for live samples: no yaw setpoint is held while the yaw-rate loop runs
+    if (columns.yaw_d_deg) columns.yaw_d_deg = columns.yaw_d_deg.map((v, i) => (Number.isFinite(columns.yaw_rate_d_dps?.[i]) ? null : v));
     const n = columns.t_s?.length ?? 0;
     const last = n ? Object.fromEntries(cols.map((c) => [c, columns[c][n - 1]])) : null;
     let mission = null;

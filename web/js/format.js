@@ -25,6 +25,14 @@ export function parseNum(text) {
   return Number.isFinite(v) ? v : null;
 }
 
+/** The number typed in `input`; a blank or invalid one marks the field and throws an error naming `label`. */
+export function requiredNum(input, label) {
+  const v = parseNum(input.value);
+  input.classList.toggle("rejected", v === null);
+  if (v === null) throw new Error(`${label}: enter a number (it is blank or invalid); nothing was sent`);
+  return v;
+}
+
 /** Show a short message in the corner toast; `error` makes it red. */
 let toastTimer = 0;
 export function toast(message, error = false) {

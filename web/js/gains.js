@@ -13,6 +13,13 @@ const LOOPS = {
   yaw_rate: { setpoint: "yaw_rate_dps", sample: "yaw_rate_d_dps", unit: "deg/s" },
 };
 const TERMS = ["P", "I", "D"];
+const YAW_RATE_PATH = "setpoint.yaw_rate_dps";
+
+/** The yaw rate the yaw-rate loop tracks, deg/s, or null while the yaw loop holds a heading (or the LLC is off). */
+function activeYawRate() {
+  const v = state.latest?.yaw_rate_d_dps;
+  return Number.isFinite(v) ? v : null;
+}
 
 /** Flatten a nested gains document to {"height.P": 0.7, "filters.height_hz": 1, ...} (numbers only). */
 export function flatten(doc, prefix = "", out = {}) {
@@ -68,20 +75,31 @@ export class GainsPanel {
     $("btn-setpoints-apply").addEventListener("click", (e) => guarded(e.target, () => this.applySetpoints(), (err) => this.rejected(err)));
     $("btn-iterms").addEventListener("click", (e) => guarded(e.target, () => this.setIterms(), (err) => this.rejected(err)));
     $("btn-preset-load").addEventListener("click", (e) => guarded(e.target, () => this.loadPreset()));
-    on("session", (s) => { if (!this.built && s?.active) this.refresh(); });
+    on("session", (s) => this.sessionChanged(s));
     setInterval(() => this.renderSetpoints(), 250);
   }
 
-  /** GET the applied gains (GET /api/session/gains: {gains, units, max, presets}); pending edits are kept. */
-  async refresh() {
-    if (!state.session?.active) return;
+  /** A session started or another flight runs: show its applied gains, dropping the last one's pending edits. */
+  sessionChanged(s) {
+    const flight = s?.active ? s.flight_id : null;
+    if (flight === this.flight) return;
+    this.flight = flight;
+    $("gains-status").textContent = "";
+    if (flight !== null) this.refresh(true).then((ok) => { if (!ok && this.flight === flight) this.flight = undefined; });
+  }
+
+  /** GET the applied gains (GET /api/session/gains: {gains, units, max, presets}); pending edits are kept
+   * unless `rebuild` builds the table afresh (a new session). Returns whether the gains were read. */
+  async refresh(rebuild = false) {
+    if (!state.session?.active) return false;
     let doc;
-    try { doc = await api.gains(); } catch { return; }
+    try { doc = await api.gains(); } catch { return false; }
     this.document = doc;
     this.applied = flatten(doc.gains);
-    if (!this.built) this.build();
+    if (!this.built || rebuild) this.build();
     this.showApplied();
     this.presets(doc);
+    return true;
   }
 
   /** Show the applied values under each field, and in the fields that are not being edited. */
@@ -104,6 +122,7 @@ export class GainsPanel {
   /** Build the table once the first gains document tells which loops and settings exist. */
   build() {
     this.built = true;
+    this.inputs = new Map();
     const tbody = document.querySelector("#gains-table tbody");
     tbody.replaceChildren();
     for (const [loop, info] of Object.entries(LOOPS)) {
@@ -131,7 +150,10 @@ export class GainsPanel {
       const iterm = gainInput(`iterm.${loop}`);
       iterm.placeholder = "N";
       iterm.title = "integrator state to set, N per thruster (blank: leave)";
-      tr.append(cell(iterm));
+      const itermUnit = document.createElement("span");
+      itermUnit.className = "unit";
+      itermUnit.textContent = "N per thruster";
+      tr.append(cell(iterm, itermUnit));
       tbody.append(tr);
     }
     const other = $("gains-other");
@@ -157,8 +179,14 @@ export class GainsPanel {
     input.parentElement.querySelector(".field-error")?.remove();
     const path = input.dataset.path;
     const v = parseNum(input.value);
-    const pending = path.startsWith("setpoint.") || path.startsWith("iterm.")
-      ? v !== null : v !== null && v !== this.applied[path];
+    let pending;
+    if (path === YAW_RATE_PATH) {   // shows the active rate; blank is the yaw loop (yaw hold)
+      const rate = activeYawRate();
+      pending = input.value.trim() === "" ? rate !== null : v !== null && v !== rate;
+    } else {
+      pending = path.startsWith("setpoint.") || path.startsWith("iterm.")
+        ? v !== null : v !== null && v !== this.applied[path];
+    }
     input.classList.toggle("pending", pending);
   }
 
@@ -184,17 +212,29 @@ export class GainsPanel {
     for (const input of document.querySelectorAll("#tab-tune input.setpoint, #tab-tune input[data-path^='iterm.']")) {
       input.value = ""; this.markPending(input);
     }
+    this.showYawRate();
   }
 
+  /** The yaw-rate field shows the rate being tracked (blank: yaw hold) unless it is being edited. */
+  showYawRate(rate = activeYawRate()) {
+    const input = document.querySelector(`#tab-tune input[data-path="${YAW_RATE_PATH}"]`);
+    if (!input) return;
+    input.classList.remove("pending");
+    if (parseNum(input.value) !== rate) input.value = rate ?? "";
+  }
+
+  /** PUT the pending setpoints; a yaw setpoint, or a cleared yaw-rate field, returns to the yaw loop (yaw_rate_dps null). */
   async applySetpoints() {
     const body = {};
     for (const input of document.querySelectorAll("#tab-tune input.setpoint.pending")) {
       body[input.dataset.path.slice("setpoint.".length)] = parseNum(input.value);
     }
     if (!Object.keys(body).length) { toast("No pending setpoints"); return; }
+    if ("yaw_deg" in body && !("yaw_rate_dps" in body)) body.yaw_rate_dps = null;
     await api.setSetpoints(body);
     for (const input of document.querySelectorAll("#tab-tune input.setpoint")) { input.value = ""; this.markPending(input); }
-    toast("Setpoints applied");
+    this.showYawRate("yaw_rate_dps" in body ? body.yaw_rate_dps : activeYawRate());
+    toast(body.yaw_rate_dps === null ? "Setpoints applied: yaw hold" : "Setpoints applied");
   }
 
   async setIterms() {
@@ -238,9 +278,15 @@ export class GainsPanel {
 
   renderSetpoints() {
     const s = state.latest;
-    for (const info of Object.values(LOOPS)) {
+    const rate = activeYawRate();
+    for (const [loop, info] of Object.entries(LOOPS)) {
       const span = document.querySelector(`[data-applied-for="setpoint.${info.setpoint}"]`);
-      if (span) span.textContent = `now ${fmt(s?.[info.sample], 2)} ${info.unit}`;
+      if (!span) continue;
+      span.textContent = loop === "yaw" && rate !== null ? "now: yaw-rate loop"
+        : loop === "yaw_rate" && rate === null && Number.isFinite(s?.yaw_d_deg) ? "now: yaw hold (blank)"
+          : `now ${fmt(s?.[info.sample], 2)} ${info.unit}`;
     }
+    const input = document.querySelector(`#tab-tune input[data-path="${YAW_RATE_PATH}"]`);
+    if (input && !input.classList.contains("pending")) this.showYawRate(rate);
   }
 }

@@ -7,6 +7,8 @@ import { wsUrl } from "./telemetry.js";
 import { setClientWarning } from "./warnings.js";
 
 const SETTINGS_KEY = "airship-gs.joystick";
+const REFUSED_SHOWN_MS = 1000;   // a refusal this recent shows on the badge
+const JOY_KEYS = ["w", "a", "s", "d", "r", "f", "space"];
 
 /** Stick deflection after a dead-zone, rescaled so that it still reaches +-1 at full stick. */
 export function applyDeadzone(value, deadzone) {
@@ -108,10 +110,12 @@ export class Joystick {
     this.timer = setInterval(() => this.tick(), 1000 / hz);
   }
 
+  /** W/S, A/D, R/F and Space (the dead-man) anywhere but in a field that takes text; Space never toggles the switch. */
   key(e, down) {
-    if (!this.enabled || e.target.closest?.("input, select, textarea")) return;
     const k = e.key === " " ? "space" : e.key.toLowerCase();
-    if (!["w", "a", "s", "d", "r", "f", "space"].includes(k)) return;
+    if (!JOY_KEYS.includes(k)) return;
+    if (k === "space" && e.target === $("joy-enable")) e.preventDefault();
+    if (!this.enabled || e.target.closest?.("select, textarea, input:not([type=checkbox]):not([type=radio])")) return;
     e.preventDefault();
     if (down) this.keys.add(k); else this.keys.delete(k);
   }
@@ -141,6 +145,7 @@ export class Joystick {
       let msg;
       try { msg = JSON.parse(e.data); } catch { return; }
       if (msg.type !== "error") return;
+      this.refused = { detail: msg.detail, at: performance.now() };
       setClientWarning("control", `joystick setpoint refused: ${msg.detail}`);
       clearTimeout(this.errorTimer);
       this.errorTimer = setTimeout(() => setClientWarning("control", null), 3000);
@@ -187,7 +192,7 @@ export class Joystick {
       this.sp = { yaw_deg: pick("yaw_d_deg", "yaw_deg"), u_mps: 0, height_m: pick("height_d_m", "height_m") };
     }
     this.sp = stepSetpoints(this.sp, axes, this.cfg, this.dt);
-    this.socket.send(JSON.stringify(this.sp));
+    this.socket.send(JSON.stringify({ ...this.sp, yaw_rate_dps: null }));   // the stick steers the yaw loop, not the yaw-rate loop
     this.sent++;
     const now = performance.now();
     this.sentWindow.push(now);
@@ -197,10 +202,13 @@ export class Joystick {
 
   render(deadman) {
     const badge = $("joy-state");
+    const refused = this.sp && this.refused && performance.now() - this.refused.at < REFUSED_SHOWN_MS;
     const text = !this.enabled ? "off" : !this.focused ? "paused: tab not focused"
-      : !this.socket || this.socket.readyState !== WebSocket.OPEN ? "connecting" : this.sp ? "streaming" : "dead-man released";
+      : !this.socket || this.socket.readyState !== WebSocket.OPEN ? "connecting"
+        : refused ? "refused by the server" : this.sp ? "streaming" : "dead-man released";
     badge.textContent = text;
-    badge.className = `badge ${text === "streaming" ? "ok" : this.enabled ? "warn" : ""}`;
+    badge.title = refused ? this.refused.detail : "";
+    badge.className = `badge ${text === "streaming" ? "ok" : refused ? "bad" : this.enabled ? "warn" : ""}`;
     $("joy-rate").textContent = this.sp ? `${this.sentWindow.length} setpoints/s` : "";
     $("joy-deadman").textContent = deadman ? "held" : "released";
     $("joy-yaw").textContent = this.sp ? `${fmt(this.sp.yaw_deg, 1)} deg` : "\u2013";

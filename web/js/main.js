@@ -7,23 +7,23 @@ import { FlightsPanel } from "./flights.js";
 import { $ } from "./format.js";
 import { GainsPanel } from "./gains.js";
 import { Joystick } from "./joystick.js";
-import { fromServer, MissionEditor } from "./mission.js";
+import { fromSession, MissionEditor } from "./mission.js";
 import { PlanView } from "./planview.js";
 import { LivePlots, PLOT_COLUMNS } from "./plots.js";
 import { drawThrusters, renderReadouts } from "./readouts.js";
 import { SampleWindow } from "./samples.js";
 import { initSession } from "./session.js";
-import { connectTelemetry } from "./telemetry.js";
+import { connectTelemetry, maskYawSetpoint } from "./telemetry.js";
 import { initWarnings } from "./warnings.js";
 
 const WINDOW_CAPACITY = 120 * 50 + 500;   // the longest plot window at 50 Hz
 const READOUT_PERIOD_MS = 100;            // readouts: 10 Hz is as fast as anyone reads
 
 initAuth();
-const { renderMode } = initSession();
+const { renderMode, refreshSession } = initSession();
 initWarnings();
 
-const samples = new SampleWindow([...new Set([...PLOT_COLUMNS, "north_m", "east_m"])], WINDOW_CAPACITY);
+const samples = new SampleWindow([...new Set([...PLOT_COLUMNS, "north_m", "east_m", "yaw_rate_d_dps"])], WINDOW_CAPACITY);
 on("sample", (s) => samples.push(s));
 on("flight-restart", () => { samples.clear(); livePlan.dirty = true; });
 
@@ -55,12 +55,18 @@ const editPlan = new PlanView($("plan-edit"), {
 editor = new MissionEditor(editPlan);
 on("mission", () => { livePlan.dirty = true; editPlan.dirty = true; });
 
-/** Follow the mission the running flight flies: from its flight record at start, then its mission events. */
-async function showFlownMission(missionId) {
-  state.flown = missionId ? { ...fromServer(await api.mission(missionId)), id: missionId } : null;
+/** Follow the mission the running session flies (GET /api/session "mission"): after a reload, a reconnect, a new mission. */
+let flownKey = "null";
+function showFlownMission(session) {
+  const mission = session?.active ? session.mission ?? null : null;
+  const key = JSON.stringify(mission);
+  if (key === flownKey) return;
+  flownKey = key;
+  state.flown = mission ? fromSession(mission) : null;
   livePlan.dirty = true;
   editPlan.dirty = true;
 }
+on("session", showFlownMission);
 /** Fill the plot window with the flight's recent past from its log, so the plots are full at once. */
 async function backfill(flightId) {
   const session = await api.session();
@@ -69,17 +75,13 @@ async function backfill(flightId) {
   const res = await fetch(api.flightCsvUrl(flightId, { columns: samples.columns.join(","), t_from: from.toFixed(2) }));
   if (!res.ok) return;
   const firstLive = samples.length ? samples.data.t_s[samples.start] : Infinity;
-  samples.prepend(rowsOf(parseCsv(await res.text())).filter((s) => s.t_s < firstLive));
+  samples.prepend(rowsOf(parseCsv(await res.text())).filter((s) => s.t_s < firstLive).map(maskYawSetpoint));
   livePlan.dirty = true;   // the trail grew backwards even if the airship stands still
 }
 
 on("event", (ev) => {
-  if (ev.type === "hello" && ev.flight_id) {
-    api.flight(ev.flight_id).then((f) => showFlownMission(f.mission_id)).catch(() => {});
-    backfill(ev.flight_id).catch(() => {});
-  } else if (ev.type === "event" && ev.kind === "mission" && ev.data?.mission_id) {
-    showFlownMission(ev.data.mission_id).catch(() => {});
-  }
+  if (ev.type === "hello" && ev.flight_id) backfill(ev.flight_id).catch(() => {});
+  else if (ev.type === "event" && ev.kind === "mission") refreshSession();
 });
 for (const id of ["tile-url", "tile-lat", "tile-lon"]) $(id).addEventListener("change", () => { editPlan.dirty = true; livePlan.dirty = true; });
 
@@ -130,4 +132,4 @@ drawThrusters($("thrusters"), null);
 renderReadouts($("readouts"), null);
 requestAnimationFrame(frame);
 connectTelemetry();
-window.airshipGs = { state, samples, plots, frameStats, livePlan, editPlan };   // for tests and the console
+window.airshipGs = { state, samples, plots, frameStats, livePlan, editPlan, flights };   // for tests and the console

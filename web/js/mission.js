@@ -1,7 +1,7 @@
 // Mission editor: waypoint table (N, E, D), stored missions, import/export (JSON, .plan, WPL), fly.
 import { api, guarded } from "./api.js";
 import { emit, on, state } from "./bus.js";
-import { $, parseNum, toast } from "./format.js";
+import { $, parseNum, requiredNum, toast } from "./format.js";
 
 /** A mission as the GUI edits it, from GET /api/missions/{id} (the project's own JSON format). */
 export function fromServer(doc) {
@@ -14,6 +14,12 @@ export function fromServer(doc) {
     switch_radius_m: doc.switch_radius_m ?? 4,
     origin: doc.origin ?? null,
   };
+}
+
+/** The mission a session flies (GET /api/session "mission"), with the guidance settings in effect. */
+export function fromSession(m) {
+  const g = m.guidance ?? {};
+  return fromServer({ ...m, guidance: g.law, u_d_mps: g.u_d_mps, switch_radius_m: g.switch_radius_m });
 }
 
 /** The mission document the server stores (own JSON format). */
@@ -53,6 +59,9 @@ function numberInput(value, onChange) {
   return input;
 }
 
+/** The mission's numeric settings: input id, mission key, label with its unit (a blank one is refused, never 0). */
+const SETTINGS = [["mission-ud", "u_d_mps", "u_d, m/s"], ["mission-radius", "switch_radius_m", "switch radius, m"]];
+
 export class MissionEditor {
   constructor(planView) {
     this.plan = planView;
@@ -65,9 +74,13 @@ export class MissionEditor {
     $("btn-mission-export").addEventListener("click", (e) => guarded(e.target, () => this.export()));
     $("mission-import").addEventListener("change", (e) => guarded(null, () => this.import(e.target)));
     $("btn-mission-fit").addEventListener("click", () => this.plan.fit());
-    for (const [id, key, conv] of [["mission-name", "name", String], ["mission-guidance", "guidance", String],
-      ["mission-ud", "u_d_mps", Number], ["mission-radius", "switch_radius_m", Number]]) {
-      $(id).addEventListener("change", () => { state.mission[key] = conv($(id).value); this.changed(); });
+    for (const [id, key] of [["mission-name", "name"], ["mission-guidance", "guidance"]]) {
+      $(id).addEventListener("change", () => { state.mission[key] = $(id).value; this.changed(); });
+    }
+    for (const [id] of SETTINGS) {
+      $(id).addEventListener("change", () => {
+        try { this.readSettings(); } catch (err) { $("mission-status").textContent = err.message; }
+      });
     }
     on("sample", (s) => {
       if (s.wp_index !== this.activeIndex) { this.activeIndex = s.wp_index; this.highlightActive(); }
@@ -80,6 +93,7 @@ export class MissionEditor {
   load(mission) {
     state.mission = mission;
     this.dirty = false;
+    for (const [id] of SETTINGS) $(id).classList.remove("rejected");
     $("mission-name").value = mission.name;
     $("mission-guidance").value = mission.guidance;
     $("mission-ud").value = mission.u_d_mps;
@@ -152,7 +166,17 @@ export class MissionEditor {
     for (const tr of document.querySelectorAll("#wp-table tbody tr")) tr.classList.toggle("active-wp", Number(tr.dataset.index) === this.activeIndex);
   }
 
+  /** Take u_d and the switch radius from their fields (a change makes the mission dirty); throws on a blank one. */
+  readSettings() {
+    const m = state.mission;
+    const values = SETTINGS.map(([id, , label]) => requiredNum($(id), label));
+    if (SETTINGS.every(([, key], i) => m[key] === values[i])) return;
+    SETTINGS.forEach(([, key], i) => { m[key] = values[i]; });
+    this.changed();
+  }
+
   async save() {
+    this.readSettings();
     const m = state.mission;
     const body = toServer(m);
     const res = m.id !== null ? await api.updateMission(m.id, body) : await api.createMission(body);
@@ -173,6 +197,7 @@ export class MissionEditor {
   }
 
   async fly() {
+    this.readSettings();
     if (this.dirty || state.mission.id === null) await this.save();
     await api.flyMission(state.mission.id);
     toast(`Flying mission ${state.mission.id}`);
@@ -232,7 +257,15 @@ export class MissionEditor {
       del.disabled = !state.canWrite;
       del.addEventListener("click", (e) => {
         e.stopPropagation();
-        guarded(del, async () => { await api.deleteMission(it.id); await this.refreshList(); });
+        guarded(del, async () => {
+          await api.deleteMission(it.id);
+          if (state.mission.id === it.id) {   // the editor keeps its waypoints, no longer stored
+            state.mission.id = null;
+            this.changed();
+            $("mission-status").textContent = `deleted mission ${it.id}: the editor keeps its waypoints; Save stores them as a new mission`;
+          }
+          await this.refreshList();
+        });
       });
       const td = document.createElement("td");
       td.append(del);

@@ -35,7 +35,7 @@ export class PlanView {
     this.dirty = true;
     canvas.addEventListener("pointerdown", (e) => this.pointerDown(e));
     canvas.addEventListener("pointermove", (e) => this.pointerMove(e));
-    canvas.addEventListener("pointerup", (e) => this.pointerUp(e));
+    canvas.addEventListener("pointerup", () => this.pointerUp());
     canvas.addEventListener("wheel", (e) => this.wheel(e), { passive: false });
     canvas.addEventListener("contextmenu", (e) => this.contextMenu(e));
     canvas.tabIndex = 0;
@@ -97,7 +97,7 @@ export class PlanView {
     this.drag = { kind: hit >= 0 ? "waypoint" : "pan", index: hit, x0: x, y0: y, centre0: [...this.centre], moved: false };
     if (hit >= 0) this.select(hit);
     this.canvas.setPointerCapture(e.pointerId);
-    this.canvas.focus();
+    this.canvas.focus({ preventScroll: true });   // a scroll here would move the point under the pointer
   }
 
   pointerMove(e) {
@@ -117,7 +117,7 @@ export class PlanView {
     this.dirty = true;
   }
 
-  pointerUp(e) {
+  pointerUp() {
     const drag = this.drag;
     this.drag = null;
     if (!drag) return;
@@ -125,8 +125,7 @@ export class PlanView {
     if (drag.kind === "waypoint" && drag.moved) {
       this.onEdit("move", drag.index, mission.waypoints);
     } else if (drag.kind === "pan" && !drag.moved && this.editable && mission) {
-      const [x, y] = this.localXY(e);
-      const [n, east] = this.toWorld(x, y);
+      const [n, east] = this.toWorld(drag.x0, drag.y0);   // where the click started
       const wps = mission.waypoints;
       const down = wps.length ? wps[wps.length - 1][2] : -4;
       wps.push([round1(n), round1(east), down]);

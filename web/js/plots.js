@@ -65,7 +65,9 @@ export class LivePlots {
     this.plots = PLOT_DEFS.map((def) => {
       const el = document.createElement("div");
       container.append(el);
-      return { def, plot: makePlot(def, el, width, 130, zoomHooks), version: -1, drawnAt: -Infinity };
+      const plot = makePlot(def, el, width, 130, zoomHooks);
+      plot.over.addEventListener("dblclick", () => this.setPaused(false));   // back to the live window
+      return { def, plot, version: -1, drawnAt: -Infinity };
     });
     this.width = width;
     pauseButton.addEventListener("click", () => this.setPaused(!this.paused));

@@ -9,6 +9,14 @@ export function renderReadouts(root, sample) {
     const text = fmt(value, Number(cell.dataset.dp ?? 2));
     cell.textContent = text === "\u2013" ? text : text + unit;
   }
+  const loop = root.querySelector("#yaw-loop");
+  if (loop) loop.textContent = yawLoop(sample) ?? "\u2013";
+}
+
+/** Which yaw loop the LLC runs: "yaw rate" while the sample carries a yaw-rate setpoint, "yaw hold" with a yaw setpoint. */
+export function yawLoop(sample) {
+  if (Number.isFinite(sample?.yaw_rate_d_dps)) return "yaw rate";
+  return Number.isFinite(sample?.yaw_d_deg) ? "yaw hold" : null;
 }
 
 /** Thruster positions in the body frame, m (x nose, y right), mk2-parameters.md Table 4-3. */

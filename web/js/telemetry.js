@@ -18,7 +18,17 @@ export function classify(message, onSample, onEvent) {
   else if (message?.type) onEvent(message);
 }
 
+/**
+ * While the yaw-rate loop runs (the sample carries yaw_rate_d_dps), the yaw setpoint is not tracked:
+ * blank the last one the sample still carries, so no view shows it as held. Returns the sample.
+ */
+export function maskYawSetpoint(sample) {
+  if (Number.isFinite(sample.yaw_rate_d_dps)) sample.yaw_d_deg = null;
+  return sample;
+}
+
 function handleSample(sample) {
+  maskYawSetpoint(sample);
   const previous = state.latest;
   if (previous && (sample.flight_id !== previous.flight_id || sample.t_s < previous.t_s - 1e-9)) emit("flight-restart", sample);
   state.latest = sample;

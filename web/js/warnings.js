@@ -31,12 +31,14 @@ export function currentWarnings(now = performance.now()) {
   const out = [];
   const session = state.session;
   const ageS = state.latest ? (now - state.latestAt) / 1000 : Infinity;
+  const paused = counters.connected && session?.active && session.paused;
   if (!counters.connected) out.push("server unreachable");
-  else if (session?.active && ageS > 1) out.push(`link lost: no sample for ${ageS.toFixed(1)} s`);
+  else if (session?.active && !paused && ageS > 1) out.push(`link lost: no sample for ${ageS.toFixed(1)} s`);
   if (session?.link?.failsafe) out.push("stale joystick: setpoints stopped, the failsafe holds height and heading");
   for (const [text, until] of notices) if (until < now) notices.delete(text);
   const server = new Set([...(session?.active ? session.warnings ?? [] : []), ...eventWarnings.values()]);
-  return [...out, ...server, ...notices.keys()].map((text) => ({ text })).concat([...clientWarnings.values()]);
+  const pausedNote = paused ? [{ text: "simulator paused: no samples until Resume", info: true }] : [];
+  return [...out, ...server, ...notices.keys()].map((text) => ({ text })).concat(pausedNote, [...clientWarnings.values()]);
 }
 
 export function initWarnings() {
