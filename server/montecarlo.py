@@ -26,7 +26,8 @@ from sim.dynamics import MIDPOINT, WORK_ROWS, advance
 from sim.params import load_params
 from sim.plant import AirshipBatch, measure_truth, substeps
 from sim.sensors import Sensors
-from sim.wind import DRAW_STREAM, Wind, WindBlock, run_rng
+from sim.noise import uniform_draws
+from sim.wind import Wind, WindBlock
 from telemetry.scenario import Phase, Scenario
 
 # The physics step of Monte Carlo flights, one per 50 Hz tick, and its integrator: the explicit
@@ -55,9 +56,10 @@ class WindDraws:
     @classmethod
     def uniform(cls, runs: int, seed: int, speed: tuple[float, float], from_deg: tuple[float, float],
                 gust: tuple[float, float]) -> WindDraws:
-        """Each run's draws from its own generator: run i's wind does not depend on `runs`."""
-        draws = np.array([run_rng(seed, i, DRAW_STREAM).uniform(*zip(speed, from_deg, gust))
-                          for i in range(runs)]).reshape(runs, 3)
+        """Each run's draws from its own stream: run i's wind does not depend on `runs`."""
+        draws = np.empty((runs, 3))
+        low, high = (np.array(bound, dtype=float) for bound in zip(speed, from_deg, gust))
+        uniform_draws(seed, low, high, draws)
         return cls(*draws.T.copy())
 
 

@@ -37,6 +37,7 @@ def exports() -> dict[Kernel, str]:
     from sim.frames import euler_to_quaternion
     from sim.plant import measure_truth
     from sim.sensors import sense_columns
+    from sim.noise import uniform_draws
     from sim.wind import _gust_samples, wind_at
     from telemetry.csvlog import _format_block
     return {
@@ -48,7 +49,8 @@ def exports() -> dict[Kernel, str]:
         euler_to_quaternion: "UniTuple(f8, 4)(f8, f8, f8)",
         llc_reset: f"void({_A1}, {_A1})",
         guidance_reset: f"void({_A1})",
-        _gust_samples: f"void({_A2}, {_A3}, {_A2}, {_A2}, {_A3}, {_A3})",
+        _gust_samples: f"void({_A2}, i8, i8, {_A2}, {_A2}, {_A3}, {_A3})",
+        uniform_draws: f"void(i8, {_A1}, {_A1}, {_A2})",
         wind_at: f"void({_A2}, {_A3}, i8, i8, i8, {_A2})",
         _format_block: f"i8({_A2}, i8[::1], i8[:, ::1], u1[::1], i8[::1], u1[::1])",
     }

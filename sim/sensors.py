@@ -24,8 +24,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from kernelmath import sincos
 from lazyjit import njit
+from sim.noise import SENSOR_STREAM, normal_pair, stream_key
 
 SENSOR_MODELS = ("ideal", "sgps", "dgps")
 SONAR_RANGE_M = 6.0
@@ -63,7 +63,6 @@ Z_OUT, Z_WANDER, Z_GPS_DOWN, Z_SONAR, Z_OUTLIERS, Z_IMU_N, Z_GPS_N, Z_SONAR_N = 
 STATE_SIZE = 21
 NO_SENSORS = np.zeros(0)  # the configuration of ideal sensors: `sense_columns` is not called
 _IMU, _GPS, _SONAR = 0, 1, 2  # the sensors, in the noise counter
-_GOLDEN = np.uint64(0x9E3779B97F4A7C15)  # splitmix64's increment: 2^64 / golden ratio
 
 
 def sensor_config(model: str) -> np.ndarray:
@@ -92,24 +91,11 @@ def sensor_state(n: int) -> np.ndarray:
     return state
 
 
-@njit(cache=True, inline="always")
-def _mix(z):
-    """splitmix64's finaliser: a uint64 whose every bit depends on every bit of z."""
-    z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
-    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
-    return z ^ (z >> np.uint64(31))
-
-
 @njit(cache=True, inline="always", error_model="numpy")
 def _normals(key, sensor: int, update: float, pair: int) -> tuple[float, float]:
     """Two independent standard normal draws, numbered (sensor, update, pair) in the stream of
-    `key`: Box-Muller on two uniforms in (0, 1) from splitmix64 at that position."""
-    position = np.uint64((int(update) * 4 + sensor) * 8 + pair) * np.uint64(2)
-    a = (float(_mix(key + _GOLDEN * (position + np.uint64(1))) >> np.uint64(11)) + 0.5) * 2.0 ** -53
-    b = (float(_mix(key + _GOLDEN * (position + np.uint64(2))) >> np.uint64(11)) + 0.5) * 2.0 ** -53
-    radius = math.sqrt(-2.0 * math.log(a))
-    s, c = sincos(2.0 * math.pi * b)
-    return radius * c, radius * s
+    `key`."""
+    return normal_pair(key, (int(update) * 4 + sensor) * 8 + pair)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -130,7 +116,7 @@ def sense_columns(cfg, seed, first, t, truth, state, out) -> None:
     step_decay = math.exp(-1.0 / (cfg[K_GPS_RATE] * cfg[K_WANDER_TAU]))
     attitude = (cfg[K_ATTITUDE], cfg[K_ATTITUDE], cfg[K_YAW])
     for i in range(truth.shape[1]):
-        key = _mix(np.uint64(seed) * _GOLDEN + np.uint64(first + i) + np.uint64(7919))
+        key = stream_key(seed, first + i, SENSOR_STREAM)
         imu_due, imu_n = _due(t, cfg[K_IMU_RATE], state[Z_IMU_N, i])
         if imu_due:
             for j in range(3):

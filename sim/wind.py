@@ -19,6 +19,7 @@ from typing import NamedTuple
 import numpy as np
 
 from lazyjit import njit
+from sim.noise import GUST_STREAM, normal_pair, stream_key
 
 FT = 0.3048
 MIN_ADVECTION_MPS = 1.0
@@ -33,24 +34,29 @@ def dryden_scales(height_m: float) -> tuple[float, float, float]:
     return l_u, 0.5 * h_ft * FT, base**0.4
 
 
-@njit(cache=True, nogil=True)
-def _gust_samples(state, noise, a, gains, axes, out):
-    """Step each airship's three shaping filters once per noise draw (noise N x m x 3) and write
-    the gust samples, turned from the gust axes into NED, to `out` (m x 3 x N).
+@njit(cache=True, nogil=True, error_model="numpy")
+def _gust_samples(state, seed, drawn, a, gains, axes, out):
+    """Step each airship's three shaping filters once per sample of `out` (m x 3 x N) and write
+    the gust samples, turned from the gust axes into NED, there. Airship i is run i of `seed`;
+    its white noise for sample number drawn + k is the pairs 2 (drawn + k) and 2 (drawn + k) + 1
+    of its gust stream (`sim.noise`).
 
     Component 0 is first order (Dryden u); components 1, 2 are the second-order Dryden
     v and w forms H = K (1 + sqrt(3) tau s) / (1 + tau s)^2 as two first-order stages.
     """
     root3 = math.sqrt(3.0)
-    for i in range(noise.shape[0]):
-        for k in range(noise.shape[1]):
-            state[i, 0] = a[i, 0] * state[i, 0] + (1.0 - a[i, 0]) * noise[i, k, 0]
+    for i in range(out.shape[2]):
+        key = stream_key(seed, i, GUST_STREAM)
+        for k in range(out.shape[0]):
+            n0, n1 = normal_pair(key, 2 * (drawn + k))
+            noise = (n0, n1, normal_pair(key, 2 * (drawn + k) + 1)[0])
+            state[i, 0] = a[i, 0] * state[i, 0] + (1.0 - a[i, 0]) * noise[0]
             g0 = gains[i, 0] * state[i, 0]
             g = (g0, 0.0, 0.0)
             for c in range(1, 3):
                 s1 = state[i, 2 * c - 1]
                 state[i, 2 * c] = a[i, c] * state[i, 2 * c] + (1.0 - a[i, c]) * s1
-                state[i, 2 * c - 1] = a[i, c] * s1 + (1.0 - a[i, c]) * noise[i, k, c]
+                state[i, 2 * c - 1] = a[i, c] * s1 + (1.0 - a[i, c]) * noise[c]
                 s1, s2 = state[i, 2 * c - 1], state[i, 2 * c]
                 if c == 1:
                     g = (g0, gains[i, c] * (s2 + root3 * (s1 - s2)), 0.0)
@@ -98,15 +104,6 @@ def _unit_gain_std(a: np.ndarray, second_order: bool) -> np.ndarray:
     return np.sqrt(c1 * c1 * p11 + 2.0 * c1 * c2 * p12 + c2 * c2 * p22)
 
 
-GUST_STREAM, DRAW_STREAM = 0, 1  # the random streams of a run: its gusts, its drawn wind
-
-
-def run_rng(seed: int, run: int, stream: int) -> np.random.Generator:
-    """The random generator of run `run`'s `stream` under `seed`: the same however many runs
-    are flown (numpy's SeedSequence with the run and stream as its spawn key)."""
-    return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(run, stream)))
-
-
 class Wind:
     """Steady wind plus optional Dryden gusts for N airships, handed to the plant a block of
     physics steps at a time (`block`: the mean and the gust samples, interpolated at each step
@@ -119,7 +116,7 @@ class Wind:
                  height_m: float = 5.0, step_s: float = 0.01) -> None:
         self.n, self.step_s, self.height_m, self.seed = n, step_s, height_m, seed
         self.every = max(1, round(GUST_STEP_S / step_s))  # physics steps per filter step
-        self._rngs: list[np.random.Generator] = []  # one per airship, made at the first gust
+        self.drawn = 0  # gust samples drawn so far, per airship
         self.state = np.zeros((n, 5))
         self.no_gusts = np.zeros((0, 3, n))
         self.set(speed_mps, from_deg, sigma_mps)
@@ -149,12 +146,10 @@ class Wind:
 
     def _draw(self, out: np.ndarray) -> None:
         """The next len(out) gust samples of the shaping filters into `out` (m x 3 x N). Each
-        airship draws its white noise from its own generator, so its gusts do not depend on
-        how many airships fly beside it or on how the flight is cut into blocks."""
-        if not self._rngs:
-            self._rngs = [run_rng(self.seed, i, GUST_STREAM) for i in range(self.n)]
-        noise = np.stack([rng.standard_normal((out.shape[0], 3)) for rng in self._rngs])
-        _gust_samples(self.state, noise, self.a, self.gains, self.axes, out)
+        airship's white noise is counter-based, its own, so its gusts do not depend on how
+        many airships fly beside it or on how the flight is cut into blocks."""
+        _gust_samples(self.state, self.seed, self.drawn, self.a, self.gains, self.axes, out)
+        self.drawn += out.shape[0]
 
     def block(self, n_steps: int) -> WindBlock:
         """The wind over the next n_steps physics steps (boundaries 0..n_steps)."""
