@@ -182,8 +182,8 @@ class Initial(StrictModel):
     east_m: float | None = None
     height_m: NonNegativeFloat | None = None
     down_m: Annotated[float, Field(le=0)] | None = None
-    roll_deg: float | None = None
-    pitch_deg: float | None = None
+    roll_deg: Annotated[float, Field(ge=-180, le=180)] | None = None
+    pitch_deg: Annotated[float, Field(ge=-90, le=90)] | None = None
     yaw_deg: float | None = None
     u_mps: float | None = None
     v_mps: float | None = None

@@ -42,6 +42,7 @@ def waypoint(**keys):
     (scenario({"at_s": 5, "mode": "manual", "thrust_n": [1, 50, 1, 1], "servo_deg": [0, 0, 0, 0]}),
      "phases[1].thrust_n[1]: must be <= 10 (params.thrust_max), got 50"),
     (scenario(initial={"thrust1_n": 100}), "initial.thrust1_n: 100 is out of range [0, 10] N (thrust_max)"),
+    (scenario(initial={"pitch_deg": 200}), "initial.pitch_deg: must be <= 90, got 200"),
     (scenario({"at_s": 5, "mode": "closed_loop", "setpoints": {"u_mps": 1e6}}),
      f"phases[1].setpoints.u_mps: must be <= {SETPOINT_RANGE['u_mps'][1]:g}"),
     (scenario({"at_s": 5, "mode": "closed_loop", "setpoints": {"yaw_rate_dps": -1e9}}),
