@@ -59,6 +59,8 @@ async def start_session(request: Annotated[SessionRequest, Body()], operator: Op
         raise HTTPException(409, str(exc)) from None
     except LookupError as exc:
         raise HTTPException(404, str(exc).strip("'\"")) from None
+    except SourceError as exc:  # e.g. the vehicle refused the mission
+        raise HTTPException(409, str(exc)) from None
     except ValueError as exc:
         raise HTTPException(422, error_line(exc)) from None
     return status_of(session)
@@ -102,13 +104,16 @@ async def fly_mission(body: FlyMission, session: ActiveSession, operator: Operat
     if mission is None:
         raise HTTPException(404, f"mission_id: no mission {body.mission_id}")
 
-    def apply() -> Any:
-        session.source.load_mission(mission.waypoints, mission.guidance)
+    # first the vehicle takes it (a live one's upload awaited): a refused one changes nothing
+    await run_command(session, lambda: session.source.load_mission(mission.waypoints, mission.guidance),
+                      operator)
+
+    def fly() -> Any:
         session.load_mission(mission.id, mission.name, mission.waypoints, mission.guidance)
         session.event("mission", {"mission_id": mission.id, "name": mission.name,
                                   "waypoints": len(mission.waypoints)}, operator)
         return session.source.set_mode("waypoint", {})
-    await run_command(session, apply, operator)
+    await run_command(session, fly, operator)
     return {"mission_id": mission.id, "mode": "waypoint"}
 
 

@@ -45,9 +45,15 @@ def settings_from(args: argparse.Namespace) -> Settings:
     if settings.source.startswith("mavlink:"):
         from server.sources.mavlink import live_request
         try:
-            live_request(settings.source, settings.guidance)
+            url = live_request(settings.source, settings.guidance).url
         except ValidationError as exc:
             _fail(f"source: {exc.errors()[0]['msg']}")
+        if url.startswith(("udpin:", "udp:")):
+            from telemetry.mavlink.link import check_port_free
+            try:
+                check_port_free(url)
+            except OSError as exc:
+                _fail(f"source: cannot listen on {url}: {exc.strerror}")
     elif settings.guidance != "vehicle":
         _fail(f"guidance: {settings.guidance} needs --source mavlink:URL (the simulator flies its own guidance)")
     return settings

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+from concurrent.futures import Future
 from typing import Any
 
 from sqlalchemy.orm import Session as DBSession, sessionmaker
@@ -59,8 +60,10 @@ class Runtime:
             mission = await asyncio.to_thread(self._mission, getattr(request, "mission_id", None))
             source = await asyncio.to_thread(spec.create, request)
             try:
-                if mission is not None:
-                    source.load_mission(mission.waypoints, mission.guidance)
+                if mission is not None:  # a live vehicle's upload is awaited: refused, nothing starts
+                    upload = source.load_mission(mission.waypoints, mission.guidance)
+                    if isinstance(upload, Future):
+                        await asyncio.wrap_future(upload)
                 flight_id = await asyncio.to_thread(self._create_flight, spec, request, source, mission)
             except BaseException:
                 source.close()

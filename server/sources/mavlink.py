@@ -60,7 +60,8 @@ class MavlinkSessionRequest(BaseModel):
                      description="udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT or a serial device")
     baud: int = Field(57600, ge=1200, le=4_000_000, description="serial baud rate")
     vehicle_system: int | None = Field(None, ge=1, le=255, description="default: the first vehicle heard")
-    signing_key: SecretStr | None = Field(None, description="MAVLink 2 signing: passphrase or 64 hex digits")
+    signing_key: SecretStr | None = Field(None, min_length=1,
+                                          description="MAVLink 2 signing: passphrase or 64 hex digits")
     mission_id: int | None = Field(None, description="upload this stored mission at the start")
     guidance: Literal["vehicle", "ground"] = Field(
         "vehicle", description="who flies mode waypoint: the vehicle's own guidance (the mission is uploaded "
@@ -119,7 +120,7 @@ class MavlinkSource:
         self._lock = threading.Lock()
         self._worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix="mavlink-commands")
         self._mission_loaded = False
-        self._last_upload: Future | None = None
+        self._held: dict[str, float] = {}  # the operator's setpoints, streamed while in closed_loop
         self._started = time.monotonic()
         secret = signing_key(request.signing_key.get_secret_value()) if request.signing_key else None
         self.mav = MavlinkLink(request.url, baud=request.baud, vehicle_system=request.vehicle_system,
@@ -130,6 +131,8 @@ class MavlinkSource:
         try:
             self.mav.start()
         except OSError as exc:
+            self.mav.close()  # and its .tlog, which holds nothing
+            self.mav.tlog.path.unlink(missing_ok=True)
             raise ValueError(f"url: cannot open {request.url}: {exc}") from None
         deadline = time.monotonic() + FIRST_HEARTBEAT_WAIT_S
         while not self.mav.link_ok and time.monotonic() < deadline:
@@ -195,6 +198,9 @@ class MavlinkSource:
 
     # -- VehicleSource ----------------------------------------------------------------------
     def produce(self, steps: int) -> list[dict[str, Any]]:
+        held = self._held
+        if held:  # the operator's setpoints stream (20 Hz) while this session's loop runs
+            self.mav.stream_guidance(held)
         return []  # samples are pushed as they arrive (attach)
 
     def drain_events(self) -> list[dict[str, Any]]:
@@ -234,14 +240,13 @@ class MavlinkSource:
             raise ValueError("mode: waypoint needs a mission: POST /api/session/mission first")
 
         def apply() -> None:
+            self._held = {}  # a new mode: the operator's setpoints of the last one stop
             if ground is not None:
                 if mode == "waypoint":
                     self.mav.set_mode("closed_loop")  # the vehicle's LLC, fed by our guidance
                     ground.start()
                     return
                 ground.stop(f"mode {mode}")
-            elif mode == "waypoint" and self._last_upload is not None and self._last_upload.exception():
-                raise self._last_upload.exception()  # the upload just before failed: say why
             elif mode == "waypoint" and not self._mission_loaded:
                 raise ValueError("mode: waypoint needs a mission: POST /api/session/mission first")
             self.mav.set_mode(mode)
@@ -255,15 +260,25 @@ class MavlinkSource:
             raise ValueError("setpoints: only accepted in closed_loop mode, not waypoint "
                              "(the ground station's guidance is flying)")
         if streamed:
-            self.mav.set_joystick({k: v for k, v in given.items() if k != "yaw_rate_dps"})
+            if "yaw_rate_dps" in given:
+                raise ValueError("yaw_rate_dps: a MAVLink vehicle's joystick channel (MANUAL_CONTROL) "
+                                 "carries a yaw, not a yaw rate")
+            self._held = {}  # the joystick flies now
+            self.mav.set_joystick(given)
             return
-        self._send_setpoints(given)
+        held = dict(self._held)
+        if "yaw_deg" in given or "yaw_rate_dps" in setpoints:  # the yaw loop, or the rate given
+            held.pop("yaw_rate_dps", None)
+        self._send_setpoints({**held, **given})
 
     def _send_setpoints(self, setpoints: dict[str, float]) -> None:
+        """The operator's closed_loop setpoints: sent now and on every tick after (a vehicle's
+        setpoint failsafe holds when they stop), until the mode changes or the joystick flies."""
         for key, value in setpoints.items():
             if not math.isfinite(value):
                 raise ValueError(f"{key}: must be a finite number")
         self.mav.send_guidance_setpoints(setpoints)
+        self._held = setpoints
 
     def load_mission(self, waypoints: Sequence[Sequence[float]], guidance: dict[str, Any]) -> Future | None:
         from control.guidance import GuidanceConfig, checked_waypoints
@@ -277,13 +292,12 @@ class MavlinkSource:
         params = updates_as_params({"guidance": update}) if update else {}
         items = waypoint_items([list(map(float, w)) for w in waypoints], self.origin)
 
-        def apply() -> None:
+        def apply() -> None:  # the settings first: refused, the mission is not sent either
+            self._set_params(params)
             self.mav.upload_mission(items)
             self._mission_loaded = True
             self._events.append({"kind": "mission_uploaded", "waypoints": len(items)})
-            self._set_params(params)
-        self._last_upload = self._run(apply)
-        return self._last_upload
+        return self._run(apply)  # awaited by the caller: a refused upload leaves the old mission
 
     def gains(self) -> dict[str, Any]:
         with self._lock:

@@ -107,7 +107,7 @@ class LinkCounters:
     bad_crc: int = 0        # frames whose checksum does not match
     bad_signature: int = 0  # frames rejected by MAVLink 2 signing (unsigned or wrongly signed)
     bad_data: int = 0       # other framing errors: runs of non-MAVLink bytes, bad lengths or flags
-    drops: int = 0          # frames missing from the vehicle's sequence numbers
+    drops: int = 0          # frames missing from the vehicle's sequence numbers (gaps forward)
     messages: int = 0       # well-formed frames of the dialect, from anyone
     heartbeats: int = 0     # the vehicle's HEARTBEATs
     samples: int = 0        # samples handed out
@@ -138,6 +138,7 @@ class SampleDecoder:
                  origin: tuple[float, float, float] | None = None,
                  frame_message: int = mavlink.MAVLINK_MSG_ID_ATTITUDE) -> None:
         self.vehicle_system = vehicle_system
+        self.vehicle_component: int | None = None  # the autopilot's, from its first HEARTBEAT
         self.origin = origin
         self.frame_message = frame_message
         self.counters = LinkCounters()
@@ -185,10 +186,12 @@ class SampleDecoder:
             self.vehicle_system = system
         component, seq = header.srcComponent, header.seq
         last = self._last_seq.get(component)
-        if last is not None:
-            counters.drops += (seq - last - 1) & 0xFF
+        if last is not None and (gap := (seq - last - 1) & 0xFF) < 128:
+            counters.drops += gap  # a step back (a duplicate, a frame overtaken) drops none
         self._last_seq[component] = seq
         handler = self._handlers.get(msg_id)
+        if msg_id == mavlink.MAVLINK_MSG_ID_HEARTBEAT and not self._autopilot_heartbeat(msg, component):
+            handler = None  # a camera's or a gimbal's: not the vehicle's mode, nor its link
         if handler is None:
             counters.ignored += 1
             return None
@@ -198,6 +201,13 @@ class SampleDecoder:
             return None
         counters.samples += 1
         return self.sample.copy()
+
+    def _autopilot_heartbeat(self, msg: Any, component: int) -> bool:
+        """Whether a HEARTBEAT of the vehicle's system is its autopilot's: the component of the
+        first one that names an autopilot (other components send MAV_AUTOPILOT_INVALID)."""
+        if self.vehicle_component is None and msg.autopilot != mavlink.MAV_AUTOPILOT_INVALID:
+            self.vehicle_component = component
+        return component == self.vehicle_component
 
     def drain_events(self) -> list[dict[str, Any]]:
         """Events since the last call (mode changes, STATUSTEXT), oldest first."""

@@ -24,6 +24,7 @@ import hashlib
 import math
 import queue
 import select
+import socket
 import threading
 import time
 from pathlib import Path
@@ -92,6 +93,15 @@ def signing_key(secret: str | bytes) -> bytes:
     return raw if len(raw) == 32 else hashlib.sha256(secret.encode()).digest()
 
 
+def check_port_free(url: str) -> None:
+    """OSError (EADDRINUSE) when another socket listens on the UDP port of `url`: pymavlink binds
+    with SO_REUSEADDR, as MAVProxy and other ground stations do, and would share the port with
+    them, each getting part of the vehicle's traffic."""
+    host, _, port = url.split(":", 1)[1].rpartition(":")
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
+        probe.bind((host, int(port)))
+
+
 class _Waiter:
     """A command waiting for messages of some types from the vehicle."""
 
@@ -152,7 +162,10 @@ class MavlinkLink:
 
     # -- life cycle -----------------------------------------------------------------------
     def start(self) -> MavlinkLink:
-        """Open the connection and start the reader and timer threads."""
+        """Open the connection and start the reader and timer threads (OSError: it cannot be
+        opened, e.g. a UDP port another program listens on)."""
+        if self.url.startswith(("udpin:", "udp:")):
+            check_port_free(self.url)
         self._conn = mavutil.mavlink_connection(
             self.url, baud=self.baud, source_system=self.source_system,
             source_component=self.source_component, dialect="common", autoreconnect=True)
@@ -358,7 +371,7 @@ class MavlinkLink:
         result = self.command_long(M.MAV_CMD_DO_SET_MODE, M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
                                    mode_number(mode))
         if result != M.MAV_RESULT_ACCEPTED:
-            raise LinkError(f"vehicle refused mode {mode!r}: {M.enums['MAV_RESULT'][result].name}")
+            raise LinkError(f"vehicle refused mode {mode!r}: {result_name(result, 'MAV_RESULT')}")
 
     def fetch_params(self, timeout_s: float = 5.0, retries: int = COMMAND_RETRIES) -> dict[str, float]:
         """Every parameter of the vehicle (PARAM_REQUEST_LIST; gaps re-read by index)."""

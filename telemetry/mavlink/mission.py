@@ -105,10 +105,11 @@ def item_waypoint(item: MissionItem, origin: tuple[float, float, float]) -> tupl
     return float(north), float(east), -float(item.z)
 
 
-def result_name(result: int) -> str:
-    """The MAV_MISSION_RESULT name of a MISSION_ACK type."""
-    entry = M.enums["MAV_MISSION_RESULT"].get(result)
-    return entry.name if entry else f"MAV_MISSION_RESULT {result}"
+def result_name(result: int, enum: str = "MAV_MISSION_RESULT") -> str:
+    """The name of a result (a MISSION_ACK type, a COMMAND_ACK's MAV_RESULT), or the enum and
+    number of one this dialect does not know."""
+    entry = M.enums[enum].get(result)
+    return entry.name if entry else f"{enum} {result}"
 
 
 class MissionServer:

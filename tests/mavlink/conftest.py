@@ -12,6 +12,7 @@ from typing import Any
 import pytest
 
 from control.gains import GainSet
+from control.guidance import GuidanceConfig
 from telemetry.columns import COLUMNS
 from telemetry.mavlink.mission import MissionItem
 from telemetry.mavlink.params import gains_update, params_from_gains
@@ -40,6 +41,7 @@ class StandInVehicle:
     def __init__(self, url: str, *, secret_key: bytes | None = None, silent_missions: bool = False):
         self.mode = "idle"
         self.gains = GainSet.preset()
+        self.guidance = GuidanceConfig()
         self.setpoints: list[tuple[float, dict[str, float]]] = []
         self.missions: list[list[MissionItem]] = []
         self.silent_missions = silent_missions
@@ -53,10 +55,14 @@ class StandInVehicle:
         self._thread = threading.Thread(target=self._run, daemon=True)
 
     def _params(self) -> dict[str, float]:
-        return params_from_gains(self.gains.as_dict())
+        return params_from_gains({**self.gains.as_dict(), "guidance": self.guidance.model_dump()})
 
     def _set_param(self, name: str, value: float) -> float:
-        self.gains = self.gains.updated(gains_update(name, value))
+        update = gains_update(name, value)
+        if "guidance" in update:
+            self.guidance = self.guidance.updated(update["guidance"])
+        else:
+            self.gains = self.gains.updated(update)
         return value
 
     def _set_mode(self, mode: str) -> bool:

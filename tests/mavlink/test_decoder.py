@@ -129,6 +129,31 @@ def test_decoder_locks_onto_the_first_vehicle_heartbeat():
     assert decoder.drain_events() == [{"type": "mode", "old": None, "new": "closed_loop"}]
 
 
+def test_only_the_autopilots_heartbeat_sets_the_mode():
+    """A gimbal's or a camera's HEARTBEAT on the vehicle's system (MAV_AUTOPILOT_INVALID, its
+    own component) is not the vehicle's: it neither changes the mode nor keeps the link up."""
+    vehicle, vehicle_out = _sender(system=7)
+    gimbal = mavlink.MAVLink(vehicle_out, srcSystem=7, srcComponent=154)
+    vehicle.send(mavlink.MAVLink_heartbeat_message(mavlink.MAV_TYPE_AIRSHIP, 0, 0, 2, 4, 3))
+    gimbal.send(mavlink.MAVLink_heartbeat_message(mavlink.MAV_TYPE_GIMBAL, 8, 0, 0, 4, 3))
+    decoder = SampleDecoder()
+    for msg in _parse(bytes(vehicle_out.data)):
+        decoder.feed(msg)
+    assert decoder.sample["mode"] == "closed_loop" and decoder.counters.heartbeats == 1
+    assert decoder.vehicle_component == 1 and decoder.counters.ignored == 1
+
+
+def test_duplicated_and_overtaken_frames_are_not_counted_as_drops():
+    vehicle, out = _sender(system=1)
+    for _ in range(3):
+        vehicle.send(mavlink.MAVLink_attitude_message(0, 0, 0, 0, 0, 0, 0))
+    frames = _parse(bytes(out.data))
+    decoder = SampleDecoder(vehicle_system=1)
+    for msg in [frames[0], frames[0], frames[2], frames[1]]:  # a duplicate, then two swapped
+        decoder.feed(msg)
+    assert decoder.counters.drops == 1  # the gap 0 -> 2; the steps back count none
+
+
 def test_named_value_names_fit_and_name_columns():
     assert all(len(name) <= NAMED_VALUE_MAX for name in NAMED_VALUE_COLUMNS)
     assert set(NAMED_VALUE_COLUMNS.values()) <= set(COLUMNS)

@@ -139,8 +139,8 @@ def test_ground_guidance_flies_a_vehicle_without_guidance(tmp_path):
             assert wait_until(lambda: api.get("/api/session").json()["link"]["link_ok"], 10)
             r = api.post("/api/session/mission", json={"mission_id": mission_id})
             assert r.status_code == 409 and "MAV_MISSION_UNSUPPORTED" in r.text, r.text
-            r = api.put("/api/session/mode", json={"mode": "waypoint"})
-            assert r.status_code == 409, r.text
+            r = api.put("/api/session/mode", json={"mode": "waypoint"})  # the vehicle holds no mission
+            assert r.status_code == 422 and "needs a mission" in r.text, r.text
             time.sleep(1.2)  # a HEARTBEAT later
             status = api.get("/api/session").json()
             assert status["mode"] == "idle" and status["link"]["guidance"] == {"where": "vehicle"}

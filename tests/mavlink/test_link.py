@@ -11,6 +11,7 @@ import pytest
 
 from telemetry.mavlink.link import LinkError, MavlinkLink, signing_key
 from telemetry.mavlink.mission import MissionError, MissionItem, item_waypoint, waypoint_items
+from telemetry.mavlink.params import PARAMS
 from telemetry.mavlink.dialect import mavlink
 
 from .conftest import ORIGIN, StandInVehicle, wait_until
@@ -49,7 +50,7 @@ def test_gains_travel_as_parameters(linked):
     link, vehicle, _, _ = linked
     params = link.fetch_params()
     assert params["LLC_HGT_P"] == pytest.approx(0.7)
-    assert len(params) == 22
+    assert len(params) == len(PARAMS)  # the LLC gains, the filters and the guidance settings
     assert link.set_param("LLC_HGT_P", 0.5) == pytest.approx(0.5)
     assert vehicle.gains.gain("height", "P") == pytest.approx(0.5)
     with pytest.raises(LinkError, match="keeps 0.5"):

@@ -1,0 +1,70 @@
+"""The operator's commands to a live vehicle (the stand-in vehicle over UDP on 127.0.0.1):
+closed_loop setpoints keep streaming, a refused mission changes nothing, a busy port and a
+deleted flight's link recording are handled."""
+
+from __future__ import annotations
+
+import socket
+import time
+
+import pytest
+from websockets.sync.client import connect
+
+from .conftest import LiveServer, StandInVehicle, free_udp_port, wait_until
+
+WAYPOINTS = [[0.0, 0.0, -2.0], [20.0, 0.0, -2.0]]
+
+
+def _live_session(server: LiveServer, api, port: int) -> tuple[StandInVehicle, int]:
+    vehicle = StandInVehicle(f"udpout:127.0.0.1:{port}").start()
+    r = api.post("/api/session", json={"source": "mavlink", "url": f"udpin:127.0.0.1:{port}"})
+    assert r.status_code == 201, r.text
+    assert wait_until(lambda: api.get("/api/session").json()["link"]["link_ok"], 10)
+    return vehicle, r.json()["flight_id"]
+
+
+def test_closed_loop_setpoints_keep_streaming_and_a_refused_mission_changes_nothing(tmp_path):
+    with LiveServer(tmp_path) as server, server.client() as api:
+        vehicle, flight_id = _live_session(server, api, free_udp_port())
+        try:
+            assert api.put("/api/session/mode", json={"mode": "closed_loop"}).status_code == 200
+            assert api.put("/api/session/setpoints", json={"u_mps": 0.8, "height_m": 4.0}).status_code == 200
+            time.sleep(2.0)  # a vehicle's setpoint failsafe (1 s) would have held it by now
+            recent = [s for t, s in vehicle.setpoints if t > time.monotonic() - 1.0]
+            assert len(recent) >= 10 and recent[-1] == pytest.approx({"u_mps": 0.8, "height_m": 4.0})  # REAL32
+            with connect(f"{server.ws_url}/ws/control?token={server.token}") as control:
+                control.recv(timeout=5)
+                control.send('{"yaw_rate_dps": 10}')
+                assert "yaw_rate_dps" in control.recv(timeout=5)  # said, not dropped silently
+
+            first = api.post("/api/missions", json={"name": "A", "waypoints": WAYPOINTS}).json()["id"]
+            assert api.post("/api/session/mission", json={"mission_id": first}).status_code == 200
+            vehicle.endpoint.missions.handle = lambda msg, now: msg.get_type().startswith("MISSION")  # deaf
+            second = api.post("/api/missions", json={"name": "B", "waypoints": WAYPOINTS[::-1]}).json()["id"]
+            r = api.post("/api/session/mission", json={"mission_id": second})
+            assert r.status_code == 409 and "timed out" in r.text
+            assert api.get("/api/session").json()["mission"]["name"] == "A"  # the old mission stays
+            assert api.get(f"/api/flights/{flight_id}").json()["mission_name"] == "A"
+            assert api.put("/api/session/mode", json={"mode": "waypoint"}).status_code == 200  # flies A
+        finally:
+            api.delete("/api/session")
+            vehicle.stop()
+        tlog = tmp_path / "tlogs" / f"flight-{flight_id}.tlog"
+        assert tlog.is_file() and api.delete(f"/api/flights/{flight_id}").status_code == 204
+        assert not tlog.exists()  # a later flight may get this id: no other flight's recording
+        assert not list((tmp_path / "tlogs").glob("pending-*"))
+
+
+def test_a_udp_port_another_ground_station_listens_on_is_refused(tmp_path):
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as other:  # as pymavlink and MAVProxy bind
+        other.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        other.bind(("127.0.0.1", 0))
+        port = other.getsockname()[1]
+        with LiveServer(tmp_path) as server, server.client() as api:
+            r = api.post("/api/session", json={"source": "mavlink", "url": f"udpin:127.0.0.1:{port}"})
+            assert r.status_code == 422 and "url" in r.text and "in use" in r.text
+            r = api.post("/api/session", json={"source": "mavlink", "url": f"udpin:127.0.0.1:{port}",
+                                               "signing_key": ""})
+            assert r.status_code == 422 and "signing_key" in r.text
+            assert api.get("/api/session").json()["active"] is False
+            assert not list((tmp_path / "tlogs").glob("pending-*"))  # no recording left behind
