@@ -3,7 +3,8 @@
 Samples are pushed to the session the moment their frame message arrives (`attach`), not polled at
 the next tick, so a sample reaches the WebSocket clients within milliseconds. Commands that need
 the vehicle's answer (mode, gains as PARAM_SET, mission upload) are validated at once (422 naming
-the field) and then run on one worker thread in order; they return a concurrent Future that the
+the field) and then run in order on a worker thread (mode changes on their own, so that an
+emergency mode change does not wait behind a stalled upload); they return a concurrent Future that the
 session awaits off the tick, so the REST call answers with the vehicle's confirmation or refusal
 (409) and the 50 Hz loop never waits. The raw link is recorded as `flight-<id>.tlog` in the data
 folder's `tlogs/` (GET /api/flights/{id}/link.tlog).
@@ -119,6 +120,7 @@ class MavlinkSource:
         self._push: Callable[[dict[str, Any]], None] | None = None
         self._lock = threading.Lock()
         self._worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix="mavlink-commands")
+        self._modes = ThreadPoolExecutor(max_workers=1, thread_name_prefix="mavlink-modes")
         self._mission_loaded = False
         self._held: dict[str, float] = {}  # the operator's setpoints, streamed while in closed_loop
         self._started = time.monotonic()
@@ -209,13 +211,13 @@ class MavlinkSource:
             events.append(self._events.popleft())
         return events
 
-    def _run(self, fn: Callable[[], Any]) -> Future:
+    def _run(self, fn: Callable[[], Any], worker: ThreadPoolExecutor | None = None) -> Future:
         def guarded() -> Any:
             try:
                 return fn()
             except (LinkError, MissionError) as exc:
                 raise SourceError(str(exc)) from None
-        future = self._worker.submit(guarded)
+        future = (worker or self._worker).submit(guarded)
         future.add_done_callback(self._report_failure)
         return future
 
@@ -252,7 +254,7 @@ class MavlinkSource:
             self.mav.set_mode(mode)
             if setpoints:
                 self._send_setpoints(setpoints)
-        return self._run(apply)
+        return self._run(apply, self._modes)  # COMMAND_LONG / COMMAND_ACK only
 
     def set_setpoints(self, setpoints: dict[str, float | None], streamed: bool) -> None:
         given = {k: v for k, v in setpoints.items() if v is not None}
@@ -352,7 +354,8 @@ class MavlinkSource:
     def close(self) -> None:
         if self.ground is not None:
             self.ground.stop("session stopped")
-        self._worker.shutdown(wait=False, cancel_futures=True)
+        for worker in (self._worker, self._modes):
+            worker.shutdown(wait=False, cancel_futures=True)
         self.mav.close()
 
 

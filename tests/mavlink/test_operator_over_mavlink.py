@@ -1,11 +1,12 @@
 """The operator's commands to a live vehicle (the stand-in vehicle over UDP on 127.0.0.1):
-closed_loop setpoints keep streaming, a refused mission changes nothing, a busy port and a
-deleted flight's link recording are handled."""
+closed_loop setpoints keep streaming, a mode change does not wait behind a stalled upload, a
+refused mission changes nothing, a busy port and a deleted flight's link recording are handled."""
 
 from __future__ import annotations
 
 import socket
 import time
+from concurrent.futures import ThreadPoolExecutor
 
 import pytest
 from websockets.sync.client import connect
@@ -41,7 +42,13 @@ def test_closed_loop_setpoints_keep_streaming_and_a_refused_mission_changes_noth
             assert api.post("/api/session/mission", json={"mission_id": first}).status_code == 200
             vehicle.endpoint.missions.handle = lambda msg, now: msg.get_type().startswith("MISSION")  # deaf
             second = api.post("/api/missions", json={"name": "B", "waypoints": WAYPOINTS[::-1]}).json()["id"]
-            r = api.post("/api/session/mission", json={"mission_id": second})
+            with ThreadPoolExecutor(1) as pool:
+                pending = pool.submit(api.post, "/api/session/mission", json={"mission_id": second})
+                time.sleep(0.5)
+                asked = time.monotonic()  # an emergency mode change does not wait behind the upload
+                assert api.put("/api/session/mode", json={"mode": "idle"}).status_code == 200
+                assert time.monotonic() - asked < 2.0
+                r = pending.result(timeout=30)
             assert r.status_code == 409 and "timed out" in r.text
             assert api.get("/api/session").json()["mission"]["name"] == "A"  # the old mission stays
             assert api.get(f"/api/flights/{flight_id}").json()["mission_name"] == "A"
