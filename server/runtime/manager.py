@@ -69,6 +69,7 @@ class Runtime:
                 source.close()
                 raise
             session = Session(flight_id, source, self.hub, self.writer, self.commit_interval_s)
+            session.gains_recorded = bool(source.gains())  # a vehicle heard later: at its first write
             if mission is not None:
                 session.load_mission(mission.id, mission.name, mission.waypoints, mission.guidance)
             self.sessions[flight_id] = session

@@ -97,6 +97,7 @@ class Session:
         self.mode: str | None = None  # of the newest sample
         self.mission: dict[str, Any] | None = None  # the mission loaded: id, name, waypoints, guidance
         self._flight_changes: dict[str, Any] = {}  # Flight columns for the next write
+        self.gains_recorded = True  # False: the flight's gain snapshot waits for the vehicle's
         self.warnings = WarningMonitor()
         self.last_write: Future | None = None
         self._credit = 0.0  # controller ticks owed to a paced source
@@ -190,6 +191,8 @@ class Session:
         self._rows.append(clean)
 
     def _flush(self, final: dict[str, Any] | None = None) -> None:
+        if not self.gains_recorded and (gains := self.source.gains()):
+            self._flight_changes["gains"], self.gains_recorded = gains, True
         flight = {"sample_count": self.seq, "duration_s": self.t_s, "written_at": datetime.now(timezone.utc),
                   **self._flight_changes}
         self._flight_changes = {}

@@ -75,3 +75,19 @@ def test_a_udp_port_another_ground_station_listens_on_is_refused(tmp_path):
             assert r.status_code == 422 and "signing_key" in r.text
             assert api.get("/api/session").json()["active"] is False
             assert not list((tmp_path / "tlogs").glob("pending-*"))  # no recording left behind
+
+
+def test_a_vehicle_heard_after_the_start_gives_the_flight_its_gains(tmp_path):
+    port = free_udp_port()
+    with LiveServer(tmp_path) as server, server.client() as api:
+        r = api.post("/api/session", json={"source": "mavlink", "url": f"udpin:127.0.0.1:{port}"})
+        assert r.status_code == 201, r.text  # nobody there yet: the field's usual order
+        flight_id = r.json()["flight_id"]
+        assert api.get(f"/api/flights/{flight_id}").json()["gains"] == {}
+        vehicle = StandInVehicle(f"udpout:127.0.0.1:{port}").start()
+        try:
+            gains = wait_until(lambda: api.get(f"/api/flights/{flight_id}").json()["gains"], 10)
+            assert gains and api.get(f"/api/flights/{flight_id}").json()["gains"]["height"]["P"] == 0.7
+        finally:
+            api.delete("/api/session")
+            vehicle.stop()
