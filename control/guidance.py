@@ -71,8 +71,8 @@ class GuidanceConfig(BaseModel):
 
     def updated(self, update: dict) -> GuidanceConfig:
         """A validated copy with `update` applied (pydantic.ValidationError, a ValueError,
-        names the field)."""
-        return GuidanceConfig.model_validate({**self.model_dump(), **update})
+        names the field); no coercion: "3" and true are not numbers."""
+        return GuidanceConfig.model_validate({**self.model_dump(), **update}, strict=True)
 
     def to_array(self) -> np.ndarray:
         """The SI config array of `guidance_step` (layout G_*)."""

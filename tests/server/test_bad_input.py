@@ -60,6 +60,7 @@ def test_bad_setpoints(api, sim, body, named):
     ({"hlc": {"chi_max_deg": 500}}, "hlc.chi_max_deg"),
     ({"hlc": {"law": "teleport"}}, "hlc.law"),
     ({"height": {"P": True}}, "height.P"),
+    ({"hlc": {"kp_chi": "3"}}, "hlc.kp_chi"),
 ])
 def test_gains_out_of_range_change_nothing(api, sim, body, named):
     before = api.get("/api/session/gains").json()["gains"]
