@@ -42,7 +42,7 @@ from server.sources.base import SourceError, SourceSpec, one_line
 from server.sources.ground_guidance import GroundGuidance
 from server.sources.sim import _guidance_update
 from telemetry.mavlink.dialect import FROZEN_AVERAGE_S, mode_number
-from telemetry.mavlink.link import LinkError, MavlinkLink, signing_key
+from telemetry.mavlink.link import LinkError, MavlinkLink, ParamRefused, signing_key
 from telemetry.mavlink.mission import DEFAULT_ORIGIN, MissionError, waypoint_items
 from telemetry.mavlink.params import PARAMS, gains_update, updates_as_params
 
@@ -332,7 +332,12 @@ class MavlinkSource:
 
     def _set_params(self, params: dict[str, float]) -> None:
         for name, value in params.items():
-            confirmed = self.mav.set_param(name, value)
+            try:
+                confirmed = self.mav.set_param(name, value)
+            except ParamRefused as exc:  # the vehicle keeps its own value: so does our copy
+                with self._lock:
+                    self._params[name] = exc.kept
+                raise
             with self._lock:
                 old = self._params.get(name)
                 self._params[name] = confirmed

@@ -81,6 +81,14 @@ class LinkError(Exception):
     """A command got no answer, or the vehicle refused it."""
 
 
+class ParamRefused(LinkError):
+    """The vehicle echoed another value for a PARAM_SET: `kept` is the value it has."""
+
+    def __init__(self, name: str, value: float, kept: float) -> None:
+        super().__init__(f"vehicle refused {name}={value:g}: it keeps {kept:g}")
+        self.kept = kept
+
+
 def signing_key(secret: str | bytes) -> bytes:
     """The 32-byte MAVLink 2 secret key from a passphrase (SHA-256, as MAVProxy's `signing setup`)
     or from 64 hex digits."""
@@ -409,7 +417,7 @@ class MavlinkLink:
                     if echo is None or echo.param_id != name:
                         continue
                     if not math.isclose(echo.param_value, value, rel_tol=1e-6, abs_tol=1e-9):
-                        raise LinkError(f"vehicle refused {name}={value:g}: it keeps {echo.param_value:g}")
+                        raise ParamRefused(name, value, real32(echo.param_value))
                     return real32(echo.param_value)
         raise LinkError(f"no PARAM_VALUE for {name} after {retries + 1} tries")
 

@@ -91,3 +91,25 @@ def test_a_vehicle_heard_after_the_start_gives_the_flight_its_gains(tmp_path):
         finally:
             api.delete("/api/session")
             vehicle.stop()
+
+
+class ClampingVehicle(StandInVehicle):
+    """A vehicle that keeps its height P at most 0.4, whatever it is asked."""
+
+    def _set_param(self, name: str, value: float) -> float:
+        return super()._set_param(name, min(value, 0.4) if name == "LLC_HGT_P" else value)
+
+
+def test_a_value_the_vehicle_clamps_is_shown_as_the_vehicles(tmp_path):
+    port = free_udp_port()
+    with LiveServer(tmp_path) as server, server.client() as api:
+        vehicle = ClampingVehicle(f"udpout:127.0.0.1:{port}").start()
+        try:
+            r = api.post("/api/session", json={"source": "mavlink", "url": f"udpin:127.0.0.1:{port}"})
+            assert r.status_code == 201 and wait_until(lambda: api.get("/api/session").json()["link"]["link_ok"], 10)
+            r = api.put("/api/session/gains", json={"height": {"P": 0.5}})
+            assert r.status_code == 409 and "keeps 0.4" in r.text
+            assert api.get("/api/session/gains").json()["gains"]["height"]["P"] == 0.4  # not the 0.7 before
+        finally:
+            api.delete("/api/session")
+            vehicle.stop()
