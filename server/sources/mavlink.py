@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import asyncio
 import collections
+import contextlib
 import math
 import threading
 import time
@@ -331,17 +332,32 @@ class MavlinkSource:
         return self._run(apply)
 
     def _set_params(self, params: dict[str, float]) -> None:
-        for name, value in params.items():
-            try:
-                confirmed = self.mav.set_param(name, value)
-            except ParamRefused as exc:  # the vehicle keeps its own value: so does our copy
-                with self._lock:
-                    self._params[name] = exc.kept
-                raise
-            with self._lock:
+        """Set `params` on the vehicle, all or none: when one is refused or unanswered, the ones
+        already set get their old values back."""
+        done: dict[str, float] = {}
+        try:
+            for name, value in params.items():
                 old = self._params.get(name)
-                self._params[name] = confirmed
-            self._events.append({"kind": "param_confirmed", "name": name, "old": old, "new": confirmed})
+                self._set_param(name, value)
+                if old is not None:
+                    done[name] = old
+        except LinkError:
+            for name, old in done.items():
+                with contextlib.suppress(LinkError):
+                    self._set_param(name, old)
+            raise
+
+    def _set_param(self, name: str, value: float) -> None:
+        try:
+            confirmed = self.mav.set_param(name, value)
+        except ParamRefused as exc:  # the vehicle keeps its own value: so does our copy
+            with self._lock:
+                self._params[name] = exc.kept
+            raise
+        with self._lock:
+            old = self._params.get(name)
+            self._params[name] = confirmed
+        self._events.append({"kind": "param_confirmed", "name": name, "old": old, "new": confirmed})
 
     def set_iterms(self, iterms: dict[str, float]) -> None:
         raise SourceError("i-terms: a MAVLink vehicle's integrators cannot be set from the ground station")

@@ -113,3 +113,26 @@ def test_a_value_the_vehicle_clamps_is_shown_as_the_vehicles(tmp_path):
         finally:
             api.delete("/api/session")
             vehicle.stop()
+
+
+class IClampingVehicle(StandInVehicle):
+    """A vehicle that keeps its height I at most 0.06."""
+
+    def _set_param(self, name: str, value: float) -> float:
+        return super()._set_param(name, min(value, 0.06) if name == "LLC_HGT_I" else value)
+
+
+def test_a_gain_update_the_vehicle_refuses_in_part_is_undone_on_it(tmp_path):
+    port = free_udp_port()
+    with LiveServer(tmp_path) as server, server.client() as api:
+        vehicle = IClampingVehicle(f"udpout:127.0.0.1:{port}").start()
+        try:
+            r = api.post("/api/session", json={"source": "mavlink", "url": f"udpin:127.0.0.1:{port}"})
+            assert r.status_code == 201 and wait_until(lambda: api.get("/api/session").json()["link"]["link_ok"], 10)
+            r = api.put("/api/session/gains", json={"height": {"P": 0.6, "I": 0.1}})
+            assert r.status_code == 409 and "LLC_HGT_I" in r.text
+            assert vehicle.gains.gain("height", "P") == pytest.approx(0.7)  # P set, then set back
+            assert api.get("/api/session/gains").json()["gains"]["height"]["P"] == pytest.approx(0.7)
+        finally:
+            api.delete("/api/session")
+            vehicle.stop()
