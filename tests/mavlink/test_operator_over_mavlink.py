@@ -4,6 +4,7 @@ refused mission changes nothing, a busy port and a deleted flight's link recordi
 
 from __future__ import annotations
 
+import contextlib
 import socket
 import time
 from concurrent.futures import ThreadPoolExecutor
@@ -16,8 +17,9 @@ from .conftest import LiveServer, StandInVehicle, free_udp_port, wait_until
 WAYPOINTS = [[0.0, 0.0, -2.0], [20.0, 0.0, -2.0]]
 
 
-def _live_session(server: LiveServer, api, port: int) -> tuple[StandInVehicle, int]:
-    vehicle = StandInVehicle(f"udpout:127.0.0.1:{port}").start()
+def _live_session(server: LiveServer, api, port: int, vehicle: StandInVehicle | None = None
+                  ) -> tuple[StandInVehicle, int]:
+    vehicle = (vehicle or StandInVehicle(f"udpout:127.0.0.1:{port}")).start()
     r = api.post("/api/session", json={"source": "mavlink", "url": f"udpin:127.0.0.1:{port}"})
     assert r.status_code == 201, r.text
     assert wait_until(lambda: api.get("/api/session").json()["link"]["link_ok"], 10)
@@ -94,45 +96,39 @@ def test_a_vehicle_heard_after_the_start_gives_the_flight_its_gains(tmp_path):
 
 
 class ClampingVehicle(StandInVehicle):
-    """A vehicle that keeps its height P at most 0.4, whatever it is asked."""
+    """A vehicle that keeps the parameter `name` at most `most`, whatever it is asked."""
+
+    def __init__(self, url: str, name: str, most: float) -> None:
+        super().__init__(url)
+        self.clamped, self.most = name, most
 
     def _set_param(self, name: str, value: float) -> float:
-        return super()._set_param(name, min(value, 0.4) if name == "LLC_HGT_P" else value)
+        return super()._set_param(name, min(value, self.most) if name == self.clamped else value)
+
+
+@contextlib.contextmanager
+def _clamping_session(tmp_path, name: str, most: float):
+    """A server flying a vehicle that clamps `name` to `most`: (api, vehicle), stopped after."""
+    port = free_udp_port()
+    with LiveServer(tmp_path) as server, server.client() as api:
+        vehicle, _ = _live_session(server, api, port, ClampingVehicle(f"udpout:127.0.0.1:{port}", name, most))
+        try:
+            yield api, vehicle
+        finally:
+            api.delete("/api/session")
+            vehicle.stop()
 
 
 def test_a_value_the_vehicle_clamps_is_shown_as_the_vehicles(tmp_path):
-    port = free_udp_port()
-    with LiveServer(tmp_path) as server, server.client() as api:
-        vehicle = ClampingVehicle(f"udpout:127.0.0.1:{port}").start()
-        try:
-            r = api.post("/api/session", json={"source": "mavlink", "url": f"udpin:127.0.0.1:{port}"})
-            assert r.status_code == 201 and wait_until(lambda: api.get("/api/session").json()["link"]["link_ok"], 10)
-            r = api.put("/api/session/gains", json={"height": {"P": 0.5}})
-            assert r.status_code == 409 and "keeps 0.4" in r.text
-            assert api.get("/api/session/gains").json()["gains"]["height"]["P"] == 0.4  # not the 0.7 before
-        finally:
-            api.delete("/api/session")
-            vehicle.stop()
-
-
-class IClampingVehicle(StandInVehicle):
-    """A vehicle that keeps its height I at most 0.06."""
-
-    def _set_param(self, name: str, value: float) -> float:
-        return super()._set_param(name, min(value, 0.06) if name == "LLC_HGT_I" else value)
+    with _clamping_session(tmp_path, "LLC_HGT_P", 0.4) as (api, _):
+        r = api.put("/api/session/gains", json={"height": {"P": 0.5}})
+        assert r.status_code == 409 and "keeps 0.4" in r.text
+        assert api.get("/api/session/gains").json()["gains"]["height"]["P"] == 0.4  # not the 0.7 before
 
 
 def test_a_gain_update_the_vehicle_refuses_in_part_is_undone_on_it(tmp_path):
-    port = free_udp_port()
-    with LiveServer(tmp_path) as server, server.client() as api:
-        vehicle = IClampingVehicle(f"udpout:127.0.0.1:{port}").start()
-        try:
-            r = api.post("/api/session", json={"source": "mavlink", "url": f"udpin:127.0.0.1:{port}"})
-            assert r.status_code == 201 and wait_until(lambda: api.get("/api/session").json()["link"]["link_ok"], 10)
-            r = api.put("/api/session/gains", json={"height": {"P": 0.6, "I": 0.1}})
-            assert r.status_code == 409 and "LLC_HGT_I" in r.text
-            assert vehicle.gains.gain("height", "P") == pytest.approx(0.7)  # P set, then set back
-            assert api.get("/api/session/gains").json()["gains"]["height"]["P"] == pytest.approx(0.7)
-        finally:
-            api.delete("/api/session")
-            vehicle.stop()
+    with _clamping_session(tmp_path, "LLC_HGT_I", 0.06) as (api, vehicle):
+        r = api.put("/api/session/gains", json={"height": {"P": 0.6, "I": 0.1}})
+        assert r.status_code == 409 and "LLC_HGT_I" in r.text
+        assert vehicle.gains.gain("height", "P") == pytest.approx(0.7)  # P set, then set back
+        assert api.get("/api/session/gains").json()["gains"]["height"]["P"] == pytest.approx(0.7)
