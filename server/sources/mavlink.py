@@ -81,6 +81,9 @@ class MavlinkSessionRequest(BaseModel):
         host, _, port = url.split(":", 1)[1].rpartition(":")
         if not host or not port.isdigit() or not 0 < int(port) < 65536:
             raise ValueError(f"expected HOST:PORT after the scheme, got {url!r}")
+        if ":" in host or "[" in host:
+            raise ValueError(f"pymavlink's network links are IPv4 only: give an IPv4 address or a host name, "
+                             f"got {url!r}")
         return url
 
 
@@ -180,6 +183,11 @@ class MavlinkSource:
             data["level"] = "warning"
         elif kind in ("link_restored", "link_up"):
             self._worker.submit(self._fetch_params_quietly)
+        elif kind == "reboot":
+            data["message"] = (f"vehicle rebooted (up {event['uptime_s']:.1f} s, was {event['before_s']:.1f} s): "
+                               f"its parameters are read again; check its mode and mission")
+            data["level"] = "warning"
+            self._worker.submit(self._fetch_params_quietly)
         elif kind == "mode":
             kind, data = "vehicle_mode", {"from": event["old"], "to": event["new"]}
         self._events.append({"kind": kind, **data})
@@ -192,12 +200,21 @@ class MavlinkSource:
                 self.ground.vehicle_mode(event["old"], event["new"])
 
     def _fetch_params_quietly(self) -> None:
+        """Read the vehicle's parameters into our copy; the ones that differ from it (after a
+        reboot or a link loss: unsaved gains lost, another ground station's changes) are an event."""
         try:
             params = self.mav.fetch_params()
-            with self._lock:
-                self._params.update(params)
         except LinkError as exc:
             self._events.append({"kind": "warning", "message": str(exc)})
+            return
+        with self._lock:
+            changed = {name: {"old": self._params[name], "new": value} for name, value in params.items()
+                       if name in self._params and self._params[name] != value}
+            self._params.update(params)
+        if changed:
+            self._events.append({"kind": "params_changed", "level": "warning", "changed": changed,
+                                 "message": "the vehicle's parameters changed: " + ", ".join(
+                                     f"{name} {c['old']:g} -> {c['new']:g}" for name, c in changed.items())})
 
     # -- VehicleSource ----------------------------------------------------------------------
     def produce(self, steps: int) -> list[dict[str, Any]]:

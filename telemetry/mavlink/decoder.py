@@ -9,7 +9,8 @@ Message -> sample fields (units as in the flight-log spec):
 - HEARTBEAT: mode (custom_mode, see dialect.MODES); a change is an event.
 - SYS_STATUS: battery_motor_v (voltage_battery) unless BATTERY_STATUS reports the motor battery.
 - BATTERY_STATUS: battery_motor_v (battery_function PROPULSION), battery_cpu_v (AVIONICS).
-- ATTITUDE: roll/pitch/yaw_deg, p/q/r_dps.
+- ATTITUDE: roll/pitch/yaw_deg, p/q/r_dps; its time_boot_ms going back by more than 1 s is a
+  reboot (an event), however fast the vehicle came back.
 - LOCAL_POSITION_NED: north/east/down_m, height_m, vn/ve/vd_mps, u/v/w_mps (eq 2.1 with ATTITUDE).
 - GLOBAL_POSITION_INT: position and velocity from lat/lon/relative_alt about `origin`, used only
   while no LOCAL_POSITION_NED has arrived.
@@ -43,6 +44,7 @@ NAMED_VALUE_MAX = 10  # NAMED_VALUE_FLOAT.name is char[10]
 DEG = 180.0 / math.pi
 UINT16_MAX = 65535
 UINT8_MAX = 255
+REBOOT_STEP_BACK_MS = 1000  # a boot clock this far behind its last reading: the vehicle rebooted
 
 
 def named_value_name(column: str) -> str:
@@ -98,16 +100,18 @@ def servo_pwm_from_deg(angle_deg: float) -> int:
 @dataclass
 class LinkCounters:
     """What arrived on the link, frame by frame; every frame lands in exactly one of the first
-    eight counters (messages = decoded + ignored + other_system)."""
+    eight counters (messages = decoded + ignored + other_system + before_vehicle)."""
 
     decoded: int = 0        # the vehicle's messages that updated the sample (HEARTBEAT included)
     ignored: int = 0        # the vehicle's messages of the dialect this decoder does not use
     other_system: int = 0   # well-formed frames from any other system (GCSs, other vehicles)
+    before_vehicle: int = 0  # well-formed frames heard before the vehicle's first HEARTBEAT
     unknown: int = 0        # well-formed frames whose message id is not in the dialect
     bad_crc: int = 0        # frames whose checksum does not match
     bad_signature: int = 0  # frames rejected by MAVLink 2 signing (unsigned or wrongly signed)
     bad_data: int = 0       # other framing errors: runs of non-MAVLink bytes, bad lengths or flags
     drops: int = 0          # frames missing from the vehicle's sequence numbers (gaps forward)
+    reboots: int = 0        # the vehicle's boot clock (ATTITUDE.time_boot_ms) started again
     messages: int = 0       # well-formed frames of the dialect, from anyone
     heartbeats: int = 0     # the vehicle's HEARTBEATs
     samples: int = 0        # samples handed out
@@ -147,6 +151,7 @@ class SampleDecoder:
         self._last_seq: dict[int, int] = {}
         self._have_local_position = False
         self._motor_from_battery_status = False
+        self._boot_ms: int | None = None  # the vehicle's last ATTITUDE.time_boot_ms
         self._handlers: dict[int, Callable[[Any], None]] = {
             mavlink.MAVLINK_MSG_ID_HEARTBEAT: self._heartbeat,
             mavlink.MAVLINK_MSG_ID_SYS_STATUS: self._sys_status,
@@ -179,9 +184,11 @@ class SampleDecoder:
         counters.messages += 1
         system = header.srcSystem
         if system != self.vehicle_system:
-            if not (self.vehicle_system is None and msg_id == mavlink.MAVLINK_MSG_ID_HEARTBEAT
-                    and msg.type != mavlink.MAV_TYPE_GCS):
+            if self.vehicle_system is not None:
                 counters.other_system += 1
+                return None
+            if msg_id != mavlink.MAVLINK_MSG_ID_HEARTBEAT or msg.type == mavlink.MAV_TYPE_GCS:
+                counters.before_vehicle += 1
                 return None
             self.vehicle_system = system
         component, seq = header.srcComponent, header.seq
@@ -210,7 +217,7 @@ class SampleDecoder:
         return component == self.vehicle_component
 
     def drain_events(self) -> list[dict[str, Any]]:
-        """Events since the last call (mode changes, STATUSTEXT), oldest first."""
+        """Events since the last call (mode changes, reboots, STATUSTEXT), oldest first."""
         events, self.events = self.events, []
         return events
 
@@ -237,6 +244,12 @@ class SampleDecoder:
             self.sample["battery_cpu_v"] = volts
 
     def _attitude(self, msg: Any) -> None:
+        boot_ms = msg.time_boot_ms
+        if self._boot_ms is not None and boot_ms + REBOOT_STEP_BACK_MS < self._boot_ms:
+            self.counters.reboots += 1
+            self.events.append({"type": "reboot", "uptime_s": boot_ms * 1e-3,
+                                "before_s": self._boot_ms * 1e-3})
+        self._boot_ms = boot_ms
         s = self.sample
         s["roll_deg"] = msg.roll * DEG
         s["pitch_deg"] = msg.pitch * DEG

@@ -4,7 +4,9 @@
 `tcp:HOST:PORT`, or a serial device with `baud`) speaking MAVLink 2 as our own system and
 component, and runs two threads: a reader (parse, record the .tlog, decode into samples, hand
 responses to the command that waits for them) and a 10 Hz timer (GCS HEARTBEAT at 1 Hz, link
-loss after `link_timeout_s` without the vehicle's HEARTBEAT, MANUAL_CONTROL streaming).
+loss after `link_timeout_s` without the vehicle's HEARTBEAT, MANUAL_CONTROL streaming). The
+streams are requested again when the link comes back and when the vehicle reboots (the decoder's
+`reboot` event), however quickly it came back.
 
 Commands block the calling thread until the vehicle answers, with the protocol's timeouts and
 retries: `set_mode` (MAV_CMD_DO_SET_MODE -> COMMAND_ACK), `fetch_params` (PARAM_REQUEST_LIST ->
@@ -223,7 +225,7 @@ class MavlinkLink:
             "counters": {**self.decoder.counters.as_dict(), "read_errors": self.read_errors,
                          "manual_control_sent": self.manual_sent,
                          "guidance_setpoints_sent": self.guidance_sent,
-                         "signed_rejected": signing.reject_count if signing else 0},
+                         "signed_accepted": signing.goodsig_count if signing else 0},
         }
 
     # -- sending --------------------------------------------------------------------------
@@ -278,6 +280,8 @@ class MavlinkLink:
         if self.decoder.counters.heartbeats != heartbeats:
             self._vehicle_heartbeat(now)
         for event in self.decoder.drain_events():
+            if event["type"] == "reboot":  # its message intervals are back to its defaults
+                self.request_streams()
             self.on_event(event)
         if sample is not None:
             self.on_sample(sample)

@@ -112,7 +112,7 @@ def test_counters_account_for_every_frame():
     c = decoder.counters
     assert (c.decoded, c.ignored, c.other_system, c.drops) == (11, 1, 10, 5)
     assert (c.bad_crc, c.bad_data, c.unknown) == (1, 1, 1)
-    assert c.messages == c.decoded + c.ignored + c.other_system
+    assert c.messages == c.decoded + c.ignored + c.other_system + c.before_vehicle
     assert c.samples == 11
 
 
@@ -127,6 +127,30 @@ def test_decoder_locks_onto_the_first_vehicle_heartbeat():
     assert decoder.vehicle_system == 7
     assert decoder.sample["mode"] == "closed_loop"
     assert decoder.drain_events() == [{"type": "mode", "old": None, "new": "closed_loop"}]
+
+
+def test_frames_before_the_vehicles_first_heartbeat_are_not_another_systems():
+    vehicle, out = _sender(system=7)
+    for _ in range(3):
+        vehicle.send(mavlink.MAVLink_attitude_message(0, 0, 0, 0, 0, 0, 0))
+    vehicle.send(mavlink.MAVLink_heartbeat_message(mavlink.MAV_TYPE_AIRSHIP, 0, 0, 2, 4, 3))
+    vehicle.send(mavlink.MAVLink_attitude_message(20, 0, 0, 0, 0, 0, 0))
+    decoder = SampleDecoder()
+    for msg in _parse(bytes(out.data)):
+        decoder.feed(msg)
+    c = decoder.counters
+    assert (c.before_vehicle, c.other_system, c.decoded, c.samples) == (3, 0, 2, 1)
+
+
+def test_a_boot_clock_going_back_is_a_reboot_and_an_overtaken_frame_is_not():
+    vehicle, out = _sender(system=1)
+    for boot_ms in (40_000, 40_020, 39_980, 40_040, 120, 140):  # an old frame, then a reboot
+        vehicle.send(mavlink.MAVLink_attitude_message(boot_ms, 0, 0, 0, 0, 0, 0))
+    decoder = SampleDecoder(vehicle_system=1)
+    for msg in _parse(bytes(out.data)):
+        decoder.feed(msg)
+    assert decoder.counters.reboots == 1
+    assert decoder.drain_events() == [{"type": "reboot", "uptime_s": 0.12, "before_s": 40.04}]
 
 
 def test_only_the_autopilots_heartbeat_sets_the_mode():

@@ -123,6 +123,6 @@ def test_server_port_survives_garbage_and_reports_counters(tmp_path):
         assert wait_until(lambda: api.get("/api/session").json()["samples"] >= before + 40, 5.0)
         c = api.get("/api/session").json()["link"]["counters"]
         assert c["decoded"] + c["ignored"] + c["drops"] == vehicle.sent
-        assert c["messages"] == c["decoded"] + c["ignored"] + c["other_system"]
+        assert c["messages"] == c["decoded"] + c["ignored"] + c["other_system"] + c["before_vehicle"]
         assert c["bad_crc"] > 0 and c["bad_data"] > 0 and 0 < c["other_system"] <= other.sent
         assert api.delete("/api/session").status_code == 200

@@ -43,7 +43,8 @@ def test_telemetry_arrives_as_samples(linked):
     assert last["battery_motor_v"] == pytest.approx(11.1, abs=1e-3)
     counters = link.status()["counters"]
     assert counters["bad_crc"] == counters["unknown"] == counters["drops"] == 0
-    assert counters["messages"] == counters["decoded"] + counters["ignored"] + counters["other_system"]
+    assert counters["messages"] == (counters["decoded"] + counters["ignored"] + counters["other_system"]
+                                    + counters["before_vehicle"])
 
 
 def test_gains_travel_as_parameters(linked):
@@ -163,6 +164,8 @@ def test_signing_rejects_unsigned_and_wrongly_signed_commands(udp_pair):
             assert wait_until(lambda: len(samples) > 5)
             link.set_mode("closed_loop")
             assert vehicle.mode == "closed_loop"
+            counters = link.status()["counters"]
+            assert counters["signed_accepted"] > 5 and counters["bad_signature"] == 0
         for secret, counter in ((None, "signing_rejected"), (signing_key("wrong"), "bad_signature")):
             before = vehicle.endpoint.status()[counter]
             with MavlinkLink(gcs_url, secret_key=secret, vehicle_system=1) as link:
@@ -170,7 +173,8 @@ def test_signing_rejects_unsigned_and_wrongly_signed_commands(udp_pair):
                     link.command_long(mavlink.MAV_CMD_DO_SET_MODE,
                                       mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, 4, timeout_s=0.3, retries=1)
                 if secret is not None:  # a wrong key also rejects the vehicle's own frames
-                    assert link.status()["counters"]["bad_signature"] > 0
+                    counters = link.status()["counters"]
+                    assert counters["bad_signature"] > 0 and counters["signed_accepted"] == 0
             assert vehicle.mode == "closed_loop"
             assert vehicle.endpoint.status()[counter] > before
     finally:

@@ -75,6 +75,8 @@ def test_a_udp_port_another_ground_station_listens_on_is_refused(tmp_path):
             r = api.post("/api/session", json={"source": "mavlink", "url": f"udpin:127.0.0.1:{port}",
                                                "signing_key": ""})
             assert r.status_code == 422 and "signing_key" in r.text
+            r = api.post("/api/session", json={"source": "mavlink", "url": f"udpin:[::1]:{port}"})
+            assert r.status_code == 422 and "url" in r.text and "IPv4" in r.text
             assert api.get("/api/session").json()["active"] is False
             assert not list((tmp_path / "tlogs").glob("pending-*"))  # no recording left behind
 
@@ -132,3 +134,29 @@ def test_a_gain_update_the_vehicle_refuses_in_part_is_undone_on_it(tmp_path):
         assert r.status_code == 409 and "LLC_HGT_I" in r.text
         assert vehicle.gains.gain("height", "P") == pytest.approx(0.7)  # P set, then set back
         assert api.get("/api/session/gains").json()["gains"]["height"]["P"] == pytest.approx(0.7)
+
+
+def test_a_reboot_faster_than_the_link_timeout_is_noticed_and_the_lost_gains_shown(tmp_path):
+    port = free_udp_port()
+    with LiveServer(tmp_path) as server, server.client() as api:
+        vehicle, flight_id = _live_session(server, api, port)
+        try:
+            assert api.put("/api/session/gains", json={"height": {"P": 0.5}}).status_code == 200
+            time.sleep(1.5)  # its boot clock passes 1 s
+            vehicle.stop()
+            vehicle = StandInVehicle(f"udpout:127.0.0.1:{port}").start()  # back at once, unsaved gains gone
+
+            def kinds() -> list[str]:
+                return [e["kind"] for e in api.get(f"/api/flights/{flight_id}").json()["events"]]
+            assert wait_until(lambda: "params_changed" in kinds(), 10), kinds()
+            events = api.get(f"/api/flights/{flight_id}").json()["events"]
+            reboot = next(e for e in events if e["kind"] == "reboot")
+            assert reboot["data"]["level"] == "warning" and reboot["data"]["before_s"] > 1.0
+            changed = next(e for e in events if e["kind"] == "params_changed")["data"]["changed"]
+            assert changed == {"LLC_HGT_P": {"old": 0.5, "new": 0.7}}
+            assert api.get("/api/session/gains").json()["gains"]["height"]["P"] == 0.7
+            link = api.get("/api/session").json()["link"]
+            assert link["link_losses"] == 0 and link["counters"]["reboots"] == 1
+        finally:
+            api.delete("/api/session")
+            vehicle.stop()

@@ -82,6 +82,7 @@ async function backfill(flightId) {
 on("event", (ev) => {
   if (ev.type === "hello" && ev.flight_id) backfill(ev.flight_id).catch(() => {});
   else if (ev.type === "event" && ev.kind === "mission") refreshSession();
+  else if (ev.type === "event" && ev.kind === "params_changed") gains.refresh();  // e.g. a vehicle's reboot
 });
 for (const id of ["tile-url", "tile-lat", "tile-lon"]) $(id).addEventListener("change", () => { editPlan.dirty = true; livePlan.dirty = true; });
 
