@@ -20,6 +20,11 @@ from sim.sensors import Sensors
 from sim.wind import Wind
 
 
+def tick_times(first: int, n: int, dt: float) -> np.ndarray:
+    """The times of ticks first .. first + n - 1 [s], rounded to the nanosecond."""
+    return np.round(np.arange(first, first + n) * dt, 9)
+
+
 class SimFlight:
     """A simulated airship + the controller suite, advanced one controller tick per `step()`."""
 
@@ -29,13 +34,19 @@ class SimFlight:
                  seed: int = 0, initial: Mapping[str, float] | None = None, dt: float = 0.02) -> None:
         self.params = load_params(preset, params)
         self.dt = dt
-        self.t = 0.0
+        self.ticks = 0  # controller ticks flown: the clock is ticks * dt, never a running sum
         wind = Wind(wind_speed_mps, wind_from_deg, gust_sigma_mps, seed=seed,
                     step_s=dt / substeps(dt))  # the physics step: the gusts' clock
         self.airship = Airship(self.params, wind, initial)
         self.sensors = Sensors(sensors, seed)
         gain_set = GainSet.preset().updated(gains or {})
         self.controller = FlightController(gain_set, thrust_max_n=self.params.thrust_max, dt_s=dt)
+
+    @property
+    def t(self) -> float:
+        """Time of the next tick [s]: on the tick grid, rounded to the nanosecond, so that a log's
+        t_s is 0.94, not 0.9400000000000001, and a time filter finds its tick."""
+        return float(tick_times(self.ticks, 1, self.dt)[0])
 
     def set_wind(self, speed_mps: float, from_deg: float, gust_sigma_mps: float) -> None:
         """Change the steady wind and the gust intensity from the next tick on."""
@@ -57,8 +68,9 @@ class SimFlight:
                   sensors.config, sensors.seed, sensors.first, sensors.state,
                   ks.params, ks.llc[None], ks.setp[None], ks.gcfg, ks.gstate[None], ks.waypoints,
                   ks.waypoint_mode, engage, np.zeros((1, N_ACC)), log)
-        self.t += n * self.dt
-        self.controller.ticked_externally(self.t - self.dt)
+        log[0, :, 0] = tick_times(self.ticks, n, self.dt)  # t_s, LOG_FIELDS[0]
+        self.ticks += n
+        self.controller.ticked_externally(float(log[0, -1, 0]))
         return log[0]
 
     def step(self) -> dict[str, Any]:
@@ -69,6 +81,6 @@ class SimFlight:
         row["battery_cpu_v"] = row["battery_motor_v"] = None
         row["gps_sats"] = self.sensors.satellites
         self.airship.advance(cmd, self.dt)
-        self.t += self.dt
+        self.ticks += 1
         return row
 

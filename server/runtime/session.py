@@ -105,6 +105,7 @@ class Session:
         self._events: list[dict[str, Any]] = []
         self._commands: list[tuple[Callable[[], Any], asyncio.Future]] = []
         self._flush_now = False
+        self._command_t_s: float | None = None  # while an operator command runs: see `event`
         self._stop_status: str | None = None
         self._task: asyncio.Task | None = None
 
@@ -140,21 +141,31 @@ class Session:
         return result
 
     async def command(self, fn: Callable[[], Any], operator: str | None) -> Any:
-        """An operator command: `fn` at the next tick boundary; the events it causes name the operator."""
+        """An operator command: `fn` at the next tick boundary; the events it causes name the operator
+        and are stamped with the time of the first sample it acts on (the next one)."""
         def run() -> Any:
-            result = fn()
-            self._drain_events(operator)
+            self._command_t_s = 0.0 if self.seq == 0 else round(self.t_s + self.source.dt_s, 9)
+            try:
+                result = fn()
+                self._drain_events(operator)
+            finally:
+                self._command_t_s = None
             return result
         return await self.call(run)
 
-    def event(self, kind: str, data: dict[str, Any], operator: str | None = None) -> dict[str, Any]:
-        """Record an event now: broadcast it and have it committed with the next write (soon)."""
+    def event(self, kind: str, data: dict[str, Any], operator: str | None = None,
+              t_s: float | None = None) -> dict[str, Any]:
+        """Record an event now: broadcast it and have it committed with the next write (soon). It is
+        stamped `t_s` if given (the source's own time of it), else the time of the sample the running
+        operator command acts on, else the newest sample's."""
         data = json_safe(data)
-        evt = {"t_s": self.t_s, "at": datetime.now(timezone.utc), "kind": kind, "operator": operator,
+        if t_s is None:
+            t_s = self.t_s if self._command_t_s is None else self._command_t_s
+        evt = {"t_s": t_s, "at": datetime.now(timezone.utc), "kind": kind, "operator": operator,
                "data": data}
         self._events.append(evt)
         self._flush_now = True
-        self.hub.publish(json.dumps({"type": "event", "flight_id": self.flight_id, "t_s": self.t_s, "kind": kind,
+        self.hub.publish(json.dumps({"type": "event", "flight_id": self.flight_id, "t_s": t_s, "kind": kind,
                                      "operator": operator, "data": data}))
         return evt
 
@@ -235,7 +246,8 @@ class Session:
     def _drain_events(self, operator: str | None) -> None:
         for evt in self.source.drain_events():
             kind = str(evt.get("kind") or "event")
-            self.event(kind, {k: v for k, v in evt.items() if k != "kind"}, operator)
+            self.event(kind, {k: v for k, v in evt.items() if k not in ("kind", "t_s")}, operator,
+                       evt.get("t_s"))
 
     async def _run(self) -> None:
         clock = time.perf_counter  # not loop.time(): uvloop's is cached at millisecond resolution
@@ -248,6 +260,8 @@ class Session:
                 deadline = start + (tick + 1) * period
                 while (delay := deadline - clock()) > EARLY_WAKE_S:  # uvloop's timers may fire early
                     await asyncio.sleep(delay)
+                if self._stop_status is not None:  # stopped while waiting: no sample after session_stop
+                    break
                 now = clock()
                 self.jitter_s.append(abs(now - deadline))  # early wake-ups (timer rounding) count too
                 due = int((now - start) / period + 1e-9) - tick  # deadlines passed (1 unless late)

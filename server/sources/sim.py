@@ -161,8 +161,11 @@ def _guidance_update(guidance: dict[str, Any]) -> dict[str, Any]:
 
 
 def _event(evt: dict[str, Any]) -> dict[str, Any]:
-    """A controller event for the log: `kind` from its type, a one-line message, its fields."""
+    """A controller event for the log: `kind` from its type, its time `t_s` (the tick it happened
+    on, however many ticks a time-warped loop tick steps), a one-line message, its fields."""
     out = {k: v for k, v in evt.items() if k not in ("type", "t")}
+    if "t" in evt:
+        out["t_s"] = evt["t"]
     kind = evt.get("type", "controller")
     if kind == "mode":
         out.setdefault("message", f"mode {evt.get('from')} -> {evt.get('to')}")

@@ -12,6 +12,7 @@ from server.db.engine import make_engine
 from server.db.migrate import upgrade
 from server.db.models import Flight, samples
 from telemetry.columns import COLUMNS, INTEGER_COLUMNS, NUMERIC_COLUMNS
+from telemetry.csvlog import CsvLogWriter
 
 import pytest
 
@@ -38,20 +39,26 @@ def _parse(text: str) -> list[dict[str, str]]:
     return list(csv.DictReader(io.StringIO(text)))
 
 
-def test_every_value_comes_back_to_15_digits_with_blanks_ints_and_quoted_text(engine):
+def test_the_download_is_what_simulate_writes_with_blanks_ints_and_quoted_text(engine):
     engine, rows = engine
     chunks = list(iter_flight_csv(engine, 1, chunk_rows=1000))
     assert chunks[0] == ",".join(COLUMNS) + "\n" and len(chunks) == 6  # header + 5 chunks of 1000
-    parsed = _parse("".join(chunks))
+    text = "".join(chunks)
+    written = io.BytesIO()
+    writer = CsvLogWriter(written)
+    for row in rows:
+        writer.write_row({c: row[c] for c in COLUMNS})
+    assert text == written.getvalue().decode()  # line by line the text of `simulate --csv`
+    parsed = _parse(text)
     assert len(parsed) == len(rows)
     for got, want in zip(parsed, rows):
         assert got["mode"] == want["mode"]
         assert got["gps_sats"] == ""
         assert got["wp_index"] == str(want["wp_index"])  # an integer, no ".0"
-        assert got["xtrack_m"] == ("" if want["xtrack_m"] is None else "0.666666666666667")
+        assert got["xtrack_m"] == ("" if want["xtrack_m"] is None else "0.6666666667")
         for c in NUMERIC_COLUMNS:
             if want[c] is not None and c not in INTEGER_COLUMNS:
-                assert float(got[c]) == pytest.approx(want[c], rel=1e-14, abs=1e-300)
+                assert float(got[c]) == pytest.approx(want[c], rel=5e-10, abs=1e-300)  # 10 digits
 
 
 def test_column_selection_and_time_range(engine):

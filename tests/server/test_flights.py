@@ -18,6 +18,7 @@ def test_list_filters_and_delete(server, api):
     for _ in range(2):
         ids.append(api.post("/api/session", json={"source": "sim"}).json()["flight_id"])
         assert api.delete(f"/api/flights/{ids[-1]}").status_code == 409  # flying
+        wait_for(lambda: api.get("/api/session").json()["samples"] > 0)
         api.delete("/api/session")
     listed = [f["id"] for f in api.get("/api/flights").json()]
     assert listed[:2] == ids[::-1]  # newest first

@@ -142,3 +142,33 @@ def test_saturated_thrusters_raise_a_warning_event_and_clear_it(api, sim):
     cleared = wait_for(lambda: [e for e in _events(api, sim["flight_id"], "warning") if not e["data"]["active"]])
     assert cleared[0]["data"]["code"] == "thrust_saturation"
     assert cleared[0]["t_s"] - raised[0]["t_s"] >= 0.5
+
+
+def test_the_log_clock_is_the_tick_grid_and_each_event_lands_on_its_sample(api, sim):
+    flight_id = sim["flight_id"]
+    wait_for(lambda: api.get("/api/session").json()["samples"] > 10)
+    api.put("/api/session/mode", json={"mode": "closed_loop", "setpoints": {"height_m": 2.0}})
+    mission = api.post("/api/missions", json={"name": "L", "waypoints": [[0, 0, -2], [6, 0, -2], [6, 6, -2]]})
+    api.put("/api/session/sim", json={"time_warp": 20})  # 20 controller ticks per loop tick
+    time.sleep(0.3)
+    assert api.post("/api/session/mission", json={"mission_id": mission.json()["id"]}).status_code == 200
+    wait_for(lambda: _events(api, flight_id, "mission_complete"), timeout=30)
+    api.delete("/api/session")
+
+    rows = list(csv.DictReader(io.StringIO(api.get(f"/api/flights/{flight_id}/log.csv",
+                                                   params={"columns": "t_s,mode,wp_index"}).text)))
+    first = {}  # (mode, target waypoint) -> the time of its first sample
+    for row in rows:
+        first.setdefault((row["mode"], row["wp_index"]), float(row["t_s"]))
+    events = {}  # kind -> the time of its first event
+    for e in api.get(f"/api/flights/{flight_id}").json()["events"]:
+        events.setdefault(e["kind"], e["t_s"])
+    assert events["mode"] == first[("closed_loop", "")]  # an operator's command: its first sample
+    assert events["mission"] == first[("waypoint", "1")]
+    assert events["waypoint_reached"] == first[("waypoint", "2")]  # the tick it happened on, at 20x
+    assert events["session_stop"] == float(rows[-1]["t_s"])  # no sample after it
+    flight = api.get(f"/api/flights/{flight_id}").json()
+    assert flight["duration_s"] == round((len(rows) - 1) * 0.02, 9)  # on the grid, not a running sum
+    t = events["waypoint_reached"]
+    one = api.get(f"/api/flights/{flight_id}/log.csv", params={"columns": "t_s", "t_from": t, "t_to": t})
+    assert one.text.splitlines()[1:] == [f"{t:.10g}"]  # a time filter finds its tick
