@@ -187,7 +187,10 @@ class Session:
 
     # ----- samples --------------------------------------------------------------------------
     def ingest(self, row: dict[str, Any]) -> None:
-        """Broadcast and buffer one sample (the loop does this for produced rows; live sources may too)."""
+        """Broadcast and buffer one sample (the loop does this for produced rows; live sources may too).
+        A sample that arrives after session_stop is not the flight's."""
+        if self._stop_status is not None:
+            return
         clean = clean_row(row)
         self.seq += 1
         if clean["t_s"] is not None:
