@@ -230,8 +230,10 @@ def _ghost(cfg: np.ndarray, gstates: np.ndarray, i: int, meas: np.ndarray, dt: f
 
 @lane_kernel
 def _dynamic(cfg: np.ndarray, gstates: np.ndarray, i: int, meas: np.ndarray, dt: float) -> None:
-    """Sec 3.3.2: integrate the psi_d, theta_d and h_d rates of eq 3.20, 3.23 and 3.26 (on the
-    wayline; after the last waypoint they are left to `_hover`)."""
+    """Sec 3.3.2: integrate the psi_d, theta_d and h_d rates of eq 3.20, 3.23 and 3.26 into the
+    setpoints (eq 3.21, 3.24, 3.27), with the course angles relative to the wayline as eq 3.12
+    defines them (chi~ = chi - chi_t, eta^ = eta - eta_t); on the wayline; after the last waypoint
+    they are left to `_hover`."""
     vn, ve, vd = meas[M_VN, i], meas[M_VE, i], meas[M_VD, i]
     eta_t, length = gstates[GS_ETA_T, i], gstates[GS_LENGTH, i]
     chi, eta = course_angles(vn, ve, vd, meas[M_YAW, i], meas[M_PITCH, i], cfg[G_MIN_GROUND_SPEED])

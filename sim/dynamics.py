@@ -49,10 +49,12 @@ N_STATE, N_ACT = 13, 8
 # Rows of the per-step drive: the thrusters' held wrench, per-thruster gyro data
 # (I_t omega_prop, cos alpha, sin alpha, alpha rate), the stage's wind and its acceleration (NED).
 D_WRENCH, D_GYRO, D_WIND, D_WIND_ACC, N_DRIVE = 0, 6, 22, 25, 28
-# Rows of the work array: four RK4 stage derivatives, the stage state, the drive, the step's winds.
+# Rows of the work array: four RK4 stage derivatives, the stage state, the drive, the step's winds,
+# the pose before the step of an airship resting on the ground.
 W_STAGE, W_DRIVE = 4 * N_STATE, 5 * N_STATE
 W_WINDS = W_DRIVE + N_DRIVE  # the wind at the step's start and end (3 rows each)
-WORK_ROWS = W_WINDS + 6
+W_REST = W_WINDS + 6  # resting (1.0 or 0.0), north, east, attitude quaternion
+WORK_ROWS = W_REST + 7
 
 # The integrators `advance` steps with, by their order.
 MIDPOINT, RK4 = 2, 4
@@ -243,19 +245,35 @@ def actuate(act, cmd, h, decay, sc, positions, drive):
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def ground_contact(x):
+def note_resting(x, rest):
+    """Before a step: which airships rest on the ground (at height 0), and their place and
+    attitude, whose heading the ground holds (`ground_contact`)."""
+    for i in range(x.shape[1]):
+        rest[0, i] = 1.0 if x[2, i] >= 0.0 else 0.0
+        rest[1, i], rest[2, i] = x[0, i], x[1, i]
+        for j in range(4):
+            rest[3 + j, i] = x[3 + j, i]
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def ground_contact(x, rest):
     """The ground is at height 0: an airship cannot go below it. One that touches it without
     climbing rests on its gondola: the ground stops it (velocity and rates zeroed, the
     scenario-format.md rule for the downward velocity extended to friction) and holds it level
-    at its heading. It lifts off as soon as its thrust makes it climb."""
+    at its heading; one that rested there before the step (`note_resting`) keeps its place and
+    heading, so that it does not creep by what the step integrated before the ground stopped it.
+    It lifts off as soon as its thrust makes it climb."""
     for i in range(x.shape[1]):
         if x[2, i] < 0.0:
             continue
         x[2, i] = 0.0
-        q0, q1, q2, q3 = x[3, i], x[4, i], x[5, i], x[6, i]
-        r00, r01, r02, r10, r11, r12, r20, r21, r22 = body_to_ned_matrix(q0, q1, q2, q3)
+        r00, r01, r02, r10, r11, r12, r20, r21, r22 = body_to_ned_matrix(x[3, i], x[4, i], x[5, i], x[6, i])
         if r20 * x[7, i] + r21 * x[8, i] + r22 * x[9, i] < 0.0:
             continue  # climbing away
+        if rest[0, i] > 0.5:
+            x[0, i], x[1, i] = rest[1, i], rest[2, i]
+            r00, r01, r02, r10, r11, r12, r20, r21, r22 = body_to_ned_matrix(
+                rest[3, i], rest[4, i], rest[5, i], rest[6, i])
         half_yaw = 0.5 * math.atan2(r10, r00)
         x[3, i], x[4, i], x[5, i], x[6, i] = math.cos(half_yaw), 0.0, 0.0, math.sin(half_yaw)
         for j in range(7, 13):
@@ -363,16 +381,18 @@ def advance(x, act, cmd, h, n_steps, order, mean, gusts, phase, every, sc, inv_m
     """
     decay = math.exp(-h / sc[P_TAU])
     drive = work[W_DRIVE:W_WINDS]
-    wind0, wind1 = work[W_WINDS:W_WINDS + 3], work[W_WINDS + 3:W_WINDS + 6]
+    wind0, wind1 = work[W_WINDS:W_WINDS + 3], work[W_WINDS + 3:W_REST]
+    rest = work[W_REST:WORK_ROWS]
     for s in range(n_steps):
         actuate(act, cmd, h, decay, sc, positions, drive)
         wind_at(mean, gusts, phase, every, s, wind0)
         wind_at(mean, gusts, phase, every, s + 1, wind1)
+        note_resting(x, rest)
         if order == MIDPOINT:
             midpoint_step(x, h, wind0, wind1, sc, inv_mass, j_a, work)
         else:
             rk4_step(x, h, wind0, wind1, sc, inv_mass, j_a, work)
-        ground_contact(x)
+        ground_contact(x, rest)
     if wrench.shape[1]:
         thruster_wrench_now(x, drive, wrench)
 

@@ -82,7 +82,8 @@ def gravity_buoyancy(m, m_d, g, rx, ry, rz, gx, gy, gz):
 def hull_viscous(k_n, k_a, x_p, ur, vr, wr, p, q, r):
     """Hull viscous force f_v' and moment n_v (App. B with eq 2.9's protuberance drag).
 
-    The airspeed is taken at the planform centroid (body x = x_p). The normal force
+    The airspeed is taken at the planform centroid (body x = x_p); its angle of attack alpha'
+    (eq B-1) enters only through the cross-flow speed |Va| sin(alpha'). The normal force
     0.5 rho |Va|^2 A_p eta C_d sin^2(alpha') opposes the cross-flow and acts at the centroid
     (eq B-2, B-5); the axial force 0.5 rho |Va|^2 A_f C_A0 cos^2(alpha') opposes the axial
     airspeed (eq B-3, B-4; C_A0 = 0.058 includes the protuberances, eq 2.18).
@@ -99,6 +100,7 @@ def hull_viscous(k_n, k_a, x_p, ur, vr, wr, p, q, r):
 
 @njit(cache=True, fastmath=FASTMATH, inline="always")
 def rotational_damping(k_omega, q, r):
-    """n_omega = [0, -k_omega q w_hat, -k_omega r w_hat], w_hat = sqrt(q^2 + r^2), eq 2.16."""
+    """n_omega = [0, -k_omega q w_hat, -k_omega r w_hat], w_hat = sqrt(q^2 + r^2), eq 2.16: the
+    damping moment M_D = k_omega w_hat^2 of eq 2.14 about the axis of (q, r)."""
     w_hat = math.sqrt(q * q + r * r)
     return 0.0, -k_omega * q * w_hat, -k_omega * r * w_hat

@@ -69,7 +69,7 @@ class Params:
 
     @property
     def heaviness(self) -> float:
-        """Net heaviness h_a = m - rho*V, kg (sec 4.2.2)."""
+        """Net heaviness h_a = m - rho*V, kg (eq 4.2, sec 4.2.2)."""
         return self.mass - self.rho * self.volume
 
     @property

@@ -14,7 +14,8 @@ from lazyjit import FASTMATH, njit
 
 @njit(cache=True, fastmath=FASTMATH, inline="always")
 def thrust_lag(thrust: float, command: float, decay: float) -> float:
-    """First-order thrust response T/T_cmd = 1/(tau s + 1) (App. A), exact over one step.
+    """First-order thrust response T/T_cmd = 1/(tau s + 1) (eq A-1 with unit gain and the constant
+    tau of mk2-parameters.md), exact over one step.
 
     `decay` = exp(-h / tau) for the step length h.
     """

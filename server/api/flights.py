@@ -15,6 +15,7 @@ from server.api.schemas import FlightDetail, FlightOut, RowId
 from server.api.tlog import tlog_file
 from server.auth import require_operator
 from server.csv_export import iter_flight_csv, parse_columns
+from server.db.engine import reclaim_space
 from server.db.models import Flight
 
 router = APIRouter(prefix="/api/flights", tags=["flights"])
@@ -77,5 +78,6 @@ def delete_flight(flight_id: RowId, db: DB, request: Request,
         raise HTTPException(409, f"flight_id: flight {flight_id} is flying: stop the session first")
     db.delete(flight)
     db.commit()
+    reclaim_space(request.app.state.engine)  # a deleted flight gives its disk space back
     tlog_file(request, flight_id).unlink(missing_ok=True)  # a later flight may get this id
     return Response(status_code=204)

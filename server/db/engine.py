@@ -10,9 +10,14 @@ from sqlalchemy.engine import make_url
 from sqlalchemy.orm import Session, sessionmaker
 
 
+WAL_SIZE_LIMIT = 64 << 20  # a checkpointed WAL is cut back to this (a big delete may have grown it)
+
+
 def _sqlite_pragmas(dbapi_connection, _record) -> None:
     cur = dbapi_connection.cursor()
+    cur.execute("PRAGMA auto_vacuum=INCREMENTAL")  # takes effect in a new, empty database (or at VACUUM)
     cur.execute("PRAGMA journal_mode=WAL")
+    cur.execute(f"PRAGMA journal_size_limit={WAL_SIZE_LIMIT}")
     cur.execute("PRAGMA foreign_keys=ON")
     cur.execute("PRAGMA synchronous=NORMAL")  # durable across a process crash (kill -9) in WAL mode
     cur.execute("PRAGMA busy_timeout=5000")
@@ -29,6 +34,23 @@ def make_engine(url: str) -> sa.Engine:
         sa.event.listen(engine, "connect", _sqlite_pragmas)
         return engine
     return sa.create_engine(url, pool_pre_ping=True)
+
+
+def is_sqlite(engine: sa.Engine) -> bool:
+    return engine.dialect.name == "sqlite"
+
+
+def reclaim_space(engine: sa.Engine) -> None:
+    """Give the disk back after a delete: the free pages to the file system (incremental
+    auto-vacuum) and the WAL cut to nothing. `executescript`, because Python's `execute` steps
+    PRAGMA incremental_vacuum once, which frees a single page."""
+    if not is_sqlite(engine):
+        return
+    raw = engine.raw_connection()
+    try:
+        raw.driver_connection.executescript("PRAGMA incremental_vacuum; PRAGMA wal_checkpoint(TRUNCATE);")
+    finally:
+        raw.close()
 
 
 def url_problem(url: str) -> str | None:

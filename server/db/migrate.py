@@ -2,14 +2,19 @@
 
 from __future__ import annotations
 
+import logging
+import sqlite3
 from datetime import timedelta
 
 import sqlalchemy as sa
 from alembic import command
 from alembic.config import Config
 
+from server.db.engine import is_sqlite
 from server.db.models import Flight, samples
 from server.settings import REPO_ROOT
+
+log = logging.getLogger(__name__)
 
 MIGRATIONS_DIR = REPO_ROOT / "migrations"
 
@@ -26,6 +31,26 @@ def upgrade(engine: sa.Engine) -> None:
     with engine.begin() as conn:
         cfg.attributes["connection"] = conn
         command.upgrade(cfg, "head")
+    enable_space_reclaim(engine)
+
+
+def enable_space_reclaim(engine: sa.Engine) -> None:
+    """A database made before incremental auto-vacuum was on is rebuilt with it once (VACUUM), so
+    that deleting a flight gives the disk back (`reclaim_space`). Without room for the copy it
+    stays as it is: its free pages still serve later flights."""
+    if not is_sqlite(engine):
+        return
+    with engine.connect() as conn:
+        if conn.exec_driver_sql("PRAGMA auto_vacuum").scalar() != 0:
+            return
+    raw = engine.raw_connection()
+    try:
+        raw.driver_connection.executescript("PRAGMA auto_vacuum=INCREMENTAL; VACUUM;")
+        log.info("database rebuilt with incremental auto-vacuum (once)")
+    except sqlite3.OperationalError as exc:
+        log.warning("database not rebuilt for incremental auto-vacuum: %s", exc)
+    finally:
+        raw.close()
 
 
 def mark_interrupted(engine: sa.Engine) -> list[int]:

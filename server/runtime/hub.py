@@ -64,6 +64,7 @@ class Hub:
         self.subscribers: set[Subscriber] = set()
         self.kicked = 0
         self.published = 0
+        self.dropped_by_gone = 0  # what clients that have left had dropped
 
     def subscribe(self) -> Subscriber:
         sub = Subscriber(self.maxlen, self.lag_limit_s)
@@ -71,7 +72,10 @@ class Hub:
         return sub
 
     def unsubscribe(self, sub: Subscriber) -> None:
+        if sub not in self.subscribers:
+            return
         self.subscribers.discard(sub)
+        self.dropped_by_gone += sub.dropped
         if sub.kick_reason is not None:
             self.kicked += 1
 
@@ -83,4 +87,4 @@ class Hub:
 
     def counters(self) -> dict[str, int]:
         return {"clients": len(self.subscribers), "published": self.published, "kicked": self.kicked,
-                "dropped": sum(s.dropped for s in self.subscribers)}
+                "dropped": self.dropped_by_gone + sum(s.dropped for s in self.subscribers)}

@@ -5,11 +5,14 @@ from __future__ import annotations
 import sqlite3
 import time
 from datetime import datetime, timedelta, timezone
+from pathlib import Path
 
 import numpy as np
 import sqlalchemy as sa
 
-from server.db.models import Event, samples
+from server.db.engine import make_engine
+from server.db.migrate import upgrade
+from server.db.models import Event, Flight, samples
 from tests.server.conftest import wait_for
 
 
@@ -58,3 +61,32 @@ def test_a_locked_database_delays_the_log_and_loses_nothing(server, api):
     rows = api.get(f"/api/flights/{flight_id}/log.csv", params={"columns": "t_s"}).text.splitlines()[1:]
     assert flight["sample_count"] == len(rows) > 50 * 7
     assert np.all(np.diff([float(t) for t in rows]) > 0)
+
+
+def test_deleting_a_flight_gives_its_disk_space_back(server, api):
+    engine = server.app.state.engine
+    path = Path(engine.url.database)
+    with engine.begin() as conn:  # a long flight: 40,000 samples
+        flight_id = conn.execute(sa.insert(Flight).values(
+            status="completed", source="sim", config={}, gains={}, sample_count=40_000,
+            duration_s=800.0)).inserted_primary_key[0]
+        row = {c.name: 1.5 for c in samples.columns if c.name not in ("flight_id", "seq", "mode")}
+        conn.execute(samples.insert(), [{**row, "flight_id": flight_id, "seq": i, "t_s": i * 0.02,
+                                         "mode": "waypoint"} for i in range(40_000)])
+    grown = path.stat().st_size + path.with_name(path.name + "-wal").stat().st_size
+    assert api.delete(f"/api/flights/{flight_id}").status_code == 204
+    wal = path.with_name(path.name + "-wal").stat().st_size
+    assert path.stat().st_size + wal < grown - 10e6 and wal == 0  # the samples' pages and the WAL
+
+
+def test_an_older_database_is_rebuilt_once_for_incremental_vacuum(tmp_path):
+    path = tmp_path / "old.sqlite3"
+    old = sqlite3.connect(path)  # as an earlier version made it: no auto-vacuum
+    old.execute("CREATE TABLE t (x)")
+    old.close()
+    engine = make_engine(f"sqlite:///{path}")
+    upgrade(engine)
+    with engine.connect() as conn:
+        assert conn.exec_driver_sql("PRAGMA auto_vacuum").scalar() == 2  # INCREMENTAL
+        assert conn.exec_driver_sql("SELECT count(*) FROM flights").scalar() == 0
+    engine.dispose()

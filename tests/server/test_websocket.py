@@ -95,6 +95,10 @@ def test_a_client_that_stays_behind_is_dropped_with_a_reason_and_others_keep_eve
             await asyncio.sleep(0.02)
         await asyncio.sleep(0.05)
         elapsed = time.monotonic() - started
+        hub.unsubscribe(stuck)  # its connection closes: what it dropped stays counted
+        hub.unsubscribe(stuck)
+        assert hub.counters() | {"published": 0} == {"clients": 1, "published": 0, "kicked": 1,
+                                                     "dropped": stuck.dropped}
         return stuck, healthy, received, elapsed
 
     stuck, healthy, received, elapsed = asyncio.run(scenario())

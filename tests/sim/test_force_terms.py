@@ -152,7 +152,29 @@ def test_resting_on_the_ground_holds_the_airship_level_until_it_lifts_off():
     truth = ship.truth()
     assert truth[2] == 0.0 and np.allclose(truth[3:6], 0.0) and np.allclose(truth[9:12], 0.0)
     assert np.degrees(truth[6:9]) == pytest.approx([0.0, 0.0, 30.0], abs=1e-9)
+    assert truth[0] == truth[1] == 0.0  # no creep by what each step integrated before the ground
+    light = np.array([1.0, 1.0, 1.0, 1.0, 0, 0, 0, 0])  # 4 N: it stays down, the reaction torque
+    for _ in range(250):                                  # and a forward tilt of the servos held
+        ship.advance(light + np.array([0, 0, 0, 0, 0.3, 0.3, 0.3, 0.3]), 0.02)
+    truth = ship.truth()
+    assert truth[0] == truth[1] == 0.0 and np.degrees(truth[8]) == pytest.approx(30.0, abs=1e-9)
     lift = np.array([3.0, 3.0, 3.0, 3.0, 0, 0, 0, 0])  # 12 N up against about 6.9 N of heaviness
     for _ in range(100):
         ship.advance(lift, 0.02)
     assert -ship.truth()[2] > 0.2
+
+
+def test_the_inlined_copies_of_eq_2_1_agree_with_the_named_rotation():
+    """The decoder's body velocity and the controller's forward speed write eq 2.1 out in plain
+    floats for speed; they must stay `rotation_ned_to_body`."""
+    from control.kinematics import body_forward_speed
+    from telemetry.mavlink.decoder import body_velocity
+
+    rng = np.random.default_rng(21)
+    for _ in range(200):
+        roll, pitch, yaw = rng.uniform(-math.pi, math.pi), rng.uniform(-1.5, 1.5), rng.uniform(-math.pi, math.pi)
+        v_ned = rng.normal(size=3)
+        want = rotation_ned_to_body(roll, pitch, yaw) @ v_ned
+        assert body_velocity(roll, pitch, yaw, *v_ned) == pytest.approx(want, abs=1e-12)
+        assert body_forward_speed(*v_ned, math.sin(pitch), math.cos(pitch), math.sin(yaw),
+                                  math.cos(yaw)) == pytest.approx(want[0], abs=1e-12)
