@@ -23,10 +23,12 @@ $(TSTAMP): pyproject.toml $(STAMP)
 # of time for this CPU (lazyjit; checked whenever a source changes and rebuilt when one it was
 # compiled from has: a stale build is never used),
 # and our sources' bytecode (Python would otherwise compile them at every start where
-# PYTHONDONTWRITEBYTECODE is set).
+# PYTHONDONTWRITEBYTECODE is set). numba's own JIT cache goes with a rebuild: it is kept per file
+# and would go on serving a kernel compiled against another module's old callee.
 NATIVE  := build/native/manifest.json
 
 $(NATIVE): $(STAMP) $(shell find lazyjit kernelmath sim control telemetry server -name '*.py')
+	$(MAKE) --no-print-directory clean-cache
 	$(BIN)/python -m compileall -q lazyjit kernelmath sim control telemetry server
 	$(BIN)/python -m server.native_build
 
