@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+import gc
 from concurrent.futures import Future
 from typing import Any
 
@@ -31,13 +32,23 @@ class Runtime:
         self.sessions: dict[int, Session] = {}
         self._lock = asyncio.Lock()
         self._warm: dict[str, asyncio.Future] = {}
+        self._frozen: asyncio.Task | None = None
 
     def warm_up(self) -> None:
-        """Start each source's warm-up (e.g. numba compilation) in a thread, before anyone asks for it."""
+        """Start each source's warm-up (e.g. numba compilation) in a thread, before anyone asks for it;
+        then freeze what start-up made (`_freeze_when_warm`)."""
         loop = asyncio.get_running_loop()
         for name, spec in self.sources.items():
             if spec.warm_up is not None:
                 self._warm[name] = loop.run_in_executor(None, spec.warm_up)
+        self._frozen = loop.create_task(self._freeze_when_warm())
+
+    async def _freeze_when_warm(self) -> None:
+        """The modules and kernels of start-up are never garbage: gc.freeze() keeps their 240,000
+        objects out of the collector's full passes, which took 120-145 ms over them (2-3 ms
+        without) and stalled the 50 Hz loop while they ran."""
+        await asyncio.gather(*self._warm.values(), return_exceptions=True)
+        gc.freeze()
 
     def warmed_up(self) -> bool:
         """Every source's warm-up has finished (the first session starts without waiting)."""

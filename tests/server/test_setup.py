@@ -18,7 +18,7 @@ from server.db.migrate import mark_interrupted, upgrade
 from server.db.models import Base, Flight, samples
 from server.settings import Settings
 
-from .conftest import LiveServer
+from .conftest import LiveServer, wait_for
 
 CLI = [sys.executable, "-m", "server.cli"]
 
@@ -107,3 +107,11 @@ def test_serve_refuses_bad_flags_with_one_line_and_status_2(tmp_path):
         assert out.returncode == 2, out
         lines = out.stderr.strip().splitlines()
         assert len(lines) == 1 and named in lines[0]
+
+
+def test_start_up_objects_are_kept_out_of_the_collectors_full_passes(tmp_path):
+    """A full pass over them took 120-145 ms and stalled the 50 Hz loop (a soak test's 152 ms)."""
+    import gc
+
+    with LiveServer(tmp_path):  # it returns once warmed up
+        assert wait_for(lambda: gc.get_freeze_count() > 100_000, timeout=10)
