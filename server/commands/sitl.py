@@ -4,6 +4,7 @@ as a MAVLink vehicle, in real time, until interrupted (or for --duration seconds
 from __future__ import annotations
 
 import argparse
+import gc
 import signal
 import sys
 import threading
@@ -74,6 +75,7 @@ def run(args: argparse.Namespace) -> int:
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
     kind = "without guidance" if args.no_guidance else "with guidance"
     print(f"SITL airship (MAVLink system {args.sysid}, {kind}) on {args.mavlink}", flush=True)
+    gc.freeze()  # start-up's objects out of the collector's full passes (see Runtime._freeze_when_warm)
     try:
         vehicle.run(stop, args.duration)
     except KeyboardInterrupt:
