@@ -16,14 +16,19 @@ def closed_loop(server, page) -> None:
     page.wait_for_function("window.airshipGs.state.latest?.mode === 'closed_loop'")
 
 
+def closed_loop_page(operator, server):
+    """The operator's page, once the link is up and the session flies in closed loop."""
+    wait_for_link(operator.page)
+    closed_loop(server, operator.page)
+    return operator.page
+
+
 def server_mode(server) -> str | None:
     return server.call("GET", "/api/session").json().get("mode")
 
 
 def test_a_blank_manual_thrust_is_refused_and_an_edited_one_stays_pending(operator, server):
-    page = operator.page
-    wait_for_link(page)
-    closed_loop(server, page)
+    page = closed_loop_page(operator, server)
     operator.tab("tune")
     page.fill("#manual-thrust", "")
     page.click("#mode-buttons button[data-mode=manual]")
@@ -53,9 +58,7 @@ def test_a_blank_manual_thrust_is_refused_and_an_edited_one_stays_pending(operat
 
 
 def test_the_yaw_rate_loop_shows_and_gives_way_to_yaw_hold(operator, server):
-    page = operator.page
-    wait_for_link(page)
-    closed_loop(server, page)
+    page = closed_loop_page(operator, server)
     operator.tab("tune")
     rate_field = page.locator(SETPOINT.format("yaw_rate_dps"))
     rate_field.fill("10")
@@ -110,9 +113,7 @@ def test_the_yaw_rate_loop_shows_and_gives_way_to_yaw_hold(operator, server):
 
 
 def test_stop_then_connect_shows_no_old_mode_and_the_new_sessions_gains(operator, server):
-    page = operator.page
-    wait_for_link(page)
-    closed_loop(server, page)
+    page = closed_loop_page(operator, server)
     operator.tab("tune")
     height_p = page.locator(GAINS_FIELD.format("height.P"))
     height_p.wait_for()
@@ -143,9 +144,7 @@ def test_stop_then_connect_shows_no_old_mode_and_the_new_sessions_gains(operator
 
 
 def test_the_joystick_keys_work_right_after_ticking_the_switch(operator, server):
-    page = operator.page
-    wait_for_link(page)
-    closed_loop(server, page)
+    page = closed_loop_page(operator, server)
     operator.tab("joystick")
     page.click("#joy-enable")   # the checkbox has the focus now
     page.wait_for_function("document.getElementById('joy-state').textContent === 'dead-man released'")
