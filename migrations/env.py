@@ -2,7 +2,7 @@
 
 from alembic import context
 
-from server.db.engine import make_engine
+from server.db.engine import check_foreign_keys, foreign_keys_off, make_engine
 from server.db.models import Base
 
 config = context.config
@@ -19,10 +19,13 @@ def run_migrations_online() -> None:
 
 
 def _run(connection) -> None:
+    """The migrations in one transaction, with SQLite's foreign keys off: a batch rebuild drops
+    the old table, which must not delete the rows that refer to it."""
     context.configure(connection=connection, target_metadata=target_metadata,
                       render_as_batch=connection.dialect.name == "sqlite")
-    with context.begin_transaction():
+    with foreign_keys_off(connection), context.begin_transaction():
         context.run_migrations()
+        check_foreign_keys(connection)
 
 
 if context.is_offline_mode():

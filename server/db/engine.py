@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import re
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import sqlalchemy as sa
@@ -38,6 +40,31 @@ def make_engine(url: str) -> sa.Engine:
 
 def is_sqlite(engine: sa.Engine) -> bool:
     return engine.dialect.name == "sqlite"
+
+
+@contextmanager
+def foreign_keys_off(conn: sa.Connection) -> Iterator[None]:
+    """Schema changes on `conn`, begun outside a transaction, with SQLite's foreign keys off, as
+    SQLite prescribes for rebuilding a table: dropping the old table would otherwise delete the
+    rows of other tables that refer to it (see `check_foreign_keys`)."""
+    if conn.dialect.name != "sqlite":
+        yield
+        return
+    if conn.in_transaction():  # the pragma would be a no-op, and committing here not ours to do
+        raise RuntimeError("schema changes must begin outside a transaction")
+    conn.exec_driver_sql("PRAGMA foreign_keys=OFF")
+    conn.commit()
+    try:
+        yield
+    finally:
+        conn.exec_driver_sql("PRAGMA foreign_keys=ON")
+        conn.commit()
+
+
+def check_foreign_keys(conn: sa.Connection) -> None:
+    """Refuse (before the commit) a schema change that left rows without their parent."""
+    if conn.dialect.name == "sqlite" and (broken := conn.exec_driver_sql("PRAGMA foreign_key_check").all()):
+        raise RuntimeError(f"rows left without their parent (table, rowid, parent, key): {broken[:5]}")
 
 
 def reclaim_space(engine: sa.Engine) -> None:

@@ -28,7 +28,7 @@ def alembic_config() -> Config:
 def upgrade(engine: sa.Engine) -> None:
     """Bring the database to the newest revision."""
     cfg = alembic_config()
-    with engine.begin() as conn:
+    with engine.connect() as conn:  # migrations/env.py begins the transaction (foreign keys off first)
         cfg.attributes["connection"] = conn
         command.upgrade(cfg, "head")
     enable_space_reclaim(engine)

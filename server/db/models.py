@@ -40,6 +40,7 @@ class Mission(Base):
     """A stored mission: waypoints in local NED metres and the guidance settings that fly them."""
 
     __tablename__ = "missions"
+    __table_args__ = {"sqlite_autoincrement": True}  # a deleted mission's id is not given out again
     id: Mapped[int] = mapped_column(primary_key=True)
     name: Mapped[str] = mapped_column(sa.String(200))
     waypoints: Mapped[list[Any]]  # [[north_m, east_m, down_m], ...]
@@ -53,7 +54,8 @@ class Flight(Base):
     """One vehicle session, from POST /api/session to its end (or an interruption)."""
 
     __tablename__ = "flights"
-    __table_args__ = (sa.CheckConstraint(f"status IN {FLIGHT_STATUSES}", name="flight_status"),)
+    __table_args__ = (sa.CheckConstraint(f"status IN {FLIGHT_STATUSES}", name="flight_status"),
+                      {"sqlite_autoincrement": True})  # a deleted flight's id is not given out again
     id: Mapped[int] = mapped_column(primary_key=True)
     started_at: Mapped[datetime] = mapped_column(default=utcnow, index=True)
     ended_at: Mapped[datetime | None]

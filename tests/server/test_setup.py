@@ -9,13 +9,14 @@ import subprocess
 import sys
 
 import sqlalchemy as sa
+from alembic import command
 from alembic.autogenerate import compare_metadata
 from alembic.migration import MigrationContext
 
 from server.auth import TOKEN_FILE, load_or_create_token, token_matches
 from server.db.engine import make_engine
-from server.db.migrate import mark_interrupted, upgrade
-from server.db.models import Base, Flight, samples
+from server.db.migrate import alembic_config, mark_interrupted, upgrade
+from server.db.models import Base, Event, Flight, Mission, samples
 from server.settings import Settings
 
 from .conftest import LiveServer, wait_for
@@ -69,6 +70,36 @@ def test_migrations_build_the_models_schema_with_wal_and_foreign_keys(tmp_path):
         assert compare_metadata(MigrationContext.configure(conn), Base.metadata) == []
         assert conn.exec_driver_sql("PRAGMA journal_mode").scalar() == "wal"
         assert conn.exec_driver_sql("PRAGMA foreign_keys").scalar() == 1
+    engine.dispose()
+
+
+def test_ids_are_not_given_out_again_and_a_database_of_revision_0002_keeps_its_flights(tmp_path):
+    engine = make_engine(f"sqlite:///{tmp_path}/gs.sqlite3")
+    cfg = alembic_config()
+    with engine.connect() as conn:  # a database as the previous version left it
+        cfg.attributes["connection"] = conn
+        command.upgrade(cfg, "0002")
+        mission = conn.execute(sa.insert(Mission).values(name="m", waypoints=[], guidance={})).inserted_primary_key[0]
+        for flight_id in (1, 2):
+            conn.execute(sa.insert(Flight).values(id=flight_id, status="completed", source="sim", config={},
+                                                  gains={}, sample_count=50, duration_s=1.0, mission_id=mission))
+            conn.execute(samples.insert(), [{"flight_id": flight_id, "seq": i, "t_s": i * 0.02} for i in range(50)])
+            conn.execute(sa.insert(Event).values(flight_id=flight_id, t_s=0.0, kind="mode", data={}))
+        conn.commit()
+    upgrade(engine)
+    with engine.begin() as conn:
+        assert conn.exec_driver_sql("PRAGMA foreign_keys").scalar() == 1
+        assert compare_metadata(MigrationContext.configure(conn), Base.metadata) == []
+        assert conn.scalar(sa.select(sa.func.count()).select_from(samples)) == 100  # the rebuild kept them
+        assert conn.scalar(sa.select(sa.func.count()).select_from(Event)) == 2
+        assert set(conn.scalars(sa.select(Flight.mission_id))) == {mission}
+        conn.execute(sa.delete(Flight).where(Flight.id == 2))  # the newest flight and mission deleted
+        conn.execute(sa.delete(Mission))
+        assert conn.scalar(sa.select(sa.func.count()).select_from(samples)) == 50  # cascades again
+        new_flight = conn.execute(sa.insert(Flight).values(status="active", source="sim", config={}, gains={},
+                                                           sample_count=0, duration_s=0.0)).inserted_primary_key[0]
+        new_mission = conn.execute(sa.insert(Mission).values(name="n", waypoints=[], guidance={})).inserted_primary_key[0]
+    assert (new_flight, new_mission) == (3, 2)
     engine.dispose()
 
 
