@@ -2,7 +2,7 @@
 flight is deleted, the next one no longer takes its number, so `flight-12.csv` and a field note
 about flight 12 keep meaning one flight.
 
-The tables are rebuilt (batch "move and copy"); `server.db.migrate.upgrade` runs migrations with
+The tables are rebuilt (batch "move and copy"); migrations/env.py runs every migration with
 foreign keys off, so dropping the old `flights` does not cascade to its samples and events.
 
 Revision ID: 0003
