@@ -49,6 +49,8 @@ class Page:
         self.errors: list[str] = []
         self.page.on("console", lambda m: m.type == "error" and self.errors.append(m.text))
         self.page.on("pageerror", lambda e: self.errors.append(f"uncaught: {e}"))
+        self.failed_requests: list[str] = []
+        self.page.on("requestfailed", lambda r: self.failed_requests.append(f"{r.url}: {r.failure}"))
         if token is not None:
             self.page.add_init_script(
                 f"localStorage.setItem('airship-gs.token', {token!r});"
@@ -56,6 +58,17 @@ class Page:
         if init_script:
             self.page.add_init_script(init_script)
         self.page.goto(server.url + "/")
+        self.wait_until_wired()
+
+    def wait_until_wired(self) -> None:
+        """Wait for main.js to have wired the page (its last statement), or say why it did not."""
+        from playwright.sync_api import TimeoutError as PlaywrightTimeoutError
+
+        try:
+            self.page.wait_for_function("window.airshipGs !== undefined", timeout=15_000)
+        except PlaywrightTimeoutError:
+            raise AssertionError(f"the GUI's scripts did not finish loading: errors {self.errors}, "
+                                 f"failed requests {self.failed_requests}") from None
 
     def tab(self, name: str) -> None:
         self.page.click(f"#tabs button[data-tab={name}]")
