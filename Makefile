@@ -20,17 +20,18 @@ $(TSTAMP): pyproject.toml $(STAMP)
 	touch $@
 
 # What a short command spends starting: the kernels `simulate` calls from Python, compiled ahead
-# of time for this CPU (lazyjit; checked whenever a source changes and rebuilt when one it was
-# compiled from has: a stale build is never used),
-# and our sources' bytecode (Python would otherwise compile them at every start where
-# PYTHONDONTWRITEBYTECODE is set). numba's own JIT cache goes with a rebuild: it is kept per file
-# and would go on serving a kernel compiled against another module's old callee.
+# of time for this CPU (flight.native: it checks the digest of the sources they were compiled
+# from, and rebuilds, clearing numba's JIT cache, only when one of those has changed; an edit
+# elsewhere, a route, a test, the GUI, rebuilds nothing), and our sources' bytecode (Python would
+# otherwise compile them at every start where PYTHONDONTWRITEBYTECODE is set).
+PACKAGES := accel sim control telemetry flight validation server cli
 NATIVE  := build/native/manifest.json
 
-$(NATIVE): $(STAMP) $(shell find lazyjit kernelmath sim control telemetry server -name '*.py')
-	$(MAKE) --no-print-directory clean-cache
-	$(BIN)/python -m compileall -q lazyjit kernelmath sim control telemetry server
-	$(BIN)/python -m server.native_build
+$(NATIVE): $(STAMP) FORCE
+	@$(BIN)/python -m compileall -q $(PACKAGES)
+	$(BIN)/python -m flight.native
+
+FORCE:
 
 run: $(STAMP) $(NATIVE)
 	$(BIN)/airship-gs serve
@@ -66,7 +67,6 @@ bench: $(WEBSTAMP) browser
 clean: clean-cache
 	rm -rf $(VENV) out artifacts build
 
-# numba caches compiled kernels per source file and does not notice a changed callee in another
-# file: after editing a kernel in sim/ or control/, drop the caches.
+# numba's JIT cache of every kernel (flight.native clears it with a rebuild of the native kernels).
 clean-cache:
-	find kernelmath sim control server telemetry tests -name '*.nbi' -delete -o -name '*.nbc' -delete
+	find $(PACKAGES) tests -name '*.nbi' -delete -o -name '*.nbc' -delete

@@ -21,7 +21,7 @@ def running_server(data_dir: Path | None = None):
     with tempfile.TemporaryDirectory() as scratch:
         data = data_dir or Path(scratch)
         env = {**os.environ, "AIRSHIP_GS_TOKEN": TOKEN}
-        proc = subprocess.Popen([sys.executable, "-m", "server.cli", "serve", "--port", "0", "--data-dir", str(data)],
+        proc = subprocess.Popen([sys.executable, "-m", "cli.main", "serve", "--port", "0", "--data-dir", str(data)],
                                 stdout=subprocess.PIPE, text=True, env=env)
         try:
             line = proc.stdout.readline()

@@ -81,7 +81,7 @@ def main() -> None:
     udp, http = free_port(socket.SOCK_DGRAM), free_port(socket.SOCK_STREAM)
     with tempfile.TemporaryDirectory() as data:
         env = {**os.environ, "AIRSHIP_GS_TOKEN": "bench-token"}
-        server = subprocess.Popen([sys.executable, "-m", "server.cli", "serve", "--port", str(http),
+        server = subprocess.Popen([sys.executable, "-m", "cli.main", "serve", "--port", str(http),
                                    "--data-dir", data, "--source", f"mavlink:udpin:127.0.0.1:{udp}"],
                                   cwd=REPO, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
         try:

@@ -2,7 +2,7 @@
 
 Prints, in one run (each command timed as a whole process, the median of REPEATS runs):
   - `airship-gs simulate` of the mission end to end with its CSV, in x real time (and whether
-    it and `montecarlo` ran on the kernels built ahead of time, `lazyjit`);
+    it and `montecarlo` ran on the kernels built ahead of time, `accel.jit`);
   - JSBSim's c172x stepped at 100 Hz for the same simulated time (the yardstick), and the ratio;
   - `airship-gs montecarlo` of the same mission with N runs, in airship-seconds per wall second:
     of the whole process, and the figure the command itself prints (its flights, from the
@@ -20,7 +20,7 @@ import tempfile
 import time
 from pathlib import Path
 
-import lazyjit
+import accel.jit
 from bench.sim_speed import jsbsim_speed
 
 MISSION = Path(__file__).resolve().parent.parent / "scenarios" / "table-3-2-north-wind.json"
@@ -48,7 +48,7 @@ def main() -> None:
     args = parser.parse_args()
     mission = json.loads(MISSION.read_text())
     duration = mission["duration_s"]
-    cli = [sys.executable, "-m", "server.cli"]
+    cli = [sys.executable, "-m", "cli.main"]
     with tempfile.TemporaryDirectory() as tmp:
         simulate, _ = timed([*cli, "simulate", str(MISSION), "--csv", f"{tmp}/m.csv", "--quiet"])
         montecarlo, reports = timed([*cli, "montecarlo", str(MISSION), "--runs", str(args.runs), "--seed", "1",
@@ -58,7 +58,7 @@ def main() -> None:
     print(f"mission: {mission['name']}, {duration:g} s; medians of {REPEATS} runs (range), whole commands")
     print(f"airship-gs simulate + CSV:  {duration / simulate[median]:9.0f} x real time "
           f"({duration / simulate[-1]:.0f}-{duration / simulate[0]:.0f}; {duration / simulate[median] / jsb:4.2f} x JSBSim)")
-    native = ("on: simulate and montecarlo import no numba" if lazyjit.load_native(lazyjit.NATIVE_DIR)
+    native = ("on: simulate and montecarlo import no numba" if accel.jit.load_native(accel.jit.NATIVE_DIR)
               else "OFF, no current build (make): both load numba")
     print(f"  (ahead-of-time kernels {native})")
     print(f"JSBSim c172x at 100 Hz:     {jsb:9.0f} x real time (in process)")

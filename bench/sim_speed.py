@@ -71,7 +71,7 @@ def end_to_end_speed(flight_s: float) -> float:
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "s.json"
         path.write_text(json.dumps(scenario))
-        cmd = [sys.executable, "-m", "server.cli", "simulate", str(path), "--csv", str(Path(tmp) / "o.csv"), "--quiet"]
+        cmd = [sys.executable, "-m", "cli.main", "simulate", str(path), "--csv", str(Path(tmp) / "o.csv"), "--quiet"]
         subprocess.run(cmd, check=True)  # warm the compile cache
         start = time.perf_counter()
         subprocess.run(cmd, check=True)

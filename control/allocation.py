@@ -17,8 +17,8 @@ import math
 
 import numpy as np
 
-from control.jit import lane_kernel
-from kernelmath import atan2
+from accel.kernels import lane_kernel
+from accel.lanemath import atan2
 from control.layout import L_HEIGHT, L_PITCH, L_ROLL, L_SPEED, L_YAW, L_YAW_RATE, N_LOOPS
 
 # LOOP_SIGN[loop, i]: sign of the loop's output on thruster i+1; LOOP_AXIS[loop]: 0 forward, 1 up.

@@ -16,7 +16,7 @@ import math
 import numpy as np
 
 from control.allocation import allocate
-from control.jit import kernel
+from accel.kernels import kernel
 from control.layout import C_SERVO, C_THRUST, CMD_SIZE, N_THRUSTERS
 
 

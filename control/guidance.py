@@ -32,7 +32,7 @@ from control.guidance_laws import (
     course_angles, ghost_setpoints, height_setpoint_rate, pitch_setpoint_rate, rate_limited,
     to_track_frame, track_rotation, wayline_angles, yaw_setpoint_rate,
 )
-from control.jit import column, kernel, lane_kernel
+from accel.kernels import column, kernel, lane_kernel
 from control.kinematics import wrap_angle
 from control.layout import (
     G_A, G_B, G_CHI_MAX, G_ETA_MAX, G_KP_CHI, G_KP_ETA, G_KP_H, G_LAW, G_LOOKAHEAD,
@@ -43,7 +43,7 @@ from control.layout import (
     GSTATE_SIZE, LAW_DYNAMIC, LAW_GHOST, M_DOWN, M_EAST, M_NORTH, M_PITCH, M_VD, M_VE, M_VN, M_YAW, S_HEIGHT, S_PITCH, S_ROLL, S_U, S_YAW,
     S_YAW_RATE,
 )
-from kernelmath import atan2, sincos
+from accel.lanemath import atan2, sincos
 
 
 class GuidanceConfig(BaseModel):

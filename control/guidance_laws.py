@@ -8,9 +8,9 @@ from __future__ import annotations
 
 import math
 
-from control.jit import lane_kernel
+from accel.kernels import lane_kernel
 from control.kinematics import wrap_angle
-from kernelmath import atan2, exp
+from accel.lanemath import atan2, exp
 
 
 @lane_kernel

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import math
 
-from control.jit import kernel, lane_kernel
+from accel.kernels import kernel, lane_kernel
 
 
 @lane_kernel

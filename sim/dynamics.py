@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from lazyjit import FASTMATH, njit, prange
+from accel.jit import FASTMATH, njit, prange
 from sim.forces import (
     gravity_buoyancy,
     hull_viscous,
@@ -342,7 +342,7 @@ def rk4_step(x, h, wind0, wind1, sc, inv_mass, j_a, work):
 def midpoint_step(x, h, wind0, wind1, sc, inv_mass, j_a, work):
     """One explicit midpoint step (second-order Runge-Kutta) of length h for every airship: the
     derivative at the start takes the state to the step's middle, and the derivative there
-    advances it. `rk4_step`'s arguments; Monte Carlo flights use it (server.montecarlo)."""
+    advances it. `rk4_step`'s arguments; Monte Carlo flights use it (flight.montecarlo)."""
     drive = work[W_DRIVE:W_WINDS]
     xs = work[W_STAGE:W_DRIVE]
     _set_wind_acceleration(drive, wind0, wind1, h)

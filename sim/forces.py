@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 
-from lazyjit import FASTMATH, njit
+from accel.jit import FASTMATH, njit
 
 
 @njit(cache=True, fastmath=FASTMATH, inline="always")

@@ -11,8 +11,8 @@ import math
 
 import numpy as np
 
-from kernelmath import asin, atan2
-from lazyjit import FASTMATH, njit
+from accel.lanemath import asin, atan2
+from accel.jit import FASTMATH, njit
 
 
 def rotation_ned_to_body(roll: float, pitch: float, yaw: float) -> np.ndarray:
@@ -44,7 +44,7 @@ def euler_to_quaternion(roll: float, pitch: float, yaw: float) -> tuple[float, f
 @njit(cache=True, fastmath=FASTMATH, inline="always")
 def quaternion_to_euler(q0: float, q1: float, q2: float, q3: float) -> tuple[float, float, float]:
     """Z-Y-X Euler angles (roll, pitch, yaw) in rad of a unit quaternion; yaw in (-pi, pi].
-    Branch-free (kernelmath), so loops over airships measure them on SIMD lanes."""
+    Branch-free (accel.lanemath), so loops over airships measure them on SIMD lanes."""
     roll = atan2(2.0 * (q0 * q1 + q2 * q3), 1.0 - 2.0 * (q1 * q1 + q2 * q2))
     pitch = asin(min(1.0, max(-1.0, 2.0 * (q0 * q2 - q3 * q1))))
     yaw = atan2(2.0 * (q0 * q3 + q1 * q2), 1.0 - 2.0 * (q2 * q2 + q3 * q3))

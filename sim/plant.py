@@ -12,7 +12,7 @@ from typing import Mapping
 
 import numpy as np
 
-from lazyjit import FASTMATH, njit
+from accel.jit import FASTMATH, njit
 from sim.dynamics import MIDPOINT, N_ACT, N_STATE, RK4, WORK_ROWS, Model, advance, advance_groups, build_model
 from sim.frames import body_to_ned_matrix, euler_to_quaternion, quaternion_to_euler
 from sim.params import Params

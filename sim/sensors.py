@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from lazyjit import njit
+from accel.jit import njit
 from sim.noise import SENSOR_STREAM, normal_pair, stream_key
 
 SENSOR_MODELS = ("ideal", "sgps", "dgps")

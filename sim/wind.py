@@ -18,7 +18,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from lazyjit import njit
+from accel.jit import njit
 from sim.noise import GUST_STREAM, normal_pair, stream_key
 
 FT = 0.3048
@@ -35,7 +35,7 @@ def dryden_scales(height_m: float) -> tuple[float, float, float]:
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _gust_samples(state, seed, drawn, a, gains, axes, out):
+def gust_samples(state, seed, drawn, a, gains, axes, out):
     """Step each airship's three shaping filters once per sample of `out` (m x 3 x N) and write
     the gust samples, turned from the gust axes into NED, there. Airship i is run i of `seed`;
     its white noise for sample number drawn + k is the pairs 2 (drawn + k) and 2 (drawn + k) + 1
@@ -148,7 +148,7 @@ class Wind:
         """The next len(out) gust samples of the shaping filters into `out` (m x 3 x N). Each
         airship's white noise is counter-based, its own, so its gusts do not depend on how
         many airships fly beside it or on how the flight is cut into blocks."""
-        _gust_samples(self.state, self.seed, self.drawn, self.a, self.gains, self.axes, out)
+        gust_samples(self.state, self.seed, self.drawn, self.a, self.gains, self.axes, out)
         self.drawn += out.shape[0]
 
     def block(self, n_steps: int) -> WindBlock:

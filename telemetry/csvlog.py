@@ -20,7 +20,7 @@ from typing import Any, BinaryIO
 
 import numpy as np
 
-from lazyjit import njit
+from accel.jit import njit
 
 from telemetry.columns import COLUMNS, INTEGER_COLUMNS, TEXT_COLUMNS
 
@@ -167,7 +167,7 @@ def _put_float(x: float, out: np.ndarray, pos: int) -> int:
 
 
 @njit(cache=True, _nrt=False)
-def _format_block(values: np.ndarray, kinds: np.ndarray, codes: np.ndarray,
+def format_block(values: np.ndarray, kinds: np.ndarray, codes: np.ndarray,
                   text: np.ndarray, offsets: np.ndarray, out: np.ndarray) -> int:
     """CSV rows of `values` (n x k) into `out`; text cell (i, j) is entry codes[i, kinds[j]-2]
     of the table `text[offsets[c]:offsets[c+1]]`. Returns the number of bytes written."""
@@ -258,7 +258,7 @@ class _RowFormatter:
               offsets: np.ndarray, out: np.ndarray) -> Iterator[np.ndarray]:
         for start in range(0, len(values), CHUNK_ROWS):
             stop = start + CHUNK_ROWS
-            size = _format_block(values[start:stop], self._kinds, codes[start:stop], table,
+            size = format_block(values[start:stop], self._kinds, codes[start:stop], table,
                                  offsets, out)
             yield out[:size]
 

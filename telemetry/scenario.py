@@ -24,7 +24,7 @@ from control.gains import GainSet
 from control.guidance import GuidanceConfig
 from sim.params import PRESETS, ParamError, load_params
 from sim.plant import initial_state
-from telemetry.validation import (GuidanceSettings, NonNegativeFloat, PositiveFloat,
+from telemetry.documents import (GuidanceSettings, NonNegativeFloat, PositiveFloat,
                                   StrictModel, Waypoints, describe_validation_error,
                                   describe_value, fixed_list, loads_json, rule_error)
 

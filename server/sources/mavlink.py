@@ -41,7 +41,7 @@ from pydantic import BaseModel, ConfigDict, Field, SecretStr, ValidationError, f
 
 from server.sources.base import SourceError, SourceSpec, one_line
 from server.sources.ground_guidance import GroundGuidance
-from server.sources.sim import _guidance_update
+from flight.modes import mission_guidance
 from telemetry.mavlink.dialect import FROZEN_AVERAGE_S, mode_number
 from telemetry.mavlink.link import LinkError, MavlinkLink, ParamRefused, signing_key
 from telemetry.mavlink.mission import DEFAULT_ORIGIN, MissionError, waypoint_items
@@ -304,7 +304,7 @@ class MavlinkSource:
         from control.guidance import GuidanceConfig, checked_waypoints
 
         checked_waypoints(waypoints)
-        update = _guidance_update(guidance)
+        update = mission_guidance(guidance)
         _checked_guidance(GuidanceConfig, update, "guidance")  # before anything is sent
         if self.ground is not None:  # kept here, nothing uploaded
             self.ground.load(waypoints, update)

@@ -1,4 +1,4 @@
-"""The simulator as a vehicle source: `server.flight.SimFlight` stepped by the runtime in real time."""
+"""The simulator as a vehicle source: `flight.flight.SimFlight` stepped by the runtime in real time."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from server.phases import setpoints_si
+from flight.modes import setpoints_si
 from server.sources.base import SourceSpec, one_line
 from telemetry.scenario import Initial
 
@@ -48,7 +48,7 @@ class SimSource:
 
     def __init__(self, request: SimSessionRequest) -> None:
         from control.gains import GainSet
-        from server.flight import SimFlight
+        from flight.flight import SimFlight
 
         gains = GainSet.preset(request.gain_preset).updated(request.gains)
         self.flight = SimFlight(preset=request.preset, params=request.params, gains=gains.as_dict(),

@@ -17,7 +17,7 @@ WAYPOINTS = [[0, 0, -2], [5, 0, -2]]
 
 
 def cli(*args, preexec_fn=None, cwd=None):
-    return subprocess.run([sys.executable, "-m", "server.cli", *args], capture_output=True, timeout=120,
+    return subprocess.run([sys.executable, "-m", "cli.main", *args], capture_output=True, timeout=120,
                           preexec_fn=preexec_fn, cwd=cwd)
 
 

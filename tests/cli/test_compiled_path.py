@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from server.commands.simulate import flight_for, run
-from server.phases import apply_phase
+from flight.scenario_run import flight_for, run
+from flight.modes import apply_phase
 from telemetry.columns import NUMERIC_COLUMNS
 from telemetry.scenario import parse_scenario
 

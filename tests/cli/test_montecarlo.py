@@ -23,7 +23,7 @@ SHORT_MISSION = {
 def montecarlo(tmp_path, *args, scenario=SHORT_MISSION):
     path = tmp_path / "s.json"
     path.write_text(json.dumps(scenario))
-    return subprocess.run([sys.executable, "-m", "server.cli", "montecarlo", str(path), *args],
+    return subprocess.run([sys.executable, "-m", "cli.main", "montecarlo", str(path), *args],
                           capture_output=True, text=True, timeout=300)
 
 
@@ -86,7 +86,7 @@ def test_the_metrics_do_not_depend_on_how_many_threads_fly_them(monkeypatch):
     """The airships fly in one group of columns per core, one thread each; each airship's flight
     is its own, so 1 or 3 groups give the same metrics bit for bit."""
     import sim.plant
-    from server.montecarlo import WindDraws, fly_montecarlo
+    from flight.montecarlo import WindDraws, fly_montecarlo
     from telemetry.scenario import parse_scenario
 
     scenario = parse_scenario(SHORT_MISSION)
@@ -104,7 +104,7 @@ def test_idle_and_manual_phases_fly_too_whatever_the_threads(monkeypatch):
     and a manual phase is the commanded thrust's integral over their ticks, and the airships
     fly on from them into the closed-loop phases, with 1 or 3 groups alike."""
     import sim.plant
-    from server.montecarlo import METRICS, WindDraws, fly_montecarlo
+    from flight.montecarlo import METRICS, WindDraws, fly_montecarlo
     from telemetry.scenario import parse_scenario
 
     open_loop = [{"at_s": 0, "mode": "idle"},
@@ -127,7 +127,7 @@ def test_noisy_sensors_give_each_run_its_own_noise_whatever_the_threads(monkeypa
     give the same metrics, through a manual phase in which nobody measures; the flights differ
     from those on the true state, and complete all the same."""
     import sim.plant
-    from server.montecarlo import METRICS, WindDraws, fly_montecarlo
+    from flight.montecarlo import METRICS, WindDraws, fly_montecarlo
     from telemetry.scenario import parse_scenario
 
     phases = [{"at_s": 0, "mode": "manual", "thrust_n": [1.8] * 4, "servo_deg": [0, 0, 0, 0]},
@@ -152,7 +152,7 @@ def test_interrupted_mid_flight_it_stops_within_a_chunk(tmp_path):
     second."""
     path = tmp_path / "s.json"
     path.write_text(json.dumps({**SHORT_MISSION, "duration_s": 4000}))
-    proc = subprocess.Popen([sys.executable, "-m", "server.cli", "montecarlo", str(path), "--runs", "2000"],
+    proc = subprocess.Popen([sys.executable, "-m", "cli.main", "montecarlo", str(path), "--runs", "2000"],
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     seen, deadline = b"", time.monotonic() + 120
@@ -175,7 +175,7 @@ def test_piped_into_head_it_stops_quietly(tmp_path):
     shell reports SIGPIPE)."""
     path = tmp_path / "s.json"
     path.write_text(json.dumps(SHORT_MISSION))
-    proc = subprocess.Popen([sys.executable, "-m", "server.cli", "montecarlo", str(path), "--runs", "2", "--quiet"],
+    proc = subprocess.Popen([sys.executable, "-m", "cli.main", "montecarlo", str(path), "--runs", "2", "--quiet"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     proc.stdout.close()  # gone before the command prints
     _, err = proc.communicate(timeout=120)

@@ -1,4 +1,4 @@
-"""The kernels built ahead of time (server.native_build, run by `make`): `simulate` and `montecarlo`
+"""The kernels built ahead of time (accel.native_build, run by `make`): `simulate` and `montecarlo`
 fly on them without importing numba, bit for bit as numba's JIT flies, and nothing stale or
 mistyped reaches them."""
 
@@ -12,14 +12,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import lazyjit
-from server import native_build
+import accel.jit
+from accel import native_build
+from flight.native import exports
 from sim.plant import measure_truth
 
 ROOT = Path(__file__).resolve().parents[2]
 MISSION = ROOT / "scenarios" / "table-3-2-north-wind.json"
 RUN = ("import sys\n"
-       "from server.cli import main\n"
+       "from cli.main import main\n"
        "code = main(sys.argv[1:])\n"
        "print('numba imported' if 'numba' in sys.modules else 'numba not imported')\n"
        "sys.exit(code)\n")
@@ -48,14 +49,14 @@ def simulate(scenario: Path, out: Path, native: bool) -> str:
 
 
 def test_the_build_is_current():
-    exports = lazyjit.load_native(lazyjit.NATIVE_DIR)
+    exports = accel.jit.load_native(accel.jit.NATIVE_DIR)
     assert measure_truth.name in exports, "build/native is missing or stale: run make"
 
 
 def test_numbas_jit_compiles_for_lazyjits_cpu_features():
     """As the build ahead of time does, so that the gusty flight below agrees bit for bit (built
     for 256-bit vectors and flown on 512-bit ones, its last digits move from 4.7 s on)."""
-    assert lazyjit.numba().core.config.CPU_FEATURES.endswith("," + lazyjit.CPU_FEATURES)
+    assert accel.jit.numba().core.config.CPU_FEATURES.endswith("," + accel.jit.CPU_FEATURES)
 
 
 def test_simulate_flies_without_numba_bit_for_bit_as_numba(tmp_path):
@@ -84,18 +85,18 @@ def test_montecarlo_flies_without_numba_bit_for_bit_as_numba(tmp_path):
 
 
 def test_a_build_older_than_its_sources_is_not_used(tmp_path):
-    shutil.copytree(lazyjit.NATIVE_DIR, tmp_path / "native")
-    assert lazyjit.load_native(tmp_path / "native") and native_build.is_current(tmp_path / "native")
-    manifest_path = tmp_path / "native" / lazyjit.MANIFEST
+    shutil.copytree(accel.jit.NATIVE_DIR, tmp_path / "native")
+    assert accel.jit.load_native(tmp_path / "native") and native_build.is_current(tmp_path / "native")
+    manifest_path = tmp_path / "native" / accel.jit.MANIFEST
     manifest = json.loads(manifest_path.read_text())
-    manifest["digest"] = lazyjit.source_digest(manifest["sources"][1:])  # as if a file had changed
+    manifest["digest"] = accel.jit.source_digest(manifest["sources"][1:])  # as if a file had changed
     manifest_path.write_text(json.dumps(manifest))
-    assert lazyjit.load_native(tmp_path / "native") == {}
+    assert accel.jit.load_native(tmp_path / "native") == {}
     assert not native_build.is_current(tmp_path / "native")  # make rebuilds it
 
 
 def test_arguments_the_export_was_not_built_for_go_to_numba():
-    native = lazyjit.load_native(lazyjit.NATIVE_DIR)[measure_truth.name]
+    native = accel.jit.load_native(accel.jit.NATIVE_DIR)[measure_truth.name]
     x = np.zeros((13, 2))
     x[:, 0] = [1, 2, -3, np.cos(0.3), 0, 0, np.sin(0.3), 1, 0, 0, 0, 0, 0.1]
     out = np.empty(12)
@@ -115,6 +116,6 @@ def test_where_nothing_can_be_built_numba_runs_everything(tmp_path, monkeypatch,
     def no_compiler(table, directory):
         raise OSError("no C compiler")
     monkeypatch.setattr(native_build, "compile_module", no_compiler)
-    manifest = native_build.build(tmp_path)
-    assert manifest["exports"] == {} and lazyjit.load_native(tmp_path) == {}
+    manifest = native_build.build(exports(), tmp_path)
+    assert manifest["exports"] == {} and accel.jit.load_native(tmp_path) == {}
     assert "nothing built ahead of time (OSError: no C compiler)" in capsys.readouterr().err

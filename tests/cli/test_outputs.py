@@ -21,7 +21,7 @@ def simulate_cmd(tmp_path, *args, importtime=False):
     """The command line of `simulate` flying SHORT (written to tmp_path/s.json), and that path."""
     path = tmp_path / "s.json"
     path.write_text(json.dumps(SHORT))
-    return [sys.executable, *(["-X", "importtime"] if importtime else []), "-m", "server.cli", "simulate",
+    return [sys.executable, *(["-X", "importtime"] if importtime else []), "-m", "cli.main", "simulate",
             str(path), "--quiet", *map(str, args)], path
 
 
@@ -44,9 +44,9 @@ def test_every_output_path_is_checked_before_the_flight(tmp_path):
         cmd, scenario = simulate_cmd(tmp_path, *args)
         refused(run(cmd), bad)
         assert sorted(tmp_path.iterdir()) == [folder, scenario] and not any(folder.iterdir())
-    refused(run([sys.executable, "-m", "server.cli", "montecarlo", str(scenario), "--runs", "2",
+    refused(run([sys.executable, "-m", "cli.main", "montecarlo", str(scenario), "--runs", "2",
                  "--csv", str(folder)]), folder)
-    refused(run([sys.executable, "-m", "server.cli", "validate", "--cases", "V2", "--out", "/sys"]), "/sys")
+    refused(run([sys.executable, "-m", "cli.main", "validate", "--cases", "V2", "--out", "/sys"]), "/sys")
 
 
 def test_new_files_get_the_usual_mode_and_symlinks_are_written_through(tmp_path):
@@ -109,7 +109,7 @@ def test_validate_removes_only_the_case_files_of_an_earlier_run(tmp_path):
     kept = ["notes.txt", "V3.csv", "V3.json"]
     for name in stale + kept:
         (tmp_path / name).write_text("earlier")
-    proc = run([sys.executable, "-m", "server.cli", "validate", "--cases", "V2", "--out", str(tmp_path)])
+    proc = run([sys.executable, "-m", "cli.main", "validate", "--cases", "V2", "--out", str(tmp_path)])
     assert proc.returncode == 0, proc.stderr
     names = sorted(p.name for p in tmp_path.iterdir())
     assert names == sorted(["V2.png", "V2-hover.json", "report.md", *kept])

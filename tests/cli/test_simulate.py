@@ -27,7 +27,7 @@ def simulate(tmp_path, scenario, *extra, stdin=None, env=None):
         path.write_text(json.dumps(scenario) if isinstance(scenario, dict) else scenario)
         src = str(path)
     out = tmp_path / "out.csv"
-    proc = subprocess.run([sys.executable, "-m", "server.cli", "simulate", src, "--csv", str(out), *extra],
+    proc = subprocess.run([sys.executable, "-m", "cli.main", "simulate", src, "--csv", str(out), *extra],
                           input=stdin, capture_output=True, text=True, timeout=120,
                           env=None if env is None else {**os.environ, **env})
     return proc, out
@@ -111,7 +111,7 @@ def test_long_runs_show_a_progress_bar_unless_quiet(tmp_path):
 
 
 def test_a_waypoint_phase_flies_its_own_guidance_settings_none_carried_from_the_last():
-    from server.commands.simulate import run
+    from flight.scenario_run import run
     from telemetry.columns import NUMERIC_COLUMNS
     from telemetry.scenario import parse_scenario
 

@@ -12,7 +12,7 @@ from control.guidance import (
 from control.layout import CMD_SIZE, GS_DONE, GS_TARGET, P_THRUST_MAX, S_YAW_RATE, SETP_SIZE
 from control.llc import llc_engage, llc_initial_state, llc_step, llc_step_columns
 from control_testkit import DT, meas
-from lazyjit import njit
+from accel.jit import njit
 
 
 @njit(cache=True)

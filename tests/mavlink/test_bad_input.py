@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from server.cli import main
+from cli.main import main
 
 from .conftest import LiveServer, free_udp_port
 

@@ -16,7 +16,7 @@ import time
 import pytest
 from websockets.sync.client import connect
 
-from server.cli import main
+from cli.main import main
 from server.db.models import Mission
 from server.sources.ground_guidance import GroundGuidance, measurement
 
@@ -231,7 +231,7 @@ def test_bad_guidance_is_refused_naming_the_field(tmp_path, capsys):
 
 
 def test_sitl_without_guidance_refuses_waypoint_and_has_no_guidance_settings():
-    from server.sitl import SitlVehicle
+    from flight.sitl import SitlVehicle
 
     vehicle = SitlVehicle(f"udpout:127.0.0.1:{free_udp_port()}", guidance=False)
     try:

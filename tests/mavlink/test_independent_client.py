@@ -64,7 +64,7 @@ def test_pymavlink_tools_read_the_sitl(tmp_path):
     port = free_udp_port()
     script = tmp_path / "client.py"
     script.write_text(CLIENT)
-    sitl = subprocess.Popen([sys.executable, "-m", "server.cli", "sitl", "--mavlink", f"udpout:127.0.0.1:{port}"],
+    sitl = subprocess.Popen([sys.executable, "-m", "cli.main", "sitl", "--mavlink", f"udpout:127.0.0.1:{port}"],
                             cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     try:
         client = subprocess.run([sys.executable, str(script), f"udpin:127.0.0.1:{port}"],

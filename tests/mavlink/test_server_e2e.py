@@ -27,7 +27,7 @@ WAYPOINTS = [[0.0, 0.0, -2.0], [40.0, 0.0, -3.0], [40.0, 40.0, -3.0]]
 
 
 def start_sitl(port: int, *extra: str) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-m", "server.cli", "sitl", "--mavlink", f"udpout:127.0.0.1:{port}", *extra],
+    return subprocess.Popen([sys.executable, "-m", "cli.main", "sitl", "--mavlink", f"udpout:127.0.0.1:{port}", *extra],
                             cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 

@@ -13,7 +13,7 @@ import pytest
 import uvicorn
 
 from server.app import create_app
-from server.commands.serve import uvicorn_config
+from cli.serve import uvicorn_config
 from server.settings import Settings
 
 TOKEN = "test-operator-token"

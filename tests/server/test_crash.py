@@ -25,7 +25,7 @@ from .conftest import AUTH, TOKEN, WARM_UP_S
 def serve(data_dir):
     """`airship-gs serve --port 0` as a child process; yields (process, base URL)."""
     env = {**os.environ, "AIRSHIP_GS_TOKEN": TOKEN}
-    proc = subprocess.Popen([sys.executable, "-m", "server.cli", "serve", "--port", "0", "--data-dir", str(data_dir)],
+    proc = subprocess.Popen([sys.executable, "-m", "cli.main", "serve", "--port", "0", "--data-dir", str(data_dir)],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
     try:
         line = proc.stdout.readline()

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from server.montecarlo import METRICS, WindDraws, fly_montecarlo
+from flight.montecarlo import METRICS, WindDraws, fly_montecarlo
 from telemetry.scenario import parse_scenario
 
 SHORT = {"name": "short gusty leg", "duration_s": 40, "seed": 3, "sensors": "sgps",

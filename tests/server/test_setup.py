@@ -21,7 +21,7 @@ from server.settings import Settings
 
 from .conftest import LiveServer, wait_for
 
-CLI = [sys.executable, "-m", "server.cli"]
+CLI = [sys.executable, "-m", "cli.main"]
 
 
 def test_settings_come_from_the_environment(monkeypatch, tmp_path):

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from server.flight import SimFlight
+from flight.flight import SimFlight
 
 
 def _wind_every_100_ms(dt: float, seconds: float = 20.0) -> np.ndarray:

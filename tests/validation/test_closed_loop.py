@@ -1,7 +1,7 @@
 """Validation cases flown closed loop (validation-cases.md V2-V10 and the LLC step of sec 3.2.1).
 
 Each test flies its case's scenario(s) through the scenario runner and reads the figure out of
-the simulated log with the case's own reading (server.validation_cases, the same definition
+the simulated log with the case's own reading (validation.cases, the same definition
 `airship-gs validate` reports); every check of the case must land in its band.
 """
 
@@ -10,7 +10,7 @@ import math
 import numpy as np
 import pytest
 
-from server.validation_cases import (
+from validation.cases import (
     TABLE_3_2, FlightLog, distance_from_path, munk_moment_eq_4_12, run_case, step_response,
     turn_overshoots,
 )

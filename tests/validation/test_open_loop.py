@@ -6,7 +6,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from server.validation_cases import descent_rate_log, ideal_fluid_energy_drift, open_loop_yaw_rate
+from validation.cases import descent_rate_log, ideal_fluid_energy_drift, open_loop_yaw_rate
 
 speeds = st.floats(-1.5, 1.5)
 rates = st.floats(-0.6, 0.6)

@@ -6,15 +6,15 @@ import sys
 
 import pytest
 
-from server.cli import main
-from server.commands.validate import report, selected_cases
-from server.validation_cases import CASES, Check, Outcome
+from cli.main import main
+from validation.report import report, selected_cases
+from validation.cases import CASES, Check, Outcome
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 
 def validate(*args, timeout=300):
-    return subprocess.run([sys.executable, "-m", "server.cli", "validate", *args],
+    return subprocess.run([sys.executable, "-m", "cli.main", "validate", *args],
                           capture_output=True, text=True, timeout=timeout)
 
 

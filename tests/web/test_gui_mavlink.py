@@ -16,7 +16,7 @@ MISSION = [[0.0, 0.0, -2.0], [8.0, 0.0, -3.0], [12.0, 8.0, -3.0]]
 
 def test_the_gui_connects_a_vehicle_without_guidance_and_the_ground_guidance_flies_it(browser, tmp_path):
     port = free_udp_port()
-    sitl = subprocess.Popen([sys.executable, "-m", "server.cli", "sitl", "--mavlink", f"udpout:127.0.0.1:{port}",
+    sitl = subprocess.Popen([sys.executable, "-m", "cli.main", "sitl", "--mavlink", f"udpout:127.0.0.1:{port}",
                              "--no-guidance"], cwd=REPO_ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         with GuiServer(tmp_path / "server") as server:

@@ -1,14 +1,9 @@
-"""`python -m server.native_build [DIR]`: compile the kernels a headless flight calls from Python
-ahead of time (numba.pycc), so that `airship-gs simulate` and `montecarlo` run without
-importing numba. The exports release the GIL (as `nogil=True` kernels do), so Monte Carlo flies
-its groups of airships in threads.
-
-Run by `make` at setup and whenever a source changes; it rebuilds only when a source the build
-was compiled from, or numba, has changed (a stale build is never used: see
-`lazyjit.load_native`). The module is built for this machine's CPU, into build/native/ by
-default, with a manifest: its exports, their argument types and the digest of every source
-file it was compiled from. Where nothing can be built (a numba without pycc, no C compiler) the
-manifest lists no exports, and numba's JIT runs everything.
+"""Kernels compiled ahead of time (numba.pycc) into one extension module with a manifest: its
+exports, their argument types and the digest of every source file they were compiled from (a
+stale build is never used: see `accel.jit.load_native`). The module is built for this machine's
+CPU; its exports release the GIL (as `nogil=True` kernels do), so Monte Carlo flies its groups
+of airships in threads. Where nothing can be built (a numba without pycc, no C compiler) the
+manifest lists no exports, and numba's JIT runs everything. `flight.native` names the kernels.
 """
 
 from __future__ import annotations
@@ -22,42 +17,14 @@ import tempfile
 from pathlib import Path
 from typing import Any, Iterator
 
-from lazyjit import CPU_FEATURES, MANIFEST, NATIVE_DIR, ROOT, Kernel, load_native, numba, source_digest
+from accel.jit import CPU_FEATURES, MANIFEST, NATIVE_DIR, ROOT, Kernel, load_native, numba, source_digest
 
 MODULE = "airship_gs_native"
-_A1, _A2, _A3 = "f8[::1]", "f8[:,::1]", "f8[:,:,::1]"
-
-
-def exports() -> dict[Kernel, str]:
-    """The kernels `simulate` and `montecarlo` call from Python, with the signature each is
-    built for."""
-    from control.guidance import guidance_reset
-    from control.llc import llc_reset
-    from server.compiled_flight import fly_group
-    from sim.frames import euler_to_quaternion
-    from sim.plant import measure_truth
-    from sim.sensors import sense_columns
-    from sim.noise import uniform_draws
-    from sim.wind import _gust_samples, wind_at
-    from telemetry.csvlog import _format_block
-    return {
-        fly_group: f"void(i8, f8, f8, i8, i8, {_A2}, {_A3}, i8, i8, {_A2}, {_A2}, {_A2}, {_A2}, {_A1}, {_A2}, "
-                   f"{_A1}, {_A2}, {_A1}, i8, i8, {_A2}, {_A1}, {_A2}, {_A2}, {_A1}, {_A2}, {_A2}, b1, b1, "
-                   f"{_A2}, {_A3})",
-        sense_columns: f"void({_A1}, i8, i8, f8, {_A2}, {_A2}, {_A2})",
-        measure_truth: f"void({_A1}, {_A1})",
-        euler_to_quaternion: "UniTuple(f8, 4)(f8, f8, f8)",
-        llc_reset: f"void({_A1}, {_A1})",
-        guidance_reset: f"void({_A1})",
-        _gust_samples: f"void({_A2}, i8, i8, {_A2}, {_A2}, {_A3}, {_A3})",
-        uniform_draws: f"void(i8, {_A1}, {_A1}, {_A2})",
-        wind_at: f"void({_A2}, {_A3}, i8, i8, i8, {_A2})",
-        _format_block: f"i8({_A2}, i8[::1], i8[:, ::1], u1[::1], i8[::1], u1[::1])",
-    }
+A1, A2 = "f8[::1]", "f8[:,::1]"  # the signature types of a vector and a C-ordered matrix
 
 
 def argument_spec(signature: str) -> list[dict]:
-    """The argument types of a numba signature string, as `lazyjit.NativeKernel` checks them."""
+    """The argument types of a numba signature string, as `accel.jit.NativeKernel` checks them."""
     types = numba().core.types
     spec = []
     for arg in numba().core.sigutils.normalize_signature(signature)[0]:
@@ -84,9 +51,9 @@ def project_sources() -> list[str]:
     return sorted(files)
 
 
-def build(directory: Path) -> dict:
-    """Compile the exports into `directory` and write its manifest; returns the manifest."""
-    table = exports()
+def build(table: dict[Kernel, str], directory: Path) -> dict:
+    """Compile `table`'s kernels (kernel -> signature) into `directory` and write its manifest;
+    returns the manifest."""
     manifest = {"module": MODULE, "file": "", "numba": numba().__version__, "exports": {},
                 "sources": project_sources()}
     manifest["digest"] = source_digest(manifest["sources"])
@@ -140,7 +107,7 @@ def _releasing_the_gil(compiler: Any) -> Iterator[None]:
 
 @contextlib.contextmanager
 def _with_cpu_features(codegen: Any) -> Iterator[None]:
-    """Compile the exports for `lazyjit.CPU_FEATURES` on top of the CPU model's own, as numba's
+    """Compile the exports for `accel.jit.CPU_FEATURES` on top of the CPU model's own, as numba's
     JIT compiles the kernels they call (pycc's code generator takes the model's alone)."""
     plain = codegen.AOTCPUCodegen._customize_tm_features
     codegen.AOTCPUCodegen._customize_tm_features = lambda self: CPU_FEATURES
@@ -148,6 +115,14 @@ def _with_cpu_features(codegen: Any) -> Iterator[None]:
         yield
     finally:
         codegen.AOTCPUCodegen._customize_tm_features = plain
+
+
+def clear_jit_cache() -> None:
+    """Delete numba's JIT cache of the project's sources: it is kept per file and does not notice
+    a changed callee in another file."""
+    for path in ROOT.rglob("*.nb[ic]"):
+        if ".venv" not in path.parts and "node_modules" not in path.parts:
+            path.unlink()
 
 
 def is_current(directory: Path) -> bool:
@@ -158,13 +133,3 @@ def is_current(directory: Path) -> bool:
     except (OSError, ValueError):
         return False
     return manifest.get("numba") == importlib.metadata.version("numba") and bool(load_native(directory))
-
-
-if __name__ == "__main__":
-    target = Path(sys.argv[1]) if len(sys.argv) > 1 else NATIVE_DIR
-    if is_current(target):
-        (target / MANIFEST).touch()  # for make
-        print("native_build: up to date")
-    else:
-        done = build(target)
-        print(f"native_build: {len(done['exports'])} kernels built ahead of time")

@@ -1,4 +1,4 @@
-"""kernelmath: atan2, asin, sincos and exp within 1-3 ulp of libm, IEEE edge cases, and loops over them that
+"""accel.lanemath: atan2, asin, sincos and exp within 1-3 ulp of libm, IEEE edge cases, and loops over them that
 LLVM runs on SIMD lanes."""
 
 import math
@@ -9,8 +9,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from kernelmath import asin, atan2, exp, sincos
-from lazyjit import numba
+from accel.lanemath import asin, atan2, exp, sincos
+from accel.jit import numba
 from sim.plant import measure_columns
 
 

@@ -17,7 +17,7 @@ from control.layout import (
     GS_DONE, GS_TARGET, GS_YT, GS_ZT, MEAS_SIZE, S_HEIGHT, S_PITCH, S_ROLL, S_U, S_YAW, S_YAW_RATE,
 )
 from control.llc import llc_engage_at, llc_step_columns
-from lazyjit import njit
+from accel.jit import njit
 from sim.dynamics import WORK_ROWS, advance
 from sim.plant import PLANT_FIELDS, measure_columns, plant_sample
 from sim.sensors import sense_columns
@@ -39,6 +39,11 @@ LOG_FIELDS = (
 NO_LOG = np.zeros((1, 0, len(LOG_FIELDS)))
 NO_WRENCH = np.zeros((6, 0))  # the thrusters' wrench is a logged field: not computed without a log
 _N_PLANT = len(PLANT_FIELDS)
+_A1, _A2, _A3 = "f8[::1]", "f8[:,::1]", "f8[:,:,::1]"
+FLY_GROUP_SIGNATURE = (
+    f"void(i8, f8, f8, i8, i8, {_A2}, {_A3}, i8, i8, {_A2}, {_A2}, {_A2}, {_A2}, {_A1}, {_A2}, "
+    f"{_A1}, {_A2}, {_A1}, i8, i8, {_A2}, {_A1}, {_A2}, {_A2}, {_A1}, {_A2}, {_A2}, b1, b1, "
+    f"{_A2}, {_A3})")
 
 
 @njit(cache=True, _nrt=False)

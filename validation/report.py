@@ -1,19 +1,17 @@
-"""`airship-gs validate [--out DIR] [--cases V2,V4]`: fly the validation cases of
-shared/spec/validation-cases.md and write DIR/report.md (case, thesis figure, simulated figure,
-pass or fail) with one PNG per case in the style of the thesis' figures and the scenario
-documents flown. Exit status 1 when a case fails, 2 on bad input."""
+"""The validation report: fly the cases of shared/spec/validation-cases.md and write DIR/report.md
+(case, thesis figure, simulated figure, pass or fail) with one PNG per case in the style of the
+thesis' figures and the scenario documents flown."""
 
 from __future__ import annotations
 
-import argparse
 import json
 import re
 import sys
 import time
 from pathlib import Path
 
-from server.commands.simulate import Outputs, UsageError
-from server.validation_cases import CASES, Case, Outcome, run_case
+from flight.outputs import Outputs, UsageError
+from validation.cases import CASES, Case, Outcome, run_case
 
 DEFAULT_OUT = Path("out/validation")
 
@@ -109,15 +107,13 @@ def report(results: list[tuple[Case, Outcome]]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def command(args: argparse.Namespace) -> int:
-    try:
-        ids = selected_cases(args.cases)
-        folder = output_folder(args.out)
-        outputs = Outputs(folder / "report.md")  # and so the folder can be written
-    except UsageError as exc:
-        sys.stderr.write(f"airship-gs validate: {exc}\n")
-        return 2
-    with outputs:
+def validate(cases: str | None, out: Path) -> bool:
+    """Fly the cases of `cases` (a --cases value; all when None) and write the report and its
+    files into `out`, printing a line per case; whether every case passed. Bad input raises
+    UsageError before anything flies."""
+    ids = selected_cases(cases)
+    folder = output_folder(out)
+    with Outputs(folder / "report.md") as outputs:  # and so the folder can be written
         results = []
         for case_id in ids:
             start = time.perf_counter()
@@ -134,12 +130,4 @@ def command(args: argparse.Namespace) -> int:
         outputs.commit()
     print(f"{sum(o.passed for _, o in results)} of {len(results)} cases pass; report: "
           f"{folder / 'report.md'}")
-    return 0 if all(outcome.passed for _, outcome in results) else 1
-
-
-def register(sub: argparse._SubParsersAction) -> None:
-    parser = sub.add_parser("validate", help="fly the thesis' validation cases; write report.md and plots")
-    parser.add_argument("--out", type=Path, default=DEFAULT_OUT,
-                        help=f"folder for report.md and the PNG plots (default {DEFAULT_OUT})")
-    parser.add_argument("--cases", help=f"comma-separated subset of {','.join(CASES)} (default: all)")
-    parser.set_defaults(func=command)
+    return all(outcome.passed for _, outcome in results)

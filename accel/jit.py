@@ -5,7 +5,7 @@ Importing numba and loading its first cached kernel take about half a second: mo
 dispatcher it stands for and compiles callers against it as usual, but numba is imported only
 when a kernel is first called from Python or compiled into a caller.
 
-A kernel that `server.native_build` compiled ahead of time (numba.pycc, at `make` setup) is
+A kernel that `accel.native_build` compiled ahead of time (numba.pycc, at `make` setup) is
 called from Python without numba at all, when the build is as new as the sources it was built
 from and the arguments match its exported signature; otherwise the numba dispatcher runs it.
 Both are the same LLVM code from the same source: their results are identical.
@@ -40,7 +40,7 @@ _lock = threading.RLock()  # a server's warm-up thread and its event loop may bo
 # CPUs with AVX-512 to 256-bit vectors (its `prefer-256-bit` tuning). The loops over airships
 # run faster on 512-bit ones (Monte Carlo 6-14 % here); on other CPUs this is a no-op.
 # numba's JIT takes them through its CPU_FEATURES setting (unless NUMBA_CPU_FEATURES gives its
-# own), the build ahead of time through its code generator (server.native_build), so the two
+# own), the build ahead of time through its code generator (accel.native_build), so the two
 # still agree bit for bit. (Against 256-bit code, gusty flights move in the last digits: the
 # fused multiply-adds fall differently.)
 CPU_FEATURES = "-prefer-256-bit"
@@ -54,8 +54,8 @@ def numba() -> Any:
     config = module.core.config
     if config.CPU_FEATURES is None:
         if "_toplevel_target_context" in vars(module.core.registry.cpu_target):
-            warnings.warn("numba compiled code before lazyjit.numba() was called: its kernels are "
-                          "not compiled for lazyjit.CPU_FEATURES (the build ahead of time and other "
+            warnings.warn("numba compiled code before accel.jit.numba() was called: its kernels are "
+                          "not compiled for accel.jit.CPU_FEATURES (the build ahead of time and other "
                           "processes are)", CpuFeaturesWarning, stacklevel=2)
         else:
             import llvmlite.binding as llvm

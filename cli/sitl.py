@@ -53,7 +53,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from server.sitl import SitlVehicle
+    from flight.sitl import SitlVehicle
 
     if not 1 <= args.sysid <= 250:
         sys.stderr.write(f"airship-gs sitl: error: --sysid must be 1-250, got {args.sysid}\n")

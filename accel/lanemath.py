@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 
-from lazyjit import llvm_option, njit
+from accel.jit import llvm_option, njit
 
 for _option in ("-runtime-memory-check-threshold=100000", "-memory-check-merge-threshold=100000",
                 "-vectorize-memory-check-threshold=100000"):

@@ -13,7 +13,7 @@ import numpy as np
 from control.controller import FlightController
 from control.gains import GainSet
 from sim.params import load_params
-from server.compiled_flight import LOG_FIELDS, N_ACC, fly_group
+from flight.compiled import LOG_FIELDS, N_ACC, fly_group
 from sim.dynamics import RK4
 from sim.plant import Airship, substeps
 from sim.sensors import Sensors

@@ -1,4 +1,5 @@
-"""The `airship-gs` command line: one sub-command per module in `server.commands`."""
+"""The `airship-gs` command line: one sub-command per module of `cli`, each a call into `flight`,
+`validation` or `server`."""
 
 from __future__ import annotations
 
@@ -17,12 +18,12 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 # Sub-command name -> the module that defines it with `register(subparsers)` (setting `func`).
 # Only the invoked command's module is imported, so a headless run does not load the server.
 COMMANDS = {
-    "simulate": "server.commands.simulate",
-    "montecarlo": "server.commands.montecarlo",
-    "serve": "server.commands.serve",
-    "db": "server.commands.db",
-    "sitl": "server.commands.sitl",
-    "validate": "server.commands.validate",
+    "simulate": "cli.simulate",
+    "montecarlo": "cli.montecarlo",
+    "serve": "cli.serve",
+    "db": "cli.db",
+    "sitl": "cli.sitl",
+    "validate": "cli.validate",
 }
 
 # Short-lived batch commands run without Python's cyclic garbage collector: they make little

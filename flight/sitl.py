@@ -26,8 +26,8 @@ import threading
 import time
 from typing import Any, Mapping
 
-from server.flight import SimFlight
-from server.phases import setpoints_si
+from flight.flight import SimFlight
+from flight.modes import setpoints_si
 from telemetry.columns import THRUSTERS
 from telemetry.mavlink.dialect import FROZEN_AVERAGE_S
 from telemetry.mavlink.mission import DEFAULT_ORIGIN, MissionItem, item_waypoint

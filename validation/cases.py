@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from server.commands.simulate import run
+from flight.scenario_run import run
 from sim.dynamics import P_KN, apparent_mass_matrix, build_model
 from sim.forces import munk_moment
 from sim.params import Params, load_params

@@ -9,19 +9,23 @@ they fly.
 from __future__ import annotations
 
 import math
+import sys
 import threading
+import time
 from concurrent.futures import Future, ThreadPoolExecutor, as_completed
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Callable
 
 import numpy as np
 
 from control.controller import FlightController
 from control.gains import GainSet
-from server.compiled_flight import (
+from flight.compiled import (
     CHUNK_S, N_ACC, NO_LOG, NO_WRENCH, A_DONE_T, A_ENERGY, A_XT_MAX, A_XT_N, A_XT_SUM2, A_ATT_MAX, fly_group,
 )
-from server.phases import apply_phase
+from flight.modes import apply_phase
+from flight.outputs import Outputs
 from sim.dynamics import MIDPOINT, WORK_ROWS, advance
 from sim.params import load_params
 from sim.plant import AirshipBatch, measure_truth, substeps
@@ -219,3 +223,50 @@ def fly_montecarlo(scenario: Scenario, draws: WindDraws,
         finally:
             stop.set()  # on an error or an interrupt the other groups stop at their next chunk
     return _metrics(acc)
+
+
+def montecarlo(scenario: Scenario, runs: int, seed: int, speed: tuple[float, float] | None,
+               from_deg: tuple[float, float] | None, gust: tuple[float, float] | None,
+               csv: Path | None, quiet: bool) -> None:
+    """`airship-gs montecarlo`: fly `scenario` `runs` times in winds drawn from the given ranges
+    (None: the scenario's montecarlo range, else its wind), write the per-run metrics as CSV
+    (all or none) and print a summary. A path that cannot be written raises UsageError, a
+    scenario Monte Carlo cannot fly ValueError, before anything is written."""
+    with Outputs(csv) as outputs:
+        wind, ranges = scenario.wind, scenario.montecarlo
+        sigma = wind.gust.sigma_mps if wind.gust else 0.0
+        speed = speed or ranges.wind_speed_mps or (wind.speed_mps, wind.speed_mps)
+        from_deg = from_deg or ranges.wind_from_deg or (wind.from_deg, wind.from_deg)
+        gust = gust or ranges.gust_sigma_mps or (sigma, sigma)
+        draws = WindDraws.uniform(runs, seed, speed, from_deg, gust)
+        bar = None
+
+        def progress(seconds: float) -> None:  # the bar shows once the airships fly
+            nonlocal bar
+            if bar is None and not quiet:
+                from tqdm import tqdm
+                bar = tqdm(total=round(scenario.duration_s), unit="sim-s", file=sys.stderr, leave=False)
+            if bar is not None:
+                bar.update(round(seconds) - bar.n)
+
+        start = time.perf_counter()
+        try:
+            metrics = fly_montecarlo(scenario, draws, progress)
+        finally:
+            if bar is not None:
+                bar.close()  # the bar's line cleared, on an interrupt too
+        wall = time.perf_counter() - start
+        table = np.column_stack([np.arange(runs), draws.speed_mps, draws.from_deg, draws.gust_sigma_mps,
+                                 metrics])
+        header = ("run", "wind_speed_mps", "wind_from_deg", "gust_sigma_mps", *METRICS)
+        if csv is not None:
+            np.savetxt(outputs[csv], table, delimiter=",", header=",".join(header), comments="", fmt="%.10g")
+        outputs.commit()
+    done = metrics[:, 0] == 1
+    print(f"{runs} runs of {scenario.duration_s:g} s in {wall:.2f} s "
+          f"({runs * scenario.duration_s / wall:,.0f} airship-seconds per second)")
+    print(f"mission completed: {done.sum()} of {runs}")
+    for j, name in enumerate(METRICS[1:], start=1):
+        col = metrics[:, j][~np.isnan(metrics[:, j])]
+        if col.size:
+            print(f"  {name:22s} mean {col.mean():9.3f}   p95 {np.percentile(col, 95):9.3f}   max {col.max():9.3f}")
