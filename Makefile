@@ -5,7 +5,7 @@ BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 TSTAMP  := $(VENV)/.installed-test
 
-.PHONY: run test bench validate clean clean-cache browser
+.PHONY: run test bench validate clean clean-cache browser lint
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV)
@@ -63,6 +63,11 @@ browser:
 run: $(WEBSTAMP)
 test: $(WEBSTAMP) browser
 bench: $(WEBSTAMP) browser
+
+# ruff over the Python (pyproject.toml's [tool.ruff]), ESLint over the GUI's modules (eslint.config.js).
+lint: $(TSTAMP) $(WEBSTAMP)
+	$(BIN)/ruff check .
+	npx --no-install eslint web/js
 
 clean: clean-cache
 	rm -rf $(VENV) out artifacts build

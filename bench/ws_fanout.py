@@ -26,7 +26,6 @@ import websockets
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from bench._server import cpu_seconds, load_average, running_server  # noqa: E402
 
-
 SAMPLE_PREFIX = '{"type": "sample"'
 
 

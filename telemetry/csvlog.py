@@ -21,7 +21,6 @@ from typing import Any, BinaryIO
 import numpy as np
 
 from accel.jit import njit
-
 from telemetry.columns import COLUMNS, INTEGER_COLUMNS, TEXT_COLUMNS
 
 SIGNIFICANT_DIGITS = 10

@@ -14,8 +14,7 @@ import math
 from typing import Annotated, Any, Literal
 
 import annotated_types
-from pydantic import (AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field,
-                      ValidationError, ValidationInfo)
+from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, ValidationInfo
 from pydantic_core import PydanticCustomError
 
 from control.guidance import GuidanceConfig

@@ -28,8 +28,15 @@ from pydantic import Field, ValidationError
 from pymavlink.dialects.v20 import common as mavlink
 
 from control.guidance import GuidanceConfig
-from telemetry.documents import (MAX_WAYPOINTS, GuidanceSettings, StrictModel, Waypoints,
-                                  describe_validation_error, describe_value, loads_json)
+from telemetry.documents import (
+    MAX_WAYPOINTS,
+    GuidanceSettings,
+    StrictModel,
+    Waypoints,
+    describe_validation_error,
+    describe_value,
+    loads_json,
+)
 
 FLYABLE_FRAMES = (mavlink.MAV_FRAME_GLOBAL, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT)
 WPL_HEADER = "QGC WPL 110"

@@ -24,9 +24,18 @@ from control.gains import GainSet
 from control.guidance import GuidanceConfig
 from sim.params import PRESETS, ParamError, load_params
 from sim.plant import initial_state
-from telemetry.documents import (GuidanceSettings, NonNegativeFloat, PositiveFloat,
-                                  StrictModel, Waypoints, describe_validation_error,
-                                  describe_value, fixed_list, loads_json, rule_error)
+from telemetry.documents import (
+    GuidanceSettings,
+    NonNegativeFloat,
+    PositiveFloat,
+    StrictModel,
+    Waypoints,
+    describe_validation_error,
+    describe_value,
+    fixed_list,
+    loads_json,
+    rule_error,
+)
 
 MAX_DURATION_S = 86_400.0
 """Longest scenario accepted (one day), a guard against runaway runs."""

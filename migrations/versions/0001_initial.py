@@ -4,8 +4,8 @@ Revision ID: 0001
 Revises:
 Create Date: 2024-01-01
 """
-from alembic import op
 import sqlalchemy as sa
+from alembic import op
 
 from server.db.models import UTCDateTime
 

@@ -5,8 +5,8 @@ Revision ID: 0002
 Revises: 0001
 Create Date: 2026-12-15
 """
-from alembic import op
 import sqlalchemy as sa
+from alembic import op
 
 from server.db.models import UTCDateTime
 

@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
+from importlib.metadata import version
 from typing import Annotated, Any
 
 import sqlalchemy as sa
 from fastapi import APIRouter, Depends, Request
 from sqlalchemy.orm import Session as DBSession
 
-from importlib.metadata import version
 from server.api import deps
 
 router = APIRouter(tags=["health"])

@@ -18,8 +18,7 @@ from server.api import deps
 from server.api.schemas import RowId
 from server.auth import require_operator
 from server.db.models import Mission as MissionRow
-from telemetry.missions import (ORIGIN_ALT_RANGE_M, GeodeticOrigin, Mission, MissionError, export_mission,
-                                import_mission)
+from telemetry.missions import ORIGIN_ALT_RANGE_M, GeodeticOrigin, Mission, MissionError, export_mission, import_mission
 
 router = APIRouter(prefix="/api/missions", tags=["missions"])
 DB = Annotated[DBSession, Depends(deps.db)]

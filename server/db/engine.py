@@ -11,7 +11,6 @@ import sqlalchemy as sa
 from sqlalchemy.engine import make_url
 from sqlalchemy.orm import Session, sessionmaker
 
-
 WAL_SIZE_LIMIT = 64 << 20  # a checkpointed WAL is cut back to this (a big delete may have grown it)
 
 

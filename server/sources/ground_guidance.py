@@ -39,7 +39,19 @@ from control.guidance import GuidanceConfig
 from control.guidance_runner import GuidanceRunner
 from control.kinematics import wrap_angle
 from control.layout import (
-    M_DOWN, M_EAST, M_NORTH, M_P, M_PITCH, M_Q, M_R, M_ROLL, M_VD, M_VE, M_VN, M_YAW, MEAS_SIZE,
+    M_DOWN,
+    M_EAST,
+    M_NORTH,
+    M_P,
+    M_PITCH,
+    M_Q,
+    M_R,
+    M_ROLL,
+    M_VD,
+    M_VE,
+    M_VN,
+    M_YAW,
+    MEAS_SIZE,
 )
 from telemetry.mavlink.link import GUIDANCE_HOLD_S
 

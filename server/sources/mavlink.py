@@ -39,9 +39,9 @@ from typing import Any, Callable, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, SecretStr, ValidationError, field_validator
 
+from flight.modes import mission_guidance
 from server.sources.base import SourceError, SourceSpec, one_line
 from server.sources.ground_guidance import GroundGuidance
-from flight.modes import mission_guidance
 from telemetry.mavlink.dialect import FROZEN_AVERAGE_S, mode_number
 from telemetry.mavlink.link import LinkError, MavlinkLink, ParamRefused, signing_key
 from telemetry.mavlink.mission import DEFAULT_ORIGIN, MissionError, waypoint_items

@@ -13,7 +13,6 @@ from server.sources.base import SourceSpec, one_line
 from telemetry.scenario import Initial
 
 
-
 class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False, strict=True)
 

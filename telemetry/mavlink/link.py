@@ -35,7 +35,12 @@ from typing import Any, Callable, Iterator
 from sim.frames import euler_to_quaternion
 from telemetry.mavlink.decoder import SampleDecoder
 from telemetry.mavlink.dialect import (
-    GCS_COMPONENT_ID, GCS_SYSTEM_ID, VEHICLE_COMPONENT_ID, mavlink, mavutil, mode_number,
+    GCS_COMPONENT_ID,
+    GCS_SYSTEM_ID,
+    VEHICLE_COMPONENT_ID,
+    mavlink,
+    mavutil,
+    mode_number,
 )
 from telemetry.mavlink.encoder import DEFAULT_RATES_HZ
 from telemetry.mavlink.manual import manual_control_fields

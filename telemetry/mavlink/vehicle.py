@@ -23,7 +23,11 @@ from typing import Any, Callable
 
 from sim.frames import quaternion_to_euler
 from telemetry.mavlink.dialect import (
-    VEHICLE_COMPONENT_ID, VEHICLE_SYSTEM_ID, mavlink, mavutil, mode_name,
+    VEHICLE_COMPONENT_ID,
+    VEHICLE_SYSTEM_ID,
+    mavlink,
+    mavutil,
+    mode_name,
 )
 from telemetry.mavlink.encoder import TelemetryStreamer
 from telemetry.mavlink.manual import setpoints_from_manual_control
