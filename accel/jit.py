@@ -163,29 +163,31 @@ class NativeKernel:
     """An exported ahead-of-time kernel and the argument types it was compiled for."""
 
     def __init__(self, func: Callable, args: list[dict[str, Any]]) -> None:
-        import numpy as np
-        self.func, self.args = func, args
-        self._dtypes = [np.dtype(spec["dtype"]) if spec["kind"] == "array" else None for spec in args]
+        self.func, self.args = func, [_checker(spec) for spec in args]
 
     def accepts(self, values: tuple) -> bool:
         """Whether `values` are what the export takes (its wrapper checks nothing itself)."""
-        import numpy as np
-        if len(values) != len(self.args):
-            return False
-        for value, spec, dtype in zip(values, self.args, self._dtypes):
-            kind = spec["kind"]
-            if kind == "array":
-                if not (isinstance(value, np.ndarray) and value.dtype == dtype
-                        and value.ndim == spec["ndim"] and value.flags.c_contiguous
-                        and value.flags.writeable):
-                    return False
-            elif kind == "bool":
-                if not isinstance(value, (bool, np.bool_)):
-                    return False
-            elif isinstance(value, (bool, np.bool_)) or not isinstance(
-                    value, (int, np.integer) if kind == "int" else (int, float, np.integer, np.floating)):
-                return False
-        return True
+        return len(values) == len(self.args) and all(check(v) for check, v in zip(self.args, values))
+
+
+def _checker(spec: dict[str, Any]) -> Callable[[Any], bool]:
+    """A test of one argument against its type in a manifest (`accel.native_build.type_spec`):
+    an array of that dtype and dimension, C-contiguous and writeable; a named tuple whose fields
+    pass theirs; a bool; an int; a number that is not a bool."""
+    import numpy as np
+    kind = spec["kind"]
+    if kind == "array":
+        dtype, ndim = np.dtype(spec["dtype"]), spec["ndim"]
+        return lambda v: (isinstance(v, np.ndarray) and v.dtype == dtype and v.ndim == ndim
+                          and v.flags.c_contiguous and v.flags.writeable)
+    if kind == "record":
+        fields = [_checker(field) for field in spec["fields"]]
+        return lambda v: (isinstance(v, tuple) and hasattr(v, "_fields") and len(v) == len(fields)
+                          and all(check(f) for check, f in zip(fields, v)))
+    if kind == "bool":
+        return lambda v: isinstance(v, (bool, np.bool_))
+    numbers = (int, np.integer) if kind == "int" else (int, float, np.integer, np.floating)
+    return lambda v: not isinstance(v, (bool, np.bool_)) and isinstance(v, numbers)
 
 
 def source_digest(paths: list[str]) -> str:

@@ -23,18 +23,23 @@ MODULE = "airship_gs_native"
 A1, A2 = "f8[::1]", "f8[:,::1]"  # the signature types of a vector and a C-ordered matrix
 
 
-def argument_spec(signature: str) -> list[dict]:
-    """The argument types of a numba signature string, as `accel.jit.NativeKernel` checks them."""
+def argument_spec(signature: Any) -> list[dict]:
+    """The argument types of a numba signature (a string or a numba Signature), as
+    `accel.jit.NativeKernel` checks them."""
+    return [type_spec(arg) for arg in numba().core.sigutils.normalize_signature(signature)[0]]
+
+
+def type_spec(arg: Any) -> dict:
+    """One argument type: an array (dtype, ndim), a record (a named tuple: its fields' types),
+    a bool, an int or a float."""
     types = numba().core.types
-    spec = []
-    for arg in numba().core.sigutils.normalize_signature(signature)[0]:
-        if isinstance(arg, types.Array):
-            spec.append({"kind": "array", "dtype": str(arg.dtype), "ndim": arg.ndim})
-        elif isinstance(arg, types.Boolean):
-            spec.append({"kind": "bool"})
-        else:
-            spec.append({"kind": "int" if isinstance(arg, types.Integer) else "float"})
-    return spec
+    if isinstance(arg, types.Array):
+        return {"kind": "array", "dtype": str(arg.dtype), "ndim": arg.ndim}
+    if isinstance(arg, types.BaseNamedTuple):
+        return {"kind": "record", "fields": [type_spec(field) for field in arg.types]}
+    if isinstance(arg, types.Boolean):
+        return {"kind": "bool"}
+    return {"kind": "int" if isinstance(arg, types.Integer) else "float"}
 
 
 def export_name(kernel: Kernel) -> str:

@@ -51,6 +51,7 @@ SETPOINT_RANGE = {"roll_rad": (-math.pi / 2, math.pi / 2), "pitch_rad": (-math.p
                    "yaw_rate_rps": (-math.pi, math.pi)}
 _CLOSED = ("closed_loop", "waypoint")
 _MAX_DT_S = 0.1  # a longer gap between ticks is integrated as this (no integrator jumps)
+_ON_GRID_S = 1e-9  # ticks this close to the control period apart are a period apart
 
 
 def _finite(field: str, value: Any) -> float:
@@ -77,8 +78,11 @@ def _four(field: str, values: Iterable[Any], lo: float, hi: float) -> np.ndarray
 
 
 class KernelState(NamedTuple):
-    """A FlightController's kernel arrays: llc_step(params, llc, meas, setp, dt, cmd) and, in
-    the waypoint mode, guidance_step(gcfg, gstate, waypoints, meas, dt, setp) before it."""
+    """A FlightController's kernel arrays (live views): in `mode` closed_loop or waypoint,
+    llc_step(params, llc, meas, setp, dt, cmd) and, in the waypoint mode,
+    guidance_step(gcfg, gstate, waypoints, meas, dt, setp) before it; in the other modes the
+    command `cmd` is the `held` one. Each tick's command goes into the frozen mode's history:
+    times, commands and the next slot (control.frozen.CommandHistory)."""
 
     params: np.ndarray
     llc: np.ndarray
@@ -87,7 +91,11 @@ class KernelState(NamedTuple):
     gstate: np.ndarray
     waypoints: np.ndarray
     cmd: np.ndarray
-    waypoint_mode: bool
+    held: np.ndarray
+    history_t: np.ndarray
+    history_cmd: np.ndarray
+    history_next: np.ndarray
+    mode: str
 
 
 class FlightController:
@@ -297,6 +305,8 @@ class FlightController:
         if self._t is not None and t < self._t:
             raise ValueError(f"t: {t:g} s is before the previous tick at {self._t:g} s")
         dt = self._dt_s if self._t is None else min(max(t - self._t, 1e-3), _MAX_DT_S)
+        if abs(dt - self._dt_s) < _ON_GRID_S:  # a tick on the grid: its period, not the rounded times' difference
+            dt = self._dt_s
         self._t = t
         return meas, dt
 
@@ -325,13 +335,13 @@ class FlightController:
             self._capture = set()
 
     def begin_external_tick(self, meas: np.ndarray, t: float) -> bool:
-        """The Python part of a closed_loop or waypoint tick at time t whose kernels a batch runner
-        steps in compiled code (guidance_step, then llc_engage when this returns True, then
-        llc_step; see `kernel_state`): the clock and the setpoints captured from `meas`. No
-        streamed setpoints or events: call `ticked_externally` after the compiled ticks."""
-        if self._mode not in _CLOSED:
-            raise ValueError(f"mode: external ticks fly closed_loop or waypoint, not {self._mode}")
+        """The Python part of a tick at time t whose kernels a batch runner steps in compiled
+        code (see `kernel_state`): the clock and, in closed_loop or waypoint, the setpoints
+        captured from `meas`; whether the LLC engages on this tick (llc_engage before llc_step).
+        No streamed setpoints or events: call `ticked_externally` after the compiled ticks."""
         meas, _ = self._start_tick(meas, t)
+        if self._mode not in _CLOSED:
+            return False
         self._capture_setpoints(meas)
         engage, self._engage = self._engage, False
         return engage
@@ -340,14 +350,14 @@ class FlightController:
         """The arrays the compiled kernels step (live views, not copies), for batch runners that
         tick many airships in compiled code between the mode changes made through this class.
         After stepping them, call `ticked_externally`."""
-        return KernelState(self._params, self._llc, self._setp, self._gcfg, self._gstate,
-                           self._waypoints, self._cmd, self._mode == "waypoint")
+        h = self._history
+        return KernelState(self._params, self._llc, self._setp, self._gcfg, self._gstate, self._waypoints,
+                           self._cmd, self._held, h.times, h.cmds, h.next, self._mode)
 
     def ticked_externally(self, t: float) -> None:
-        """The kernels were stepped outside `tick` up to the tick at time t (the command array
-        of `kernel_state` holds its command); the frozen mode's history does not see those ticks."""
+        """The kernels were stepped outside `tick` up to the tick at time t: the command array of
+        `kernel_state` holds its command, and its history arrays every tick's."""
         self._t = t
-        self._history.push(t, self._cmd)
 
     # ----- status -----------------------------------------------------------------------------
     def sample(self) -> dict[str, Any]:

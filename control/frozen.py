@@ -41,26 +41,25 @@ def frozen_command(history: np.ndarray, servo_override: np.ndarray, cmd_out: np.
 
 
 class CommandHistory:
-    """Ring buffer of the commands of the last `span_s` seconds, with their times."""
+    """Ring buffer of the commands of the last `span_s` seconds, with their times: `times`,
+    `cmds` and the next slot `next` (a one-element array, so that compiled code that pushes
+    commands into the same arrays moves it too)."""
 
     def __init__(self, span_s: float, dt_s: float):
         self.span_s = span_s
-        self._times = np.full(int(math.ceil(span_s / dt_s)) + 2, -math.inf)
-        self._cmds = np.zeros((self._times.size, CMD_SIZE))
-        self._next = 0
-
-    def clear(self) -> None:
-        self._times[:] = -math.inf
-        self._next = 0
+        self.times = np.full(int(math.ceil(span_s / dt_s)) + 2, -math.inf)
+        self.cmds = np.zeros((self.times.size, CMD_SIZE))
+        self.next = np.zeros(1, dtype=np.int64)
 
     def push(self, t: float, cmd: np.ndarray) -> None:
-        self._times[self._next] = t
-        self._cmds[self._next] = cmd
-        self._next = (self._next + 1) % self._times.size
+        slot = int(self.next[0])
+        self.times[slot] = t
+        self.cmds[slot] = cmd
+        self.next[0] = (slot + 1) % self.times.size
 
     def window(self, t_now: float, average_s: float) -> np.ndarray:
         """The commands of the window (t_now - average_s, t_now]: (k, CMD_SIZE), k may be 0."""
         if not 0.0 < average_s <= self.span_s:
             raise ValueError(f"average_s: {average_s:g} is out of range (0, {self.span_s:g}] s")
-        keep = self._times > t_now - average_s + 1e-9  # the boundary sample is out
-        return self._cmds[keep]
+        keep = self.times > t_now - average_s + 1e-9  # the boundary sample is out
+        return self.cmds[keep]

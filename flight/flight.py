@@ -1,7 +1,9 @@
-"""One simulated flight: the airship, its sensors and the flight controller, one tick at a time.
+"""One simulated flight: the airship, its sensors and the flight controller.
 
-`SimFlight.step()` is the single 50 Hz tick shared by the headless scenario runner (as fast as
-the machine allows) and the server's real-time runtime: measure, control, log, advance.
+`Flight.step()` is the single 50 Hz tick of the server's real-time runtime and the SITL:
+measure, control, log, advance. `Flight.fly_compiled(n)` flies n ticks in compiled code in any
+mode, logging the same samples; the headless scenario runner flies that way. `Flight.command`
+is the one way a mode is commanded (`flight.modes.command_mode`).
 """
 
 from __future__ import annotations
@@ -12,9 +14,10 @@ import numpy as np
 
 from control.controller import FlightController
 from control.gains import GainSet
-from sim.params import load_params
-from flight.compiled import LOG_FIELDS, N_ACC, fly_group
+from flight.compiled import KERNEL_MODES, LOG_FIELDS, N_ACC, ControllerState, Drive, FlightLog, fly_group
+from flight.modes import command_mode
 from sim.dynamics import RK4
+from sim.params import load_params
 from sim.plant import Airship, substeps
 from sim.sensors import Sensors
 from sim.wind import Wind
@@ -25,7 +28,7 @@ def tick_times(first: int, n: int, dt: float) -> np.ndarray:
     return np.round(np.arange(first, first + n) * dt, 9)
 
 
-class SimFlight:
+class Flight:
     """A simulated airship + the controller suite, advanced one controller tick per `step()`."""
 
     def __init__(self, *, preset: str = "mk2", params: Mapping[str, Any] | None = None,
@@ -48,6 +51,10 @@ class SimFlight:
         t_s is 0.94, not 0.9400000000000001, and a time filter finds its tick."""
         return float(tick_times(self.ticks, 1, self.dt)[0])
 
+    def command(self, mode: str, **options: Any) -> None:
+        """Enter `mode` at the next tick (`flight.modes.command_mode`'s options)."""
+        command_mode(self.controller, mode, self.t, **options)
+
     def set_wind(self, speed_mps: float, from_deg: float, gust_sigma_mps: float) -> None:
         """Change the steady wind and the gust intensity from the next tick on."""
         self.airship.wind.set(speed_mps, from_deg, gust_sigma_mps)
@@ -57,21 +64,21 @@ class SimFlight:
         return self.sensors.measure(self.t, self.airship.truth() if truth is None else truth)
 
     def fly_compiled(self, n: int) -> np.ndarray:
-        """n closed-loop ticks in compiled code (no events): LOG_FIELDS rows, as `step` logs
-        them. The first may be the one that enters the mode."""
+        """n ticks in compiled code in the controller's mode (no events): LOG_FIELDS rows, as
+        `step` logs them. The first may be the one that enters the mode."""
         engage = self.controller.begin_external_tick(self.measure(), self.t)
-        ks, ship, m, sensors = self.controller.kernel_state(), self.airship, self.airship.model, self.sensors
-        log = np.empty((1, n, len(LOG_FIELDS)))
+        ks, ship = self.controller.kernel_state(), self.airship
         sub = substeps(self.dt)
-        fly_group(n, self.t, self.dt, sub, RK4, *ship.wind.block(n * sub), ship.X, ship.A, ship.wrench,
-                  ks.cmd[None], m.scalars, m.inv_mass, m.j_a, m.positions,
-                  sensors.config, sensors.seed, sensors.first, sensors.state,
-                  ks.params, ks.llc[None], ks.setp[None], ks.gcfg, ks.gstate[None], ks.waypoints,
-                  ks.waypoint_mode, engage, np.zeros((1, N_ACC)), log)
-        log[0, :, 0] = tick_times(self.ticks, n, self.dt)  # t_s, LOG_FIELDS[0]
+        ctl = ControllerState(ks.params, ks.llc[None], ks.setp[None], ks.gcfg, ks.gstate[None], ks.waypoints,
+                              ks.cmd[None], ks.held[None], ks.history_t[None], ks.history_cmd[None],
+                              ks.history_next)
+        log = FlightLog(np.zeros((1, N_ACC)), np.empty((1, n, len(LOG_FIELDS))))
+        drive = Drive(n, self.t, self.dt, sub, RK4, KERNEL_MODES[ks.mode], engage)
+        fly_group(drive, ship.wind.block(n * sub), ship.plant, ship.model, self.sensors.record(), ctl, log)
+        log.rows[0, :, 0] = tick_times(self.ticks, n, self.dt)  # t_s, LOG_FIELDS[0]
         self.ticks += n
-        self.controller.ticked_externally(float(log[0, -1, 0]))
-        return log[0]
+        self.controller.ticked_externally(float(log.rows[0, -1, 0]))
+        return log.rows[0]
 
     def step(self) -> dict[str, Any]:
         """One tick: the sample at the current time, then the airship advanced by dt under it."""
@@ -83,4 +90,3 @@ class SimFlight:
         self.airship.advance(cmd, self.dt)
         self.ticks += 1
         return row
-

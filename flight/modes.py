@@ -9,13 +9,13 @@ from typing import Any
 
 from control.controller import FlightController
 from control.guidance import GuidanceConfig
+from telemetry.mavlink.dialect import FROZEN_AVERAGE_S
 from telemetry.scenario import Phase
 
 # operator setpoints at the edge (degrees) -> the controller's SI keys
 SETPOINT_KEYS = {"roll_deg": "roll_rad", "pitch_deg": "pitch_rad", "yaw_deg": "yaw_rad",
                  "u_mps": "u_mps", "height_m": "height_m", "yaw_rate_dps": "yaw_rate_rps"}
 DEGREE_KEYS = {"roll_deg", "pitch_deg", "yaw_deg", "yaw_rate_dps"}
-FROZEN_AVERAGE_S = 5.0  # the frozen mode's window when none is given (a MAVLink mode carries none)
 
 
 def setpoints_si(setpoints: dict[str, float | None]) -> dict[str, float | None]:

@@ -19,14 +19,15 @@ from typing import Callable
 
 import numpy as np
 
-from control.controller import FlightController
+from control.controller import FlightController, KernelState
 from control.gains import GainSet
 from flight.compiled import (
-    CHUNK_S, N_ACC, NO_LOG, NO_WRENCH, A_DONE_T, A_ENERGY, A_XT_MAX, A_XT_N, A_XT_SUM2, A_ATT_MAX, fly_group,
+    A_ATT_MAX, A_DONE_T, A_ENERGY, A_XT_MAX, A_XT_N, A_XT_SUM2, CHUNK_S, KERNEL_MODES, N_ACC, NO_HISTORY,
+    NO_LOG_ROWS, NO_WRENCH, ControllerState, Drive, FlightLog, fly_group,
 )
 from flight.modes import apply_phase
 from flight.outputs import Outputs
-from sim.dynamics import MIDPOINT, WORK_ROWS, advance
+from sim.dynamics import MIDPOINT, PlantState
 from sim.params import load_params
 from sim.plant import AirshipBatch, measure_truth, substeps
 from sim.sensors import Sensors
@@ -124,20 +125,27 @@ def _measure(sensors: Sensors, x: np.ndarray, t: float) -> np.ndarray:
     return np.ascontiguousarray(sensors.measure_columns(t, truth.T).T)
 
 
-def _enter_mode(controllers: list[FlightController], phase: Phase, t: float, meas: np.ndarray,
-                closed: bool, cmds: np.ndarray) -> bool:
+def _group_state(states: list[KernelState]) -> ControllerState:
+    """A group's controllers as the compiled flight reads them: the per-airship arrays stacked
+    one airship per row, the shared ones (LLC parameters, guidance settings, waypoints) the
+    first's; no frozen-mode history (Monte Carlo flies no frozen phase)."""
+    first = states[0]
+
+    def stacked(name: str) -> np.ndarray:
+        return np.stack([getattr(s, name) for s in states])
+
+    return ControllerState(first.params, stacked("llc"), stacked("setp"), first.gcfg, stacked("gstate"),
+                           first.waypoints, stacked("cmd"), stacked("held"), *NO_HISTORY)
+
+
+def _enter_mode(controllers: list[FlightController], phase: Phase, t: float, meas: np.ndarray) -> bool:
     """Enter `phase` at time t through each airship's controller (`meas`: what each sees, one
-    per row). For a closed-loop phase the entry tick's kernels run compiled afterwards, all
-    airships alike: `cmds` (N x 8) receives each one's previous command, for the LLC's engage,
-    and whether the LLC engages is returned. Otherwise `cmds` receives the phase's commands."""
+    per row); the phase's ticks, the entry tick included, then run compiled, all airships
+    alike. Whether the LLC engages on the entry tick is returned."""
     engage = False
     for i, fc in enumerate(controllers):
         apply_phase(fc, phase, t)
-        if closed:
-            engage = fc.begin_external_tick(meas[i], t)
-            cmds[i] = fc.kernel_state().cmd
-        else:
-            cmds[i] = fc.tick(meas[i], t)
+        engage = fc.begin_external_tick(meas[i], t)
     return engage
 
 
@@ -172,45 +180,34 @@ def fly_montecarlo(scenario: Scenario, draws: WindDraws,
     # each phase with its first and end ticks and its chunks (first tick, ticks), one wind block each
     plan = [(phase, start, end, [(k, min(end - k, per)) for k in range(start, end, per)])
             for phase, start, end in zip(scenario.phases, starts, starts[1:])]
-    sub, m = substeps(dt, batch.step_s), batch.model
+    sub = substeps(dt, batch.step_s)
     groups = [(g * runs // batch.threads, (g + 1) * runs // batch.threads) for g in range(batch.threads)]
     flown, lock, stop = [0.0] * len(groups), threading.Lock(), threading.Event()
 
     def fly(g: int, lo: int, hi: int, blocks: _Blocks) -> None:
-        cols, fcs, cmds = slice(lo, hi), controllers[lo:hi], np.empty((hi - lo, 8))
-        accs, work, j = acc[cols], np.zeros((WORK_ROWS, hi - lo)), 0
+        cols, fcs, j = slice(lo, hi), controllers[lo:hi], 0
+        log = FlightLog(acc[cols], NO_LOG_ROWS)
         sensors = Sensors(scenario.sensors, scenario.seed, lo, hi - lo)
         for phase, start, end, chunks in plan:
-            closed = phase.mode in ("closed_loop", "waypoint")
-            meas = _measure(sensors, batch.X[:, cols], start * dt)
-            engage = _enter_mode(fcs, phase, start * dt, meas, closed, cmds)
+            engage = _enter_mode(fcs, phase, start * dt, _measure(sensors, batch.X[:, cols], start * dt))
             states = [fc.kernel_state() for fc in fcs]
-            llcs, setps = np.stack([s.llc for s in states]), np.stack([s.setp for s in states])
-            gstates = np.stack([s.gstate for s in states])
+            ctl = _group_state(states)
             for k, n in chunks:
                 if stop.is_set():
                     return
                 block, j = blocks.take(j), j + 1
-                mean = np.ascontiguousarray(block.mean[:, cols])
-                gusts = np.ascontiguousarray(block.gusts[:, :, cols])
-                xg, ag = np.ascontiguousarray(batch.X[:, cols]), np.ascontiguousarray(batch.A[:, cols])
-                if closed:
-                    fly_group(n, k * dt, dt, sub, batch.order, mean, gusts, block.phase, block.every, xg, ag,
-                              NO_WRENCH, cmds, m.scalars, m.inv_mass, m.j_a, m.positions, sensors.config,
-                              sensors.seed, sensors.first, sensors.state, states[0].params,
-                              llcs, setps, states[0].gcfg, gstates, states[0].waypoints,
-                              states[0].waypoint_mode, engage and k == start, accs, NO_LOG)
-                else:
-                    advance(xg, ag, np.ascontiguousarray(cmds.T), dt / sub, n * sub, batch.order, mean,
-                            gusts, block.phase, block.every, m.scalars, m.inv_mass, m.j_a, m.positions, work,
-                            NO_WRENCH)
-                    accs[:, A_ENERGY] += cmds[:, :4].sum(axis=1) * dt * n
-                batch.X[:, cols], batch.A[:, cols] = xg, ag
+                wind_cols = WindBlock(np.ascontiguousarray(block.mean[:, cols]),
+                                      np.ascontiguousarray(block.gusts[:, :, cols]), block.phase, block.every)
+                plant = PlantState(np.ascontiguousarray(batch.X[:, cols]), np.ascontiguousarray(batch.A[:, cols]),
+                                   NO_WRENCH)
+                drive = Drive(n, k * dt, dt, sub, batch.order, KERNEL_MODES[phase.mode], engage and k == start)
+                fly_group(drive, wind_cols, plant, batch.model, sensors.record(), ctl, log)
+                batch.X[:, cols], batch.A[:, cols] = plant.x, plant.act
                 with lock:
                     flown[g] = (k + n) * dt
                     progress(min(flown))
-            for fc, s, llc, setp, gstate, cmd in zip(fcs, states, llcs, setps, gstates, cmds):
-                s.llc[:], s.setp[:], s.gstate[:], s.cmd[:] = llc, setp, gstate, cmd  # the kernel state back
+            for fc, s, i in zip(fcs, states, range(hi - lo)):  # the kernel state back
+                s.llc[:], s.setp[:], s.gstate[:], s.cmd[:] = ctl.llc[i], ctl.setp[i], ctl.gstate[i], ctl.cmd[i]
                 fc.ticked_externally((end - 1) * dt)
 
     sizes = [n * sub for *_, chunks in plan for _, n in chunks]

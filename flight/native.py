@@ -20,7 +20,7 @@ def exports() -> dict[Kernel, str]:
     built for."""
     from control.guidance import guidance_reset
     from control.llc import llc_reset
-    from flight.compiled import FLY_GROUP_SIGNATURE, fly_group
+    from flight.compiled import fly_group, fly_group_signature
     from sim.frames import euler_to_quaternion
     from sim.noise import uniform_draws
     from sim.plant import measure_truth
@@ -28,7 +28,7 @@ def exports() -> dict[Kernel, str]:
     from sim.wind import gust_samples, wind_at
     from telemetry.csvlog import format_block
     return {
-        fly_group: FLY_GROUP_SIGNATURE,
+        fly_group: fly_group_signature(),
         sense_columns: f"void({A1}, i8, i8, f8, {A2}, {A2}, {A2})",
         measure_truth: f"void({A1}, {A1})",
         euler_to_quaternion: "UniTuple(f8, 4)(f8, f8, f8)",

@@ -11,8 +11,8 @@ from pathlib import Path
 import numpy as np
 
 from flight.compiled import CHUNK_S, LOG_FIELDS
-from flight.flight import SimFlight
-from flight.modes import apply_phase
+from flight.flight import Flight
+from flight.modes import phase_options
 from telemetry.columns import NUMERIC_COLUMNS
 from telemetry.csvlog import write_csv
 from flight.outputs import Outputs, UsageError
@@ -37,10 +37,10 @@ def read_scenario(source: str) -> Scenario:
         raise UsageError(str(exc)) from None
 
 
-def flight_for(scenario: Scenario) -> SimFlight:
-    """The SimFlight a scenario describes (before its first phase is applied)."""
+def flight_for(scenario: Scenario) -> Flight:
+    """The Flight a scenario describes (before its first phase is applied)."""
     gust = scenario.wind.gust
-    return SimFlight(
+    return Flight(
         preset=scenario.preset, params=scenario.params,
         gains=scenario.gain_updates(),
         wind_speed_mps=scenario.wind.speed_mps, wind_from_deg=scenario.wind.from_deg,
@@ -68,41 +68,31 @@ class Progress:
             self.bar.close()
 
 
-def compiled_phase(scenario: Scenario, index: int) -> bool:
-    """Whether a phase can fly in compiled code, its entry tick included: a closed-loop phase
-    that no frozen phase follows (the frozen mode averages the logged commands)."""
-    following = scenario.phases[index + 1].mode if index + 1 < len(scenario.phases) else None
-    return scenario.phases[index].mode in ("closed_loop", "waypoint") and following != "frozen"
-
-
-def run(scenario: Scenario, quiet: bool = True) -> tuple[np.ndarray, list[str], SimFlight]:
-    """Fly `scenario`: the numeric log (ticks x NUMERIC_COLUMNS, NaN = blank), modes, the flight."""
+def run(scenario: Scenario, quiet: bool = True, compiled: bool = True) -> tuple[np.ndarray, list[str], Flight]:
+    """Fly `scenario`: the numeric log (ticks x NUMERIC_COLUMNS, NaN = blank), modes, the flight.
+    Every mode flies in compiled chunks; `compiled=False` flies tick by tick as the live server
+    does (the same log: tests/cli/test_compiled_path.py)."""
     flight = flight_for(scenario)
     dt = scenario.dt_s
     ticks = int(math.floor(scenario.duration_s / dt + 1e-9)) + 1
     values = np.full((ticks, len(NUMERIC_COLUMNS)), np.nan)
     modes: list[str] = []
     bounds = [round(phase.at_s / dt) for phase in scenario.phases] + [ticks]
-    chunk = max(1, int(CHUNK_S / dt))
+    chunk = max(1, int(CHUNK_S / dt)) if compiled else 1
     progress = Progress(ticks, quiet)
     try:
         for index, phase in enumerate(scenario.phases):
-            apply_phase(flight.controller, phase, flight.t)
-            k, end = bounds[index], bounds[index + 1]
-            fast = compiled_phase(scenario, index)
-            while k < end:
-                if fast:
-                    n = min(end - k, chunk)
+            flight.command(phase.mode, **phase_options(phase))
+            for k in range(bounds[index], bounds[index + 1], chunk):
+                n = min(bounds[index + 1] - k, chunk)
+                if compiled:
                     values[k:k + n, LOG_COLUMNS] = flight.fly_compiled(n)
                     values[k:k + n, GPS_SATS] = flight.sensors.satellites or np.nan
-                    modes.extend([phase.mode] * n)
                 else:
-                    n = 1
                     row = flight.step()
-                    modes.append(row["mode"])
                     values[k] = [np.nan if row[c] is None else row[c] for c in NUMERIC_COLUMNS]
-                k += n
-                progress.update(k)
+                modes.extend([phase.mode] * n)
+                progress.update(k + n)
     finally:
         progress.close()  # the bar's line cleared, on an interrupt too
     return values, modes, flight

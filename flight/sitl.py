@@ -1,4 +1,4 @@
-"""The simulated airship as a MAVLink vehicle (SITL): SimFlight + the controller suite behind a
+"""The simulated airship as a MAVLink vehicle (SITL): Flight + the controller suite behind a
 VehicleEndpoint, in real time at 50 Hz.
 
 It streams telemetry as a MAV_TYPE_AIRSHIP (telemetry.mavlink.encoder), and maps the ground
@@ -21,15 +21,13 @@ HLC_* parameters, and flies SET_POSITION_TARGET_LOCAL_NED / SET_ATTITUDE_TARGET 
 
 from __future__ import annotations
 
-import math
 import threading
 import time
 from typing import Any, Mapping
 
-from flight.flight import SimFlight
+from flight.flight import Flight
 from flight.modes import setpoints_si
 from telemetry.columns import THRUSTERS
-from telemetry.mavlink.dialect import FROZEN_AVERAGE_S
 from telemetry.mavlink.mission import DEFAULT_ORIGIN, MissionItem, item_waypoint
 from telemetry.mavlink.params import gains_update, params_from_gains
 from telemetry.mavlink.vehicle import VehicleEndpoint, VehicleHandlers
@@ -45,7 +43,7 @@ class SitlVehicle:
                  seed: int = 0, initial: Mapping[str, float] | None = None,
                  origin: tuple[float, float, float] = DEFAULT_ORIGIN, system: int = 1,
                  secret_key: bytes | None = None, guidance: bool = True) -> None:
-        self.flight = SimFlight(preset=preset, wind_speed_mps=wind_speed_mps,
+        self.flight = Flight(preset=preset, wind_speed_mps=wind_speed_mps,
                                 wind_from_deg=wind_from_deg, gust_sigma_mps=gust_sigma_mps,
                                 sensors=sensors, seed=seed, initial=initial)
         self.origin = origin
@@ -115,24 +113,13 @@ class SitlVehicle:
         return self._params()[name]
 
     def _set_mode(self, mode: str) -> bool:
-        fc, t = self.controller, self.flight.t
+        if mode == "waypoint" and not self.has_guidance:
+            return False
+        last = self.sample  # manual holds the last command
         try:
-            if mode == "idle":
-                fc.idle(t)
-            elif mode == "manual":
-                last = self.sample
-                fc.manual([last.get(f"thrust{i}_cmd_n") or 0.0 for i in THRUSTERS],
-                          [math.radians(last.get(f"servo{i}_cmd_deg") or 0.0) for i in THRUSTERS], t)
-            elif mode == "closed_loop":
-                fc.closed_loop(t=t)
-            elif mode == "frozen":
-                fc.frozen(FROZEN_AVERAGE_S, t=t)
-            elif mode == "waypoint":
-                if not self.has_guidance:
-                    return False
-                fc.waypoint(self.waypoints, t=t)
-            else:
-                return False
+            self.flight.command(mode, thrust_n=[last.get(f"thrust{i}_cmd_n") or 0.0 for i in THRUSTERS],
+                                servo_deg=[last.get(f"servo{i}_cmd_deg") or 0.0 for i in THRUSTERS]
+                                if mode == "manual" else None, waypoints=self.waypoints)
         except ValueError:
             return False
         return True

@@ -16,7 +16,7 @@ step to its value at the end.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -43,7 +43,7 @@ from sim.thrusters import (
     thrust_lag,
     thruster_force,
 )
-from sim.wind import wind_at
+from sim.wind import WindBlock, wind_at
 
 N_STATE, N_ACT = 13, 8
 # Rows of the per-step drive: the thrusters' held wrench, per-thruster gyro data
@@ -64,14 +64,22 @@ MIDPOINT, RK4 = 2, 4
  P_TAU, P_TMAX, P_OMEGA, P_KQ, P_IT, P_SMAX, P_SRATE, P_GYRO, P_REACT, N_P) = range(22)
 
 
-@dataclass(frozen=True)
-class Model:
+class Model(NamedTuple):
     """A parameter set packed for the compiled integrator."""
 
     scalars: np.ndarray  # indexed by the P_* constants
     inv_mass: np.ndarray  # inverse of the apparent mass matrix, eq 2.4 (6 x 6)
     j_a: np.ndarray  # J + A_J, flat 3 x 3 (eq 2.4-2.5)
     positions: np.ndarray  # thruster positions, body frame (4 x 3)
+
+
+class PlantState(NamedTuple):
+    """The airships' state, one per column: x (13 x N), actuators (8 x N), and the thrusters'
+    wrench (6 x N, a logged field: 6 x 0 when nothing is logged, and it is not computed)."""
+
+    x: np.ndarray
+    act: np.ndarray
+    wrench: np.ndarray
 
 
 def skew(a: np.ndarray) -> np.ndarray:
@@ -370,46 +378,45 @@ def thruster_wrench_now(x, drive, out):
 
 
 @njit(cache=True, fastmath=FASTMATH, nogil=True)
-def advance(x, act, cmd, h, n_steps, order, mean, gusts, phase, every, sc, inv_mass, j_a, positions, work,
-            wrench):
-    """Advance every airship by n_steps physics steps of length h under the commands `cmd`, each
-    an RK4 step (`order` RK4) or a midpoint step (MIDPOINT).
-
-    The wind is a `sim.wind.WindBlock` (mean, gusts, phase, every) whose boundary 0 is now;
-    `wrench` (6 x N) receives the thrusters' force and moment at the end, gyroscopic moment
-    included (a logged field: pass 6 x 0 when nothing is logged, and it is not computed).
+def advance(plant, cmd, h, n_steps, order, wind, model, work):
+    """Advance every airship of `plant` (a PlantState) by n_steps physics steps of length h under
+    the commands `cmd` (8 x N), each an RK4 step (`order` RK4) or a midpoint step (MIDPOINT), for
+    the `model`, in the wind `wind` (a `sim.wind.WindBlock` whose boundary 0 is now); `work`
+    (WORK_ROWS x N) is scratch. The plant's `wrench` receives the thrusters' force and moment
+    at the end, gyroscopic moment included, unless it has no columns.
     """
+    x, act, sc = plant.x, plant.act, model.scalars
     decay = math.exp(-h / sc[P_TAU])
     drive = work[W_DRIVE:W_WINDS]
     wind0, wind1 = work[W_WINDS:W_WINDS + 3], work[W_WINDS + 3:W_REST]
     rest = work[W_REST:WORK_ROWS]
     for s in range(n_steps):
-        actuate(act, cmd, h, decay, sc, positions, drive)
-        wind_at(mean, gusts, phase, every, s, wind0)
-        wind_at(mean, gusts, phase, every, s + 1, wind1)
+        actuate(act, cmd, h, decay, sc, model.positions, drive)
+        wind_at(wind.mean, wind.gusts, wind.phase, wind.every, s, wind0)
+        wind_at(wind.mean, wind.gusts, wind.phase, wind.every, s + 1, wind1)
         note_resting(x, rest)
         if order == MIDPOINT:
-            midpoint_step(x, h, wind0, wind1, sc, inv_mass, j_a, work)
+            midpoint_step(x, h, wind0, wind1, sc, model.inv_mass, model.j_a, work)
         else:
-            rk4_step(x, h, wind0, wind1, sc, inv_mass, j_a, work)
+            rk4_step(x, h, wind0, wind1, sc, model.inv_mass, model.j_a, work)
         ground_contact(x, rest)
-    if wrench.shape[1]:
-        thruster_wrench_now(x, drive, wrench)
+    if plant.wrench.shape[1]:
+        thruster_wrench_now(x, drive, plant.wrench)
 
 
 @njit(cache=True, parallel=True)
-def advance_groups(x, act, cmd, h, n_steps, order, mean, gusts, phase, every, sc, inv_mass, j_a, positions,
-                   wrench, groups):
+def advance_groups(plant, cmd, h, n_steps, order, wind, model, groups):
     """`advance` with the airships split into `groups` of columns, one thread each; each group
     runs on contiguous copies of its columns (the loops vectorise on contiguous rows only)."""
-    n = x.shape[1]
+    n = plant.x.shape[1]
     for g in prange(groups):
         lo, hi = g * n // groups, (g + 1) * n // groups
-        xg, ag = np.ascontiguousarray(x[:, lo:hi]), np.ascontiguousarray(act[:, lo:hi])
-        wrg = np.empty((6, hi - lo))
-        advance(xg, ag, np.ascontiguousarray(cmd[:, lo:hi]), h, n_steps, order,
-                np.ascontiguousarray(mean[:, lo:hi]), np.ascontiguousarray(gusts[:, :, lo:hi]), phase, every,
-                sc, inv_mass, j_a, positions, np.zeros((WORK_ROWS, hi - lo)), wrg)
-        x[:, lo:hi] = xg
-        act[:, lo:hi] = ag
-        wrench[:, lo:hi] = wrg
+        part = PlantState(np.ascontiguousarray(plant.x[:, lo:hi]), np.ascontiguousarray(plant.act[:, lo:hi]),
+                          np.empty((6, hi - lo)))
+        part_wind = WindBlock(np.ascontiguousarray(wind.mean[:, lo:hi]),
+                              np.ascontiguousarray(wind.gusts[:, :, lo:hi]), wind.phase, wind.every)
+        advance(part, np.ascontiguousarray(cmd[:, lo:hi]), h, n_steps, order, part_wind, model,
+                np.zeros((WORK_ROWS, hi - lo)))
+        plant.x[:, lo:hi] = part.x
+        plant.act[:, lo:hi] = part.act
+        plant.wrench[:, lo:hi] = part.wrench

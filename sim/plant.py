@@ -13,7 +13,9 @@ from typing import Mapping
 import numpy as np
 
 from accel.jit import FASTMATH, njit
-from sim.dynamics import MIDPOINT, N_ACT, N_STATE, RK4, WORK_ROWS, Model, advance, advance_groups, build_model
+from sim.dynamics import (
+    MIDPOINT, N_ACT, N_STATE, RK4, WORK_ROWS, Model, PlantState, advance, advance_groups, build_model,
+)
 from sim.frames import body_to_ned_matrix, euler_to_quaternion, quaternion_to_euler
 from sim.params import Params
 from sim.wind import Wind
@@ -136,17 +138,16 @@ class Airship:
         if self.wind.n != 1:
             raise ValueError("Airship: the wind must be for one airship (n=1)")
         x, act = initial_state(initial, params)
-        self.X, self.A = x[:, None].copy(), act[:, None].copy()
+        self.plant = PlantState(x[:, None].copy(), act[:, None].copy(), np.zeros((6, 1)))
+        self.X, self.A, self.wrench = self.plant
         self.x, self.act = self.X[:, 0], self.A[:, 0]
         self.work = np.zeros((WORK_ROWS, 1))
-        self.wrench = np.zeros((6, 1))
 
     def advance(self, cmd: np.ndarray, dt: float) -> None:
         """Advance by dt under the actuator command (thrust 1..4 in N, servo 1..4 in rad)."""
         n = substeps(dt)
-        m = self.model
-        advance(self.X, self.A, np.asarray(cmd, dtype=float).reshape(N_ACT, 1), dt / n, n, RK4,
-                *self.wind.block(n), m.scalars, m.inv_mass, m.j_a, m.positions, self.work, self.wrench)
+        advance(self.plant, np.asarray(cmd, dtype=float).reshape(N_ACT, 1), dt / n, n, RK4, self.wind.block(n),
+                self.model, self.work)
 
     def truth(self) -> np.ndarray:
         """The true state in the controller's measurement layout."""
@@ -192,7 +193,5 @@ class AirshipBatch:
     def advance(self, cmds: np.ndarray, dt: float) -> None:
         """Advance every airship by dt under its row of `cmds` (N x 8)."""
         n = substeps(dt, self.step_s)
-        m = self.model
-        advance_groups(self.X, self.A, np.ascontiguousarray(np.asarray(cmds, dtype=float).T), dt / n, n,
-                       self.order, *self.wind.block(n), m.scalars, m.inv_mass, m.j_a, m.positions,
-                       self.wrench, self.threads)
+        advance_groups(PlantState(self.X, self.A, self.wrench), np.ascontiguousarray(np.asarray(cmds, dtype=float).T),
+                       dt / n, n, self.order, self.wind.block(n), self.model, self.threads)

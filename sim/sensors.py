@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -164,6 +165,17 @@ def _sonar_or_gps_down(cfg, key, t: float, true_height: float, state, i: int) ->
     state[Z_OUT + 2, i] = state[Z_GPS_DOWN, i] if math.isnan(sonar) else -sonar
 
 
+class SensorState(NamedTuple):
+    """What `sense_columns` reads of n airships' sensors: the configuration `config`
+    (`sensor_config`; NO_SENSORS for ideal ones), runs first.. of seed `seed`, and their
+    `state` (STATE_SIZE x n), kept from call to call."""
+
+    config: np.ndarray
+    seed: int
+    first: int
+    state: np.ndarray
+
+
 class Sensors:
     """The sensors of n airships, runs first .. first + n - 1 of a seed: their true measurement
     vectors into the measured ones, tick by tick (`sense_columns`; deterministic for a seed)."""
@@ -173,6 +185,10 @@ class Sensors:
         self.model, self.seed, self.first = model, seed, first
         self.state = sensor_state(n)
         self.satellites: int | None = GPS[model].satellites if model in GPS else None
+
+    def record(self) -> SensorState:
+        """The sensors as the compiled flight reads them (live arrays)."""
+        return SensorState(self.config, self.seed, self.first, self.state)
 
     def measure(self, t: float, truth: np.ndarray) -> np.ndarray:
         """One airship's measurement at time t for its true state `truth` (same layout)."""

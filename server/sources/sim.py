@@ -1,14 +1,13 @@
-"""The simulator as a vehicle source: `flight.flight.SimFlight` stepped by the runtime in real time."""
+"""The simulator as a vehicle source: `flight.flight.Flight` stepped by the runtime in real time."""
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from flight.modes import setpoints_si
+from flight.modes import mission_guidance, setpoints_si
 from server.sources.base import SourceSpec, one_line
 from telemetry.scenario import Initial
 
@@ -47,10 +46,10 @@ class SimSource:
 
     def __init__(self, request: SimSessionRequest) -> None:
         from control.gains import GainSet
-        from flight.flight import SimFlight
+        from flight.flight import Flight
 
         gains = GainSet.preset(request.gain_preset).updated(request.gains)
-        self.flight = SimFlight(preset=request.preset, params=request.params, gains=gains.as_dict(),
+        self.flight = Flight(preset=request.preset, params=request.params, gains=gains.as_dict(),
                                 wind_speed_mps=request.wind.speed_mps, wind_from_deg=request.wind.from_deg,
                                 gust_sigma_mps=request.wind.gust_sigma_mps, sensors=request.sensors,
                                 seed=request.seed, initial=request.initial.given())
@@ -75,22 +74,7 @@ class SimSource:
         return [_event(e) for e in self.controller.drain_events()]
 
     def set_mode(self, mode: str, options: dict[str, Any]) -> None:
-        c, t = self.controller, self.t
-        if mode == "idle":
-            c.idle(t)
-        elif mode == "manual":
-            c.manual(options.get("thrust_n") or [0.0] * 4, _radians(options.get("servo_deg") or [0.0] * 4), t)
-        elif mode == "frozen":
-            servo = options.get("servo_deg")
-            c.frozen(options.get("average_s", 5.0), None if servo is None else _radians(servo), t)
-        elif mode == "closed_loop":
-            c.closed_loop(setpoints_si(options.get("setpoints") or {}), t=t)
-        elif mode == "waypoint":
-            if self.waypoints is None:
-                raise ValueError("mode: waypoint needs a mission: POST /api/session/mission first")
-            c.waypoint(self.waypoints, None, t)
-        else:
-            raise ValueError(f"mode: unknown mode {mode!r}")
+        self.flight.command(mode, waypoints=self.waypoints, **options)
 
     def set_setpoints(self, setpoints: dict[str, float | None], streamed: bool) -> None:
         self.controller.set_setpoints(setpoints_si(setpoints), streamed=streamed, t=self.t)
@@ -99,7 +83,7 @@ class SimSource:
         from control.guidance import checked_waypoints
 
         checked_waypoints(waypoints)
-        self.controller.set_guidance(self.operator_guidance.updated(_guidance_update(guidance)), self.t)
+        self.controller.set_guidance(self.operator_guidance.updated(mission_guidance(guidance)), self.t)
         self.waypoints = [list(map(float, w)) for w in waypoints]
 
     def gains(self) -> dict[str, Any]:
@@ -141,22 +125,10 @@ class SimSource:
         pass
 
 
-def _radians(values: Sequence[float]) -> list[float]:
-    return [math.radians(v) for v in values]
-
-
 def _mapping(field: str, value: Any) -> dict[str, Any]:
     if not isinstance(value, dict):
         raise ValueError(f"{field}: must be an object, got {value!r}")
     return value
-
-
-def _guidance_update(guidance: dict[str, Any]) -> dict[str, Any]:
-    """A stored mission's guidance settings as a GuidanceConfig update (`guidance` names the law)."""
-    update = {k: v for k, v in guidance.items() if k != "guidance" and v is not None}
-    if "guidance" in guidance:
-        update["law"] = guidance["guidance"]
-    return update
 
 
 def _event(evt: dict[str, Any]) -> dict[str, Any]:

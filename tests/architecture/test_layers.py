@@ -1,4 +1,4 @@
-"""The packages depend one way (README, "Layout"): accel <- sim, control <- telemetry <- flight
+"""The packages depend one way (docs/architecture.md): accel <- sim, control <- telemetry <- flight
 <- validation, server <- cli. No module imports a package of a later layer, nor a private name
 (`_x`) of another module. Imports are read from the sources (every `import` and `from ... import`,
 module level or inside a function), so a new module is checked as soon as it exists."""

@@ -3,8 +3,7 @@
 import numpy as np
 import pytest
 
-from flight.scenario_run import flight_for, run
-from flight.modes import apply_phase
+from flight.scenario_run import run
 from telemetry.columns import NUMERIC_COLUMNS
 from telemetry.scenario import parse_scenario
 
@@ -21,16 +20,44 @@ SCENARIO = parse_scenario({
 })
 
 
+EVERY_MODE = parse_scenario({
+    "duration_s": 60, "seed": 3,
+    "wind": {"speed_mps": 0.5, "from_deg": 200, "gust": {"model": "dryden", "sigma_mps": 0.2}},
+    "initial": {"height_m": 0.0},
+    "phases": [
+        {"at_s": 0, "mode": "idle"},
+        {"at_s": 2, "mode": "manual", "thrust_n": [2.2, 2.2, 2.2, 2.2], "servo_deg": [10, 10, 10, 10]},
+        {"at_s": 8, "mode": "closed_loop", "setpoints": {"roll_deg": 0, "pitch_deg": 0, "yaw_deg": 30,
+                                                         "u_mps": 0.3, "height_m": 3}},
+        {"at_s": 20, "mode": "frozen", "average_s": 4},
+        {"at_s": 26, "mode": "waypoint", "waypoints": [[0, 0, -3], [15, 5, -4], [20, 20, -3]]},
+        {"at_s": 50, "mode": "frozen", "average_s": 2, "servo_deg": [0, 0, 0, 0]},
+        {"at_s": 55, "mode": "closed_loop", "setpoints": {"yaw_rate_dps": 15}},
+    ],
+})
+
+
 def tick_by_tick(scenario):
-    flight = flight_for(scenario)
-    bounds = [round(p.at_s / scenario.dt_s) for p in scenario.phases]
-    rows = []
-    for k in range(round(scenario.duration_s / scenario.dt_s) + 1):
-        if k in bounds:
-            apply_phase(flight.controller, scenario.phases[bounds.index(k)], flight.t)
-        row = flight.step()
-        rows.append([np.nan if row[c] is None else row[c] for c in NUMERIC_COLUMNS])
-    return np.array(rows)
+    return run(scenario, compiled=False)[0]
+
+
+@pytest.mark.parametrize("sensors", ["ideal", "dgps"])
+def test_every_mode_flies_compiled_and_logs_what_the_tick_by_tick_path_logs(sensors):
+    """idle, manual, closed_loop, frozen (after a closed-loop phase, averaging its commands, and
+    with a servo override) and waypoint: the compiled log is the tick-by-tick one bit for bit."""
+    scenario = EVERY_MODE.model_copy(update={"sensors": sensors})
+    (compiled, modes, _), reference = run(scenario), tick_by_tick(scenario)
+    assert compiled.shape == reference.shape == (3001, len(NUMERIC_COLUMNS))
+    assert np.array_equal(compiled, reference, equal_nan=True)
+    assert [modes[k] for k in (0, 200, 500, 1100, 1400, 2600, 2900)] == [
+        "idle", "manual", "closed_loop", "frozen", "waypoint", "frozen", "closed_loop"]
+    # the phases really flew: airborne, the frozen thrusts are the closed loop's average (not 0),
+    # the servo override holds, the setpoints are blank outside the closed-loop modes
+    col = {c: NUMERIC_COLUMNS.index(c) for c in ("height_m", "thrust1_cmd_n", "servo1_cmd_deg", "height_d_m")}
+    assert compiled[1000, col["height_m"]] > 2.0
+    assert 0.5 < compiled[1100, col["thrust1_cmd_n"]] < 3.0
+    assert compiled[2600, col["servo1_cmd_deg"]] == 0.0
+    assert np.isnan(compiled[1100, col["height_d_m"]]) and compiled[500, col["height_d_m"]] == 3.0
 
 
 @pytest.mark.parametrize("sensors", ["ideal", "sgps", "dgps"])

@@ -40,12 +40,9 @@ def test_runner_setpoints_equal_the_controllers_waypoint_mode(law):
     runner = GuidanceRunner(WAYPOINTS, config)
     setp = fc.kernel_state().setp
     targets = set()
-    t_prev = -DT
     for k, m in enumerate(measurements()):
-        t = k * DT
-        fc.tick(m, t)
-        got = runner.step(m, t - t_prev)  # the controller's dt, to the last bit
-        t_prev = t
+        fc.tick(m, k * DT)
+        got = runner.step(m, DT)  # the controller's dt: ticks on the grid are a period apart
         for key, index in SETPOINT_INDEX.items():
             assert got[key] == setp[index], (k, key)  # bit for bit: the same kernel on the same arrays
         assert math.isnan(setp[S_YAW_RATE])

@@ -5,11 +5,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from flight.flight import SimFlight
+from flight.flight import Flight
 
 
 def _wind_every_100_ms(dt: float, seconds: float = 20.0) -> np.ndarray:
-    flight = SimFlight(wind_speed_mps=1.0, gust_sigma_mps=0.3, seed=5, dt=dt)
+    flight = Flight(wind_speed_mps=1.0, gust_sigma_mps=0.3, seed=5, dt=dt)
     rows = [flight.step() for _ in range(round(seconds / dt))]
     per = round(0.1 / dt)
     return np.array([[r["wind_n_mps"], r["wind_e_mps"]] for r in rows[::per]])

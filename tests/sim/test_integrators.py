@@ -4,7 +4,7 @@ converge at their orders, and the batch API takes only those two."""
 import numpy as np
 import pytest
 
-from sim.dynamics import MIDPOINT, RK4, WORK_ROWS, advance, build_model
+from sim.dynamics import PlantState, MIDPOINT, RK4, WORK_ROWS, advance, build_model
 from sim.params import load_params
 from sim.plant import AirshipBatch, initial_state
 from sim.wind import Wind
@@ -19,8 +19,8 @@ def coast(order: int, h: float, seconds: float = 2.0) -> np.ndarray:
     m = build_model(P)
     x, act = initial_state(TUMBLING, P)
     X, A, n = x[:, None].copy(), act[:, None].copy(), round(seconds / h)
-    advance(X, A, np.zeros((8, 1)), h, n, order, *Wind(step_s=h).block(n), m.scalars, m.inv_mass,
-            m.j_a, m.positions, np.zeros((WORK_ROWS, 1)), np.zeros((6, 0)))
+    advance(PlantState(X, A, np.zeros((6, 0))), np.zeros((8, 1)), h, n, order, Wind(step_s=h).block(n), m,
+            np.zeros((WORK_ROWS, 1)))
     return X[:, 0]
 
 
