@@ -17,7 +17,7 @@ import tempfile
 from pathlib import Path
 from typing import Any, Iterator
 
-from accel.jit import CPU_FEATURES, MANIFEST, NATIVE_DIR, ROOT, Kernel, load_native, numba, source_digest
+from accel.jit import CPU_FEATURES, MANIFEST, ROOT, Kernel, load_native, numba, source_digest
 
 MODULE = "airship_gs_native"
 A1, A2 = "f8[::1]", "f8[:,::1]"  # the signature types of a vector and a C-ordered matrix

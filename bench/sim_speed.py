@@ -2,7 +2,8 @@
 
 Prints, for a 600 s flight at the default rates (50 Hz controller tick, 10 ms RK4 physics step):
   - the model core for one airship (hover trim commands, no controller);
-  - `airship-gs simulate` end to end with its CSV written (the LLC step scenario);
+  - `airship-gs simulate` end to end with its CSV written: the LLC step scenario (closed loop)
+    and a manual-mode hover (open loop);
   - JSBSim c172x stepped at 100 Hz for the same simulated time, and the ratios;
   - the batch API: airship-seconds per wall-clock second for N = 1,000 (steady winds drawn per
     airship, then the same with Dryden gusts).
@@ -58,8 +59,8 @@ def jsbsim_speed(flight_s: float) -> float:
     return flight_s / (time.perf_counter() - start)
 
 
-def end_to_end_speed(flight_s: float) -> float:
-    scenario = {
+def closed_loop_scenario(flight_s: float) -> dict:
+    return {
         "name": "bench: hover then pitch and yaw steps", "duration_s": flight_s, "seed": 1,
         "initial": {"height_m": 0.0},
         "phases": [
@@ -68,6 +69,21 @@ def end_to_end_speed(flight_s: float) -> float:
             {"at_s": 60, "mode": "closed_loop", "setpoints": {"pitch_deg": 10, "yaw_deg": 45, "u_mps": 1}},
         ],
     }
+
+
+def manual_scenario(flight_s: float) -> dict:
+    """A manual-mode hover: the hover trim thrusts held open loop from 20 m."""
+    cmd = hover_trim(load_params())
+    return {
+        "name": "bench: manual hover at the trim thrusts", "duration_s": flight_s, "seed": 1,
+        "initial": {"height_m": 20.0, **thrust_fields(cmd)},
+        "phases": [{"at_s": 0, "mode": "manual", "thrust_n": [float(f) for f in cmd[:4]],
+                    "servo_deg": [float(np.degrees(a)) for a in cmd[4:]]}],
+    }
+
+
+def end_to_end_speed(scenario: dict) -> float:
+    """`airship-gs simulate SCENARIO --csv` as a whole process, in x real time (its second run)."""
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "s.json"
         path.write_text(json.dumps(scenario))
@@ -75,7 +91,7 @@ def end_to_end_speed(flight_s: float) -> float:
         subprocess.run(cmd, check=True)  # warm the compile cache
         start = time.perf_counter()
         subprocess.run(cmd, check=True)
-        return flight_s / (time.perf_counter() - start)
+        return scenario["duration_s"] / (time.perf_counter() - start)
 
 
 def batch_speed(n: int, flight_s: float, gust_sigma_mps: float, chunk_s: float = 5.0) -> float:
@@ -102,12 +118,14 @@ def main() -> None:
     args = parser.parse_args()
     core = core_speed(args.flight_s)
     jsb = jsbsim_speed(args.flight_s)
-    e2e = end_to_end_speed(args.flight_s)
+    e2e = end_to_end_speed(closed_loop_scenario(args.flight_s))
+    manual = end_to_end_speed(manual_scenario(args.flight_s))
     batch = batch_speed(args.batch_n, args.batch_s, 0.0)
     gusty = batch_speed(args.batch_n, args.batch_s, 0.3)
     print(f"flight: {args.flight_s:.0f} s simulated, 50 Hz tick, 10 ms RK4 step")
     print(f"model core, one airship:       {core:9.0f} x real time  ({core / jsb:5.2f} x JSBSim)")
-    print(f"airship-gs simulate + CSV:     {e2e:9.0f} x real time  ({e2e / jsb:5.2f} x JSBSim)")
+    print(f"airship-gs simulate + CSV:     {e2e:9.0f} x real time  ({e2e / jsb:5.2f} x JSBSim), closed loop")
+    print(f"  the same, manual-mode hover: {manual:9.0f} x real time  ({manual / jsb:5.2f} x JSBSim), open loop")
     print(f"JSBSim c172x at 100 Hz:        {jsb:9.0f} x real time")
     print(f"batch API, N = {args.batch_n}:          {batch:9.0f} airship-seconds per wall second (steady winds)")
     print(f"batch API, N = {args.batch_n}, gusts:   {gusty:9.0f} airship-seconds per wall second (Dryden 0.3 m/s)")

@@ -31,14 +31,41 @@ import numpy as np
 from control.frozen import CommandHistory, frozen_command
 from control.gains import HOVER_TRIM_N, LOOP_INDEX, THRUST_MAX_N, GainSet
 from control.guidance import (
-    GuidanceConfig, checked_waypoints, guidance_initial_state, guidance_reset, guidance_step,
+    GuidanceConfig,
+    checked_waypoints,
+    guidance_initial_state,
+    guidance_reset,
+    guidance_step,
 )
 from control.guidance_runner import progress_events
 from control.kinematics import body_forward_speed, wrap_angle
 from control.layout import (
-    C_SERVO, C_THRUST, CMD_SIZE, GS_DONE, GS_TARGET, GS_XT, GS_YT, GS_ZT, M_DOWN,
-    M_PITCH, M_ROLL, M_VD, M_VE, M_VN, M_YAW, MEAS_SIZE, N_THRUSTERS, P_HOVER_TRIM,
-    S_HEIGHT, S_PITCH, S_ROLL, S_U, S_YAW, S_YAW_RATE, SETP_SIZE, X_ITERM,
+    C_SERVO,
+    C_THRUST,
+    CMD_SIZE,
+    GS_DONE,
+    GS_TARGET,
+    GS_XT,
+    GS_YT,
+    GS_ZT,
+    M_DOWN,
+    M_PITCH,
+    M_ROLL,
+    M_VD,
+    M_VE,
+    M_VN,
+    M_YAW,
+    MEAS_SIZE,
+    N_THRUSTERS,
+    P_HOVER_TRIM,
+    S_HEIGHT,
+    S_PITCH,
+    S_ROLL,
+    S_U,
+    S_YAW,
+    S_YAW_RATE,
+    SETP_SIZE,
+    X_ITERM,
 )
 from control.llc import llc_engage, llc_initial_state, llc_reset, llc_retune, llc_step
 

@@ -15,9 +15,11 @@ import math
 
 import numpy as np
 
-from control.allocation import allocate
 from accel.kernels import kernel
+from control.allocation import allocate
 from control.layout import C_SERVO, C_THRUST, CMD_SIZE, N_THRUSTERS
+
+FROZEN_AVERAGE_S = 5.0  # the averaging window of a frozen mode commanded without one (a MAVLink mode carries none)
 
 
 @kernel

@@ -18,8 +18,21 @@ from typing import Any
 import numpy as np
 
 from control.layout import (
-    F_ATTITUDE, F_HEADING, F_HEIGHT, F_VELOCITY, L_HEIGHT, L_PITCH, L_ROLL, L_SPEED, L_YAW,
-    L_YAW_RATE, P_CUTOFF, P_GAIN, P_HOVER_TRIM, P_THRUST_MAX, PARAMS_SIZE,
+    F_ATTITUDE,
+    F_HEADING,
+    F_HEIGHT,
+    F_VELOCITY,
+    L_HEIGHT,
+    L_PITCH,
+    L_ROLL,
+    L_SPEED,
+    L_YAW,
+    L_YAW_RATE,
+    P_CUTOFF,
+    P_GAIN,
+    P_HOVER_TRIM,
+    P_THRUST_MAX,
+    PARAMS_SIZE,
 )
 
 LOOPS: tuple[str, ...] = ("roll", "pitch", "yaw", "speed", "height", "yaw_rate")

@@ -28,22 +28,73 @@ from typing import Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from control.guidance_laws import (
-    course_angles, ghost_setpoints, height_setpoint_rate, pitch_setpoint_rate, rate_limited,
-    to_track_frame, track_rotation, wayline_angles, yaw_setpoint_rate,
-)
 from accel.kernels import column, kernel, lane_kernel
+from accel.lanemath import atan2, sincos
+from control.guidance_laws import (
+    course_angles,
+    ghost_setpoints,
+    height_setpoint_rate,
+    pitch_setpoint_rate,
+    rate_limited,
+    to_track_frame,
+    track_rotation,
+    wayline_angles,
+    yaw_setpoint_rate,
+)
 from control.kinematics import wrap_angle
 from control.layout import (
-    G_A, G_B, G_CHI_MAX, G_ETA_MAX, G_KP_CHI, G_KP_ETA, G_KP_H, G_LAW, G_LOOKAHEAD,
-    G_MIN_GROUND_SPEED, G_PHI_D, G_PSI_RATE_MAX, G_SWITCH_RADIUS, G_THETA_MAX,
-    G_THETA_RATE_MAX, G_U_D, GCFG_SIZE, GS_CHI_T, GS_DONE, GS_ETA_T, GS_FRESH, GS_H_D,
-    GS_DIR, GS_LENGTH, GS_LINE, GS_PSI_D, GS_ROT, GS_U_D, GS_W0, GS_TARGET, GS_THETA_D, GS_XT, GS_YT,
+    G_A,
+    G_B,
+    G_CHI_MAX,
+    G_ETA_MAX,
+    G_KP_CHI,
+    G_KP_ETA,
+    G_KP_H,
+    G_LAW,
+    G_LOOKAHEAD,
+    G_MIN_GROUND_SPEED,
+    G_PHI_D,
+    G_PSI_RATE_MAX,
+    G_SWITCH_RADIUS,
+    G_THETA_MAX,
+    G_THETA_RATE_MAX,
+    G_U_D,
+    GCFG_SIZE,
+    GS_CHI_T,
+    GS_DIR,
+    GS_DONE,
+    GS_ETA_T,
+    GS_FRESH,
+    GS_H_D,
+    GS_LENGTH,
+    GS_LINE,
+    GS_PSI_D,
+    GS_ROT,
+    GS_TARGET,
+    GS_THETA_D,
+    GS_U_D,
+    GS_W0,
+    GS_XT,
+    GS_YT,
     GS_ZT,
-    GSTATE_SIZE, LAW_DYNAMIC, LAW_GHOST, M_DOWN, M_EAST, M_NORTH, M_PITCH, M_VD, M_VE, M_VN, M_YAW, S_HEIGHT, S_PITCH, S_ROLL, S_U, S_YAW,
+    GSTATE_SIZE,
+    LAW_DYNAMIC,
+    LAW_GHOST,
+    M_DOWN,
+    M_EAST,
+    M_NORTH,
+    M_PITCH,
+    M_VD,
+    M_VE,
+    M_VN,
+    M_YAW,
+    S_HEIGHT,
+    S_PITCH,
+    S_ROLL,
+    S_U,
+    S_YAW,
     S_YAW_RATE,
 )
-from accel.lanemath import atan2, sincos
 
 
 class GuidanceConfig(BaseModel):

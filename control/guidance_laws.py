@@ -9,8 +9,8 @@ from __future__ import annotations
 import math
 
 from accel.kernels import lane_kernel
-from control.kinematics import wrap_angle
 from accel.lanemath import atan2, exp
+from control.kinematics import wrap_angle
 
 
 @lane_kernel

@@ -22,11 +22,28 @@ from typing import Any
 import numpy as np
 
 from control.guidance import (
-    GuidanceConfig, checked_waypoints, guidance_initial_state, guidance_reset, guidance_step,
+    GuidanceConfig,
+    checked_waypoints,
+    guidance_initial_state,
+    guidance_reset,
+    guidance_step,
 )
 from control.layout import (
-    GS_DONE, GS_FRESH, GS_TARGET, GS_XT, GS_YT, GS_ZT, M_DOWN, M_EAST, M_NORTH, S_HEIGHT,
-    S_PITCH, S_ROLL, S_U, S_YAW, SETP_SIZE,
+    GS_DONE,
+    GS_FRESH,
+    GS_TARGET,
+    GS_XT,
+    GS_YT,
+    GS_ZT,
+    M_DOWN,
+    M_EAST,
+    M_NORTH,
+    S_HEIGHT,
+    S_PITCH,
+    S_ROLL,
+    S_U,
+    S_YAW,
+    SETP_SIZE,
 )
 
 MIN_STEP_S = 1e-3

@@ -34,17 +34,62 @@ import math
 
 import numpy as np
 
-from control.allocation import LOOP_AXIS, LOOP_SIGN, allocate, forward_demand, up_demand
 from accel.kernels import column, kernel, lane_kernel
+from accel.lanemath import sincos
+from control.allocation import LOOP_AXIS, LOOP_SIGN, allocate, forward_demand, up_demand
 from control.kinematics import body_forward_speed, euler_rates, lowpass_gain, wrap_angle
 from control.layout import (
-    C_SERVO, C_THRUST, F_ATTITUDE, F_HEADING, F_HEIGHT, F_VELOCITY, L_HEIGHT, L_PITCH, L_ROLL,
-    L_SPEED, L_YAW, L_YAW_RATE, LLC_STATE_SIZE, M_DOWN, M_P, M_PITCH, M_Q, M_R, M_ROLL, M_VD,
-    M_VE, M_VN, M_YAW, N_FILTERS, N_LOOPS, N_THRUSTERS, P_CUTOFF, P_GAIN, P_HOVER_TRIM, P_THRUST_MAX,
-    S_HEIGHT, S_PITCH, S_ROLL, S_U, S_YAW, S_YAW_RATE, T_D, T_I, T_P, X_ERR, X_FILT,
-    X_FRESH, X_ITERM, X_LP_CUTOFF, X_LP_DT, X_LP_GAIN, X_OUT, X_R_PREV, X_U_PREV, X_YAW_RATE_ON,
+    C_SERVO,
+    C_THRUST,
+    F_ATTITUDE,
+    F_HEADING,
+    F_HEIGHT,
+    F_VELOCITY,
+    L_HEIGHT,
+    L_PITCH,
+    L_ROLL,
+    L_SPEED,
+    L_YAW,
+    L_YAW_RATE,
+    LLC_STATE_SIZE,
+    M_DOWN,
+    M_P,
+    M_PITCH,
+    M_Q,
+    M_R,
+    M_ROLL,
+    M_VD,
+    M_VE,
+    M_VN,
+    M_YAW,
+    N_FILTERS,
+    N_LOOPS,
+    N_THRUSTERS,
+    P_CUTOFF,
+    P_GAIN,
+    P_HOVER_TRIM,
+    P_THRUST_MAX,
+    S_HEIGHT,
+    S_PITCH,
+    S_ROLL,
+    S_U,
+    S_YAW,
+    S_YAW_RATE,
+    T_D,
+    T_I,
+    T_P,
+    X_ERR,
+    X_FILT,
+    X_FRESH,
+    X_ITERM,
+    X_LP_CUTOFF,
+    X_LP_DT,
+    X_LP_GAIN,
+    X_OUT,
+    X_R_PREV,
+    X_U_PREV,
+    X_YAW_RATE_ON,
 )
-from accel.lanemath import sincos
 
 LOOP_FILTER = np.zeros(N_LOOPS, dtype=np.int64)
 LOOP_FILTER[L_ROLL] = LOOP_FILTER[L_PITCH] = F_ATTITUDE

@@ -19,7 +19,17 @@ from accel.jit import njit
 from control.guidance import guidance_step_columns, track_position
 from control.kinematics import wrap_angle
 from control.layout import (
-    GS_DONE, GS_TARGET, GS_YT, GS_ZT, MEAS_SIZE, S_HEIGHT, S_PITCH, S_ROLL, S_U, S_YAW, S_YAW_RATE,
+    GS_DONE,
+    GS_TARGET,
+    GS_YT,
+    GS_ZT,
+    MEAS_SIZE,
+    S_HEIGHT,
+    S_PITCH,
+    S_ROLL,
+    S_U,
+    S_YAW,
+    S_YAW_RATE,
 )
 from control.llc import llc_engage_at, llc_step_columns
 from sim.dynamics import WORK_ROWS, Model, PlantState, advance

@@ -8,8 +8,8 @@ from collections.abc import Sequence
 from typing import Any
 
 from control.controller import FlightController
+from control.frozen import FROZEN_AVERAGE_S
 from control.guidance import GuidanceConfig
-from telemetry.mavlink.dialect import FROZEN_AVERAGE_S
 from telemetry.scenario import Phase
 
 # operator setpoints at the edge (degrees) -> the controller's SI keys

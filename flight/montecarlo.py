@@ -22,16 +22,30 @@ import numpy as np
 from control.controller import FlightController, KernelState
 from control.gains import GainSet
 from flight.compiled import (
-    A_ATT_MAX, A_DONE_T, A_ENERGY, A_XT_MAX, A_XT_N, A_XT_SUM2, CHUNK_S, KERNEL_MODES, N_ACC, NO_HISTORY,
-    NO_LOG_ROWS, NO_WRENCH, ControllerState, Drive, FlightLog, fly_group,
+    A_ATT_MAX,
+    A_DONE_T,
+    A_ENERGY,
+    A_XT_MAX,
+    A_XT_N,
+    A_XT_SUM2,
+    CHUNK_S,
+    KERNEL_MODES,
+    N_ACC,
+    NO_HISTORY,
+    NO_LOG_ROWS,
+    NO_WRENCH,
+    ControllerState,
+    Drive,
+    FlightLog,
+    fly_group,
 )
 from flight.modes import apply_phase
 from flight.outputs import Outputs
 from sim.dynamics import MIDPOINT, PlantState
+from sim.noise import uniform_draws
 from sim.params import load_params
 from sim.plant import AirshipBatch, measure_truth, substeps
 from sim.sensors import Sensors
-from sim.noise import uniform_draws
 from sim.wind import Wind, WindBlock
 from telemetry.scenario import Phase, Scenario
 

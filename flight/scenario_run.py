@@ -13,9 +13,9 @@ import numpy as np
 from flight.compiled import CHUNK_S, LOG_FIELDS
 from flight.flight import Flight
 from flight.modes import phase_options
+from flight.outputs import Outputs, UsageError
 from telemetry.columns import NUMERIC_COLUMNS
 from telemetry.csvlog import write_csv
-from flight.outputs import Outputs, UsageError
 from telemetry.scenario import Scenario, ScenarioError, load_scenario
 
 PROGRESS_AFTER_S = float(os.environ.get("AIRSHIP_GS_PROGRESS_AFTER_S", "2.0"))  # show the bar after this

@@ -11,8 +11,8 @@ import math
 
 import numpy as np
 
-from accel.lanemath import asin, atan2
 from accel.jit import FASTMATH, njit
+from accel.lanemath import asin, atan2
 
 
 def rotation_ned_to_body(roll: float, pitch: float, yaw: float) -> np.ndarray:

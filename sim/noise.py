@@ -12,8 +12,8 @@ import math
 
 import numpy as np
 
-from accel.lanemath import sincos
 from accel.jit import njit
+from accel.lanemath import sincos
 
 GOLDEN = np.uint64(0x9E3779B97F4A7C15)  # splitmix64's increment: 2^64 / golden ratio
 SENSOR_STREAM, GUST_STREAM, DRAW_STREAM = 0, 1, 2

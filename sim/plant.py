@@ -14,7 +14,16 @@ import numpy as np
 
 from accel.jit import FASTMATH, njit
 from sim.dynamics import (
-    MIDPOINT, N_ACT, N_STATE, RK4, WORK_ROWS, Model, PlantState, advance, advance_groups, build_model,
+    MIDPOINT,
+    N_ACT,
+    N_STATE,
+    RK4,
+    WORK_ROWS,
+    Model,
+    PlantState,
+    advance,
+    advance_groups,
+    build_model,
 )
 from sim.frames import body_to_ned_matrix, euler_to_quaternion, quaternion_to_euler
 from sim.params import Params

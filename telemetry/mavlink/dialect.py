@@ -13,6 +13,8 @@ os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil  # noqa: E402  (must follow MAVLINK20)
 from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
 
+from control.frozen import FROZEN_AVERAGE_S  # noqa: E402  (frozen over MAVLink averages this window)
+
 __all__ = [
     "DIALECT", "FROZEN_AVERAGE_S", "GCS_COMPONENT_ID", "GCS_SYSTEM_ID", "MODES", "MODE_NUMBERS",
     "VEHICLE_COMPONENT_ID", "VEHICLE_SYSTEM_ID", "mavlink", "mavutil", "mode_name", "mode_number",
@@ -33,7 +35,6 @@ MODES: dict[int, str] = {
     3: "frozen",
     4: "waypoint",
 }
-FROZEN_AVERAGE_S = 5.0  # frozen over MAVLink averages this window (the mode carries no options)
 MODE_NUMBERS: dict[str, int] = {name: number for number, name in MODES.items()}
 
 
