@@ -23,16 +23,17 @@ from __future__ import annotations
 
 import threading
 import time
-from typing import Any, Mapping
+from typing import Any, Callable, Mapping
 
 from flight.flight import Flight
 from flight.modes import setpoints_si
+from flight.pacing import TickSchedule
 from telemetry.columns import THRUSTERS
 from telemetry.mavlink.mission import DEFAULT_ORIGIN, MissionItem, item_waypoint
 from telemetry.mavlink.params import gains_update, params_from_gains
 from telemetry.mavlink.vehicle import VehicleEndpoint, VehicleHandlers
 
-MAX_LAG_S = 0.5  # further behind real time than this, the loop restarts its schedule
+MAX_BEHIND_TICKS = 25  # further behind real time than this (0.5 s), the loop skips ahead
 
 
 class SitlVehicle:
@@ -74,19 +75,19 @@ class SitlVehicle:
         self.tick += 1
         return self.sample
 
-    def run(self, stop: threading.Event | None = None, duration_s: float | None = None) -> None:
-        """Step in real time (absolute deadlines) until `stop` is set or `duration_s` has passed."""
+    def run(self, stop: threading.Event | None = None, duration_s: float | None = None,
+            clock: Callable[[], float] = time.monotonic) -> None:
+        """Step in real time until `stop` is set or `duration_s` has passed: the ticks due at each
+        deadline of a `TickSchedule` (more than MAX_BEHIND_TICKS behind, it skips ahead)."""
         stop = stop or threading.Event()
         dt = self.flight.dt
-        start, ticks = time.monotonic(), 0
-        while not stop.is_set() and (duration_s is None or ticks * dt < duration_s):
-            self.step()
-            ticks += 1
-            lag = time.monotonic() - (start + ticks * dt)
-            if lag > MAX_LAG_S:
-                start, ticks = time.monotonic(), 0
-            elif lag < 0:
-                stop.wait(-lag)
+        schedule = TickSchedule(dt, clock(), MAX_BEHIND_TICKS)
+        while not stop.is_set() and (duration_s is None or self.tick * dt < duration_s):
+            delay = schedule.deadline - clock()
+            if delay > 0:
+                stop.wait(delay)
+            for _ in range(schedule.take(clock())):
+                self.step()
 
     def close(self) -> None:
         self.endpoint.close()
