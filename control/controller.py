@@ -104,12 +104,15 @@ def _four(field: str, values: Iterable[Any], lo: float, hi: float) -> np.ndarray
     return out
 
 
-class KernelState(NamedTuple):
-    """A FlightController's kernel arrays (live views): in `mode` closed_loop or waypoint,
-    llc_step(params, llc, meas, setp, dt, cmd) and, in the waypoint mode,
-    guidance_step(gcfg, gstate, waypoints, meas, dt, setp) before it; in the other modes the
-    command `cmd` is the `held` one. Each tick's command goes into the frozen mode's history:
-    times, commands and the next slot (control.frozen.CommandHistory)."""
+class ControllerState(NamedTuple):
+    """The flight controllers' kernel arrays, of one airship (`FlightController.kernel_state`:
+    live views) or of a group, one airship per row (the compiled flight's): the LLC parameters
+    and guidance settings (shared), LLC state, setpoints, guidance state, the waypoints (shared),
+    the command (the previous one in, the last one out), the held command of the idle, manual
+    and frozen modes, and the frozen mode's command history: times, commands and the next slot
+    (`control.frozen.CommandHistory`; no times: none kept). In closed_loop and waypoint,
+    llc_step(params, llc, meas, setp, dt, cmd) makes the command, and in waypoint
+    guidance_step(gcfg, gstate, waypoints, meas, dt, setp) the setpoints before it."""
 
     params: np.ndarray
     llc: np.ndarray
@@ -122,7 +125,6 @@ class KernelState(NamedTuple):
     history_t: np.ndarray
     history_cmd: np.ndarray
     history_next: np.ndarray
-    mode: str
 
 
 class FlightController:
@@ -373,13 +375,13 @@ class FlightController:
         engage, self._engage = self._engage, False
         return engage
 
-    def kernel_state(self) -> KernelState:
+    def kernel_state(self) -> ControllerState:
         """The arrays the compiled kernels step (live views, not copies), for batch runners that
         tick many airships in compiled code between the mode changes made through this class.
         After stepping them, call `ticked_externally`."""
         h = self._history
-        return KernelState(self._params, self._llc, self._setp, self._gcfg, self._gstate, self._waypoints,
-                           self._cmd, self._held, h.times, h.cmds, h.next, self._mode)
+        return ControllerState(self._params, self._llc, self._setp, self._gcfg, self._gstate, self._waypoints,
+                               self._cmd, self._held, h.times, h.cmds, h.next)
 
     def ticked_externally(self, t: float) -> None:
         """The kernels were stepped outside `tick` up to the tick at time t: the command array of

@@ -16,6 +16,7 @@ from typing import NamedTuple
 import numpy as np
 
 from accel.jit import njit
+from control.controller import ControllerState
 from control.guidance import guidance_step_columns, track_position
 from control.kinematics import wrap_angle
 from control.layout import (
@@ -72,26 +73,6 @@ class Drive(NamedTuple):
     order: int
     mode: int
     engage: bool
-
-
-class ControllerState(NamedTuple):
-    """The flight controllers of a group, one airship per row (`FlightController.kernel_state`
-    for one): the LLC parameters and guidance settings (shared), LLC state, setpoints, guidance
-    state, the waypoints (shared), the command (the previous one in, the last one out), the held
-    command of the HELD mode, and the frozen mode's command history: times (N x H), commands
-    (N x H x 8) and each one's next slot (H = 0: none kept)."""
-
-    params: np.ndarray
-    llc: np.ndarray
-    setp: np.ndarray
-    gcfg: np.ndarray
-    gstate: np.ndarray
-    waypoints: np.ndarray
-    cmd: np.ndarray
-    held: np.ndarray
-    history_t: np.ndarray
-    history_cmd: np.ndarray
-    history_next: np.ndarray
 
 
 class FlightLog(NamedTuple):

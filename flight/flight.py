@@ -12,9 +12,9 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from control.controller import FlightController
+from control.controller import ControllerState, FlightController
 from control.gains import GainSet
-from flight.compiled import KERNEL_MODES, LOG_FIELDS, N_ACC, ControllerState, Drive, FlightLog, fly_group
+from flight.compiled import KERNEL_MODES, LOG_FIELDS, N_ACC, Drive, FlightLog, fly_group
 from flight.modes import command_mode
 from sim.dynamics import RK4
 from sim.params import load_params
@@ -73,7 +73,7 @@ class Flight:
                               ks.cmd[None], ks.held[None], ks.history_t[None], ks.history_cmd[None],
                               ks.history_next)
         log = FlightLog(np.zeros((1, N_ACC)), np.empty((1, n, len(LOG_FIELDS))))
-        drive = Drive(n, self.t, self.dt, sub, RK4, KERNEL_MODES[ks.mode], engage)
+        drive = Drive(n, self.t, self.dt, sub, RK4, KERNEL_MODES[self.controller.mode], engage)
         fly_group(drive, ship.wind.block(n * sub), ship.plant, ship.model, self.sensors.record(), ctl, log)
         log.rows[0, :, 0] = tick_times(self.ticks, n, self.dt)  # t_s, LOG_FIELDS[0]
         self.ticks += n

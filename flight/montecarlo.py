@@ -19,7 +19,7 @@ from typing import Callable
 
 import numpy as np
 
-from control.controller import FlightController, KernelState
+from control.controller import ControllerState, FlightController
 from control.gains import GainSet
 from flight.compiled import (
     A_ATT_MAX,
@@ -34,7 +34,6 @@ from flight.compiled import (
     NO_HISTORY,
     NO_LOG_ROWS,
     NO_WRENCH,
-    ControllerState,
     Drive,
     FlightLog,
     fly_group,
@@ -139,7 +138,7 @@ def _measure(sensors: Sensors, x: np.ndarray, t: float) -> np.ndarray:
     return np.ascontiguousarray(sensors.measure_columns(t, truth.T).T)
 
 
-def _group_state(states: list[KernelState]) -> ControllerState:
+def _group_state(states: list[ControllerState]) -> ControllerState:
     """A group's controllers as the compiled flight reads them: the per-airship arrays stacked
     one airship per row, the shared ones (LLC parameters, guidance settings, waypoints) the
     first's; no frozen-mode history (Monte Carlo flies no frozen phase)."""
