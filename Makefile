@@ -5,7 +5,7 @@ BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 TSTAMP  := $(VENV)/.installed-test
 
-.PHONY: run test bench validate clean clean-cache browser lint
+.PHONY: run test test-fast bench validate clean clean-cache browser lint
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV)
@@ -39,6 +39,10 @@ run: $(STAMP) $(NATIVE)
 test: $(TSTAMP) $(NATIVE)
 	$(BIN)/python -m pytest -q
 
+# the same without the long end-to-end tests (marked slow)
+test-fast: $(TSTAMP) $(NATIVE)
+	$(BIN)/python -m pytest -q -m "not slow"
+
 bench: $(TSTAMP) $(NATIVE)
 	$(BIN)/python -m bench.sim_speed
 	$(BIN)/python -m bench.mission_speed
@@ -62,6 +66,7 @@ browser:
 
 run: $(WEBSTAMP)
 test: $(WEBSTAMP) browser
+test-fast: $(WEBSTAMP) browser
 bench: $(WEBSTAMP) browser
 
 # ruff over the Python (pyproject.toml's [tool.ruff]), ESLint over the GUI's modules (eslint.config.js).

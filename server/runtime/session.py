@@ -75,15 +75,21 @@ def percentile(values: list[float], q: float) -> float | None:
 
 
 class Session:
-    """A running flight: its source, loop task, counters and the command queue."""
+    """A running flight: its source, loop task, counters and the command queue.
+
+    `clock` is the loop's: its tick deadlines, the simulator's step budget and the commit interval
+    are read from it (time.perf_counter, not loop.time(): uvloop's is cached at millisecond
+    resolution). A test passes a fake one to let the loop's time pass without waiting for it.
+    """
 
     def __init__(self, flight_id: int, source: VehicleSource, hub: Hub, writer: SampleWriter,
-                 commit_interval_s: float = 0.5) -> None:
+                 commit_interval_s: float = 0.5, clock: Callable[[], float] = time.perf_counter) -> None:
         self.flight_id = flight_id
         self.source = source
         self.hub = hub
         self.writer = writer
         self.commit_interval_s = commit_interval_s
+        self.clock = clock
         self.started_wall = datetime.now(timezone.utc)
         self.paused = False
         self.warp = 1.0
@@ -240,8 +246,8 @@ class Session:
         if self._credit > limit:
             self.skipped_steps += int(self._credit - limit)
             self._credit -= int(self._credit - limit)
-        budget_end = time.perf_counter() + STEP_BUDGET_S
-        while self._credit >= 1.0 and time.perf_counter() < budget_end:
+        budget_end = self.clock() + STEP_BUDGET_S
+        while self._credit >= 1.0 and self.clock() < budget_end:
             self._credit -= 1.0
             for row in self.source.produce(1):
                 self.ingest(row)
@@ -253,7 +259,7 @@ class Session:
                        evt.get("t_s"))
 
     async def _run(self) -> None:
-        clock = time.perf_counter  # not loop.time(): uvloop's is cached at millisecond resolution
+        clock = self.clock
         period = self.source.dt_s
         start = clock()
         last_commit = start

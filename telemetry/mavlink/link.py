@@ -142,8 +142,10 @@ class MavlinkLink:
                  on_event: Callable[[dict[str, Any]], None] | None = None,
                  link_timeout_s: float = LINK_TIMEOUT_S, manual_rate_hz: float = MANUAL_RATE_HZ,
                  guidance_rate_hz: float = GUIDANCE_RATE_HZ,
-                 stream_rates_hz: dict[int, float] | None = None) -> None:
+                 stream_rates_hz: dict[int, float] | None = None,
+                 clock: Callable[[], float] = time.monotonic) -> None:
         self.url = url
+        self.clock = clock  # heartbeats, link loss, the streams' holds, ages (commands wait in real time)
         self.baud = baud
         self.source_system = source_system
         self.source_component = source_component
@@ -188,7 +190,7 @@ class MavlinkLink:
         self._conn.mav.set_send_callback(self._record_sent)
         if self.secret_key is not None:
             self._conn.setup_signing(self.secret_key, sign_outgoing=True)
-        self._opened_at = time.monotonic()
+        self._opened_at = self.clock()
         for target, name in ((self._read_loop, "mavlink-reader"), (self._timer_loop, "mavlink-timer")):
             thread = threading.Thread(target=target, name=name, daemon=True)
             thread.start()
@@ -218,7 +220,7 @@ class MavlinkLink:
 
     def status(self) -> dict[str, Any]:
         """Link health and counters, for GET /api/session."""
-        now = time.monotonic()
+        now = self.clock()
         signing = self._conn.mav.signing if self._conn is not None else None
         return {
             "url": self.url,
@@ -272,7 +274,7 @@ class MavlinkLink:
         except Exception:  # pymavlink raises on a few malformed inputs even when robust
             self.decoder.counters.bad_data += 1
             return
-        now = time.monotonic()
+        now = self.clock()
         for msg in messages:
             self._handle_message(msg, now)
 
@@ -322,9 +324,9 @@ class MavlinkLink:
 
     # -- the timer: heartbeat, link loss, MANUAL_CONTROL -----------------------------------
     def _timer_loop(self) -> None:
-        next_heartbeat = next_manual = next_guidance = time.monotonic()
+        next_heartbeat = next_manual = next_guidance = self.clock()
         while not self._stop.wait(TIMER_PERIOD_S):
-            now = time.monotonic()
+            now = self.clock()
             if now >= next_heartbeat:
                 next_heartbeat += HEARTBEAT_PERIOD_S
                 self.send(M.MAVLink_heartbeat_message(
@@ -492,7 +494,7 @@ class MavlinkLink:
         """The operator's latest joystick setpoints (see manual.py); streamed as MANUAL_CONTROL at
         the fixed rate until they stop arriving for MANUAL_HOLD_S."""
         self._manual = manual_control_fields(setpoints)
-        self._manual_at = time.monotonic()
+        self._manual_at = self.clock()
 
     def stream_guidance(self, setpoints: dict[str, float] | None) -> None:
         """The ground guidance's latest setpoints (keys of GUIDANCE_SETPOINTS), sent by the timer
@@ -500,7 +502,7 @@ class MavlinkLink:
         updated (GUIDANCE_HOLD_S); None stops at once."""
         if setpoints is not None:
             _check_setpoint_keys(setpoints)
-        self._guidance_at = time.monotonic()
+        self._guidance_at = self.clock()
         self._guidance = setpoints
 
     def send_guidance_setpoints(self, setpoints: dict[str, float]) -> None:
@@ -511,7 +513,7 @@ class MavlinkLink:
         _check_setpoint_keys(setpoints)
         target = self._target()
         rad = math.pi / 180.0
-        time_ms = int((time.monotonic() - self._opened_at) * 1e3) & 0xFFFFFFFF
+        time_ms = int((self.clock() - self._opened_at) * 1e3) & 0xFFFFFFFF
         mask = POSITION_TARGET_ALWAYS_IGNORED
         for key, bit in POSITION_TARGET_BITS.items():
             if key not in setpoints:

@@ -17,6 +17,7 @@ from telemetry.columns import COLUMNS
 from telemetry.mavlink.mission import MissionItem
 from telemetry.mavlink.params import gains_update, params_from_gains
 from telemetry.mavlink.vehicle import VehicleEndpoint, VehicleHandlers
+from tests.waiting import wait_until
 
 ORIGIN = (45.5, -73.6, 30.0)
 
@@ -36,7 +37,8 @@ def circle_sample(t: float, mode: str) -> dict[str, Any]:
 
 
 class StandInVehicle:
-    """The endpoint plus a recorded controller: mode, gains, setpoints, mission."""
+    """The endpoint plus a recorded controller: mode, gains, setpoints, mission; and what it has sent:
+    `ticks_sent` 50 Hz ticks of telemetry (ATTITUDE closes each), `heartbeats_sent` HEARTBEATs."""
 
     def __init__(self, url: str, *, secret_key: bytes | None = None, silent_missions: bool = False):
         self.mode = "idle"
@@ -51,6 +53,15 @@ class StandInVehicle:
         self.endpoint = VehicleEndpoint(url, handlers, origin=ORIGIN, secret_key=secret_key)
         if silent_missions:
             self.endpoint.missions.handle = lambda msg, now: msg.get_type().startswith("MISSION")
+        self.ticks_sent = 0
+        self.heartbeats_sent = 0
+        send = self.endpoint.send
+
+        def counted_send(msg: Any) -> None:
+            if msg.get_type() == "HEARTBEAT":
+                self.heartbeats_sent += 1
+            send(msg)
+        self.endpoint.send = counted_send
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, daemon=True)
 
@@ -80,6 +91,7 @@ class StandInVehicle:
         while not self._stop.is_set():
             now = time.monotonic()
             self.endpoint.poll(now)
+            self.ticks_sent = tick + 1  # counted before it is sent: never fewer than the samples heard
             self.endpoint.send_telemetry(circle_sample(tick * 0.02, self.mode), tick)
             tick += 1
             self._stop.wait(max(0.0, start + tick * 0.02 - time.monotonic()))
@@ -101,13 +113,60 @@ def udp_pair():
     return f"udpout:127.0.0.1:{port}", f"udpin:127.0.0.1:{port}"
 
 
-def wait_until(predicate, timeout_s: float = 5.0, period_s: float = 0.02) -> bool:
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        if predicate():
-            return True
-        time.sleep(period_s)
-    return predicate()
+class FakeClock:
+    """A MavlinkLink's clock in a test: it moves only when the test advances it. `settle()` waits
+    until the link's timer thread has gone round at the new time (it reads the clock once a round,
+    10 ms of real time apart: a second reading means the round of the first one is done)."""
+
+    TIMER_THREAD = "mavlink-timer"
+
+    def __init__(self, now: float = 1000.0) -> None:
+        self.now = now
+        self._timer_reads = 0
+        self._changed = threading.Condition()
+
+    def __call__(self) -> float:
+        with self._changed:
+            if threading.current_thread().name == self.TIMER_THREAD:
+                self._timer_reads += 1
+                self._changed.notify_all()
+            return self.now
+
+    def advance(self, seconds: float) -> None:
+        with self._changed:
+            self.now += seconds
+            self._timer_reads = 0
+
+    def settle(self, timeout_s: float = 5.0) -> None:
+        with self._changed:
+            if not self._changed.wait_for(lambda: self._timer_reads >= 2, timeout_s):
+                raise AssertionError(f"the link's timer did not go round within {timeout_s:g} s "
+                                     f"(is the link started, with this clock?)")
+
+    def step(self, seconds: float) -> None:
+        """Advance, and let the link's timer act at the new time."""
+        self.advance(seconds)
+        self.settle()
+
+
+class TimerRounds:
+    """Counts the rounds of a running MavlinkLink's timer (its 10 ms loop reads the link's clock once
+    a round, twice while it streams guidance setpoints): `wait(n)` waits for n more readings, the
+    means to see that something does not happen in the timer's next rounds. The clock is kept."""
+
+    def __init__(self, link: Any) -> None:
+        self._clock = link.clock
+        self.reads = 0
+        link.clock = self
+
+    def __call__(self) -> float:
+        if threading.current_thread().name == FakeClock.TIMER_THREAD:
+            self.reads += 1
+        return self._clock()
+
+    def wait(self, n: int, timeout_s: float = 10.0) -> None:
+        target = self.reads + n
+        wait_until(lambda: self.reads >= target, timeout_s, f"{n} more rounds of the link's timer")
 
 
 class LiveServer:
@@ -130,8 +189,9 @@ class LiveServer:
 
     def __enter__(self) -> "LiveServer":
         self._thread.start()
-        if not wait_until(lambda: self._server.started or not self._thread.is_alive(), 60):
-            raise RuntimeError("the server did not start")
+        wait_until(lambda: self._server.started or not self._thread.is_alive(), 60, "the server to start")
+        if not self._thread.is_alive():
+            raise RuntimeError("the server's thread ended before it started")
         return self
 
     def __exit__(self, *exc: Any) -> None:

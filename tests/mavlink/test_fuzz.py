@@ -2,19 +2,37 @@
 
 from __future__ import annotations
 
+import fcntl
 import random
 import socket
-import time
+import struct
+import termios
 
 import pytest
 
 from telemetry.mavlink.dialect import mavlink
 from telemetry.mavlink.link import MavlinkLink
+from tests.waiting import wait_until
 
-from .conftest import free_udp_port, wait_until
+from .conftest import free_udp_port
 
-FUZZ_S = 2.0
-MAX_DATAGRAMS = 4000
+DATAGRAMS = 4000
+BURST = 20  # datagrams sent before waiting for the link to have read them (a bounded, radio-like rate)
+
+
+def read_everything(link: MavlinkLink) -> None:
+    """Wait until the link's UDP socket holds nothing more: what was sent was read, none dropped
+    by the kernel for a full receive buffer (FIONREAD: the size of the next datagram waiting)."""
+    def drained() -> bool:
+        return struct.unpack("i", fcntl.ioctl(link._conn.fd, termios.FIONREAD, b"\0" * 4))[0] == 0
+    wait_until(drained, 10, "the link to read the datagrams sent", interval_s=0.001)
+
+
+def every_vehicle_frame_accounted(counters, vehicle: _Frames, timeout_s: float = 10.0) -> dict:
+    """Wait until every frame of `vehicle` was read or counted lost (the last one sent is a vehicle
+    frame: nothing else is read after it); the link's counters then."""
+    return wait_until(lambda: (c := counters())["decoded"] + c["ignored"] + c["drops"] == vehicle.sent and c,
+                      timeout_s, f"the {vehicle.sent} vehicle frames read or counted lost")
 
 
 class _Frames:
@@ -44,10 +62,7 @@ def test_garbage_never_stops_the_relay(seed):
     with MavlinkLink(f"udpin:127.0.0.1:{port}", vehicle_system=1, on_sample=samples.append) as link, \
             socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
         kinds = {"valid": 0, "random": 0, "truncated": 0, "mutated": 0, "other": 0}
-        start = time.monotonic()
-        for n in range(MAX_DATAGRAMS):
-            if time.monotonic() - start > FUZZ_S:
-                break
+        for n in range(DATAGRAMS):
             kind = rng.choices(list(kinds), weights=(4, 1, 1, 1, 2))[0]
             kinds[kind] += 1
             if kind == "valid":
@@ -65,16 +80,14 @@ def test_garbage_never_stops_the_relay(seed):
                     frame[rng.randrange(len(frame))] ^= 1 << rng.randrange(8)
                 data = bytes(frame)
             sock.sendto(data, ("127.0.0.1", port))
-            if n % 20 == 0:
-                time.sleep(0.002)  # a bounded, radio-like rate
+            if n % BURST == BURST - 1:
+                read_everything(link)
         # then clean traffic again: samples must keep coming
         before = len(samples)
         for _ in range(60):
             sock.sendto(vehicle.next(rng), ("127.0.0.1", port))
-            time.sleep(0.002)
-        assert wait_until(lambda: len(samples) >= before + 40, 3.0)
-        time.sleep(0.2)
-        c = link.status()["counters"]
+        wait_until(lambda: len(samples) >= before + 40, 5, "40 samples of the clean traffic after the garbage")
+        c = every_vehicle_frame_accounted(lambda: link.status()["counters"], vehicle)
     assert all(count > 0 for count in kinds.values()), kinds
     vehicle_frames = c["decoded"] + c["ignored"]
     assert vehicle_frames + c["drops"] == vehicle.sent  # every vehicle frame arrived or is counted lost
@@ -98,9 +111,8 @@ def test_server_port_survives_garbage_and_reports_counters(tmp_path):
         r = api.post("/api/session", json={"source": "mavlink", "url": f"udpin:127.0.0.1:{port}",
                                            "vehicle_system": 1})
         assert r.status_code == 201, r.text
-        start = time.monotonic()
-        n = 0
-        while time.monotonic() - start < FUZZ_S and n < MAX_DATAGRAMS:
+        link = server.app.state.runtime.current().source.mav
+        for n in range(DATAGRAMS):
             roll = rng.random()
             if roll < 0.4:
                 data = vehicle.next(rng)
@@ -113,15 +125,14 @@ def test_server_port_survives_garbage_and_reports_counters(tmp_path):
                 frame[rng.randrange(len(frame))] ^= 0xFF
                 data = bytes(frame[:rng.randint(1, len(frame))])
             sock.sendto(data, ("127.0.0.1", port))
-            n += 1
-            if n % 20 == 0:
-                time.sleep(0.002)
+            if n % BURST == BURST - 1:
+                read_everything(link)
         before = api.get("/api/session").json()["samples"]
         for _ in range(50):
             sock.sendto(vehicle.next(rng), ("127.0.0.1", port))
-            time.sleep(0.005)
-        assert wait_until(lambda: api.get("/api/session").json()["samples"] >= before + 40, 5.0)
-        c = api.get("/api/session").json()["link"]["counters"]
+        wait_until(lambda: api.get("/api/session").json()["samples"] >= before + 40, 5,
+                   "40 samples of the clean traffic after the garbage")
+        c = every_vehicle_frame_accounted(lambda: api.get("/api/session").json()["link"]["counters"], vehicle)
         assert c["decoded"] + c["ignored"] + c["drops"] == vehicle.sent
         assert c["messages"] == c["decoded"] + c["ignored"] + c["other_system"] + c["before_vehicle"]
         assert c["bad_crc"] > 0 and c["bad_data"] > 0 and 0 < c["other_system"] <= other.sent

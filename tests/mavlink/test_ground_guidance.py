@@ -19,8 +19,9 @@ from websockets.sync.client import connect
 from cli.main import main
 from server.db.models import Mission
 from server.sources.ground_guidance import GroundGuidance, measurement
+from tests.waiting import wait_until
 
-from .conftest import LiveServer, circle_sample, free_udp_port, wait_until
+from .conftest import LiveServer, TimerRounds, circle_sample, free_udp_port
 from .test_server_e2e import start_sitl, stop_sitl
 
 # short (about 15 s at 1 m/s), and each target is switched within its radius (a right-angle corner
@@ -67,7 +68,8 @@ def test_ground_guidance_flies_a_vehicle_without_guidance(tmp_path):
                 connect(f"{server.ws_url}/ws/telemetry") as ws:
             r = api.post("/api/session", json={"source": "mavlink", "url": url, "guidance": "ground"})
             assert r.status_code == 201, r.text
-            assert wait_until(lambda: sitl.poll() is not None or api.get("/api/session").json()["link"]["link_ok"], 30)
+            wait_until(lambda: sitl.poll() is not None or api.get("/api/session").json()["link"]["link_ok"], 30,
+                       "the link up (or the SITL ended)")
             assert sitl.poll() is None, sitl.communicate()[1]
             assert "hlc" in api.get("/api/session/gains").json()["gains"]  # the guidance settings live here
             mission_id = store_mission(server)
@@ -94,9 +96,11 @@ def test_ground_guidance_flies_a_vehicle_without_guidance(tmp_path):
             first = next(i for i, s in enumerate(samples) if s["mode"] == "waypoint")
             flying = samples[first:]  # relabelled from the vehicle's closed_loop once its HEARTBEAT says so
             assert len(flying) > 200 and all(s["mode"] == "waypoint" for s in flying)
-            hover = flying[-1]  # the sample whose step completed the mission (its event follows it)
-            assert hover["u_d_mps"] == 0.0 and hover["wp_index"] == 2
-            odd = [s for s in flying[:-1] if s["yaw_d_deg"] is None or s["height_d_m"] is None
+            # the sample whose step completed the mission, and any that came before its event (a source's
+            # events reach the stream at the session's next 50 Hz tick, a live vehicle's samples at once)
+            done = next(i for i, s in enumerate(flying) if s["u_d_mps"] == 0.0)
+            assert all(s["u_d_mps"] == 0.0 and s["wp_index"] == 2 for s in flying[done:]), flying[done:]
+            odd = [s for s in flying[:done] if s["yaw_d_deg"] is None or s["height_d_m"] is None
                    or s["u_d_mps"] != 1.0 or s["wp_index"] not in (1, 2)]
             assert not odd, [(s["t_s"], s["yaw_d_deg"], s["height_d_m"], s["u_d_mps"], s["wp_index"]) for s in odd][:5]
             assert max(s["height_d_m"] for s in flying) > 2.5  # toward the waylines' 3 m
@@ -109,23 +113,26 @@ def test_ground_guidance_flies_a_vehicle_without_guidance(tmp_path):
             r = api.put("/api/session/setpoints", json={"height_m": 2.0})
             assert r.status_code == 422 and "setpoints" in r.text  # the guidance is flying
 
-            # another mode stops it; waypoint again starts it over
+            # another mode stops it, at once (not after the stream's hold); waypoint again starts it over
+            timer = TimerRounds(server.app.state.runtime.current().source.mav)
             assert api.put("/api/session/mode", json={"mode": "closed_loop"}).status_code == 200
-            time.sleep(0.2)
+            collect(ws, is_event("ground_guidance", state="stopped"), 5.0)
+            timer.wait(2)  # a round that was sending as it stopped has ended
             stopped = sent(api)
-            time.sleep(0.5)
+            timer.wait(60)  # over 0.5 s (GUIDANCE_HOLD_S) of its 10 ms rounds
             assert sent(api) == stopped
             assert api.put("/api/session/mode", json={"mode": "waypoint"}).status_code == 200
             collect(ws, is_event("ground_guidance", state="flying"), 5.0)
-            assert wait_until(lambda: sent(api) > stopped + 5, 2.0)
+            wait_until(lambda: sent(api) > stopped + 5, 5, "the guidance's setpoints streaming again")
 
             # link loss: the setpoints stop; the vehicle that comes back is idle: not re-armed
             out = stop_sitl(sitl)
             assert "'position_target': 0," not in out and "'attitude_target': 0," not in out
             assert "'missions_completed': 0" in out and "'accepted': 0," not in out
             collect(ws, is_event("ground_guidance", state="paused"), 8.0)
+            timer.wait(2)
             lost = sent(api)
-            time.sleep(0.3)
+            timer.wait(60)
             assert sent(api) == lost
             sitl = start_sitl(port, "--no-guidance")
             back = collect(ws, is_event("ground_guidance", state="stopped"), 30.0)
@@ -136,12 +143,16 @@ def test_ground_guidance_flies_a_vehicle_without_guidance(tmp_path):
             # guidance "vehicle" against it: the mission is refused (409) and nothing changes
             r = api.post("/api/session", json={"source": "mavlink", "url": url})
             assert r.status_code == 201, r.text
-            assert wait_until(lambda: api.get("/api/session").json()["link"]["link_ok"], 10)
+            wait_until(lambda: api.get("/api/session").json()["link"]["link_ok"], 10, "the link up")
             r = api.post("/api/session/mission", json={"mission_id": mission_id})
             assert r.status_code == 409 and "MAV_MISSION_UNSUPPORTED" in r.text, r.text
             r = api.put("/api/session/mode", json={"mode": "waypoint"})  # the vehicle holds no mission
             assert r.status_code == 422 and "needs a mission" in r.text, r.text
-            time.sleep(1.2)  # a HEARTBEAT later
+            heartbeats = api.get("/api/session").json()["link"]["counters"]["heartbeats"]
+            after = wait_until(lambda: (s := api.get("/api/session").json())["link"]["counters"]["heartbeats"]
+                               > heartbeats and s, 5, "the vehicle's next HEARTBEAT")
+            wait_until(lambda: api.get("/api/session").json()["samples"] > after["samples"], 5,
+                       "a sample after that HEARTBEAT")
             status = api.get("/api/session").json()
             assert status["mode"] == "idle" and status["link"]["guidance"] == {"where": "vehicle"}
             assert api.delete("/api/session").status_code == 200

@@ -6,13 +6,14 @@ from __future__ import annotations
 
 import contextlib
 import socket
-import time
 from concurrent.futures import ThreadPoolExecutor
 
 import pytest
 from websockets.sync.client import connect
 
-from .conftest import LiveServer, StandInVehicle, free_udp_port, wait_until
+from tests.waiting import wait_until
+
+from .conftest import LiveServer, StandInVehicle, free_udp_port
 
 WAYPOINTS = [[0.0, 0.0, -2.0], [20.0, 0.0, -2.0]]
 
@@ -22,7 +23,7 @@ def _live_session(server: LiveServer, api, port: int, vehicle: StandInVehicle | 
     vehicle = (vehicle or StandInVehicle(f"udpout:127.0.0.1:{port}")).start()
     r = api.post("/api/session", json={"source": "mavlink", "url": f"udpin:127.0.0.1:{port}"})
     assert r.status_code == 201, r.text
-    assert wait_until(lambda: api.get("/api/session").json()["link"]["link_ok"], 10)
+    wait_until(lambda: api.get("/api/session").json()["link"]["link_ok"], 10, "the link up")
     return vehicle, r.json()["flight_id"]
 
 
@@ -31,10 +32,14 @@ def test_closed_loop_setpoints_keep_streaming_and_a_refused_mission_changes_noth
         vehicle, flight_id = _live_session(server, api, free_udp_port())
         try:
             assert api.put("/api/session/mode", json={"mode": "closed_loop"}).status_code == 200
+            before = len(vehicle.setpoints)
             assert api.put("/api/session/setpoints", json={"u_mps": 0.8, "height_m": 4.0}).status_code == 200
-            time.sleep(2.0)  # a vehicle's setpoint failsafe (1 s) would have held it by now
-            recent = [s for t, s in vehicle.setpoints if t > time.monotonic() - 1.0]
-            assert len(recent) >= 10 and recent[-1] == pytest.approx({"u_mps": 0.8, "height_m": 4.0})  # REAL32
+            # a vehicle's setpoint failsafe (1 s) would have held it by 2 s of its clock: they keep coming
+            arrived = wait_until(lambda: (a := vehicle.setpoints[before:]) and a[-1][0] - a[0][0] >= 2.0 and a,
+                                 10, "2 s of setpoints at the vehicle")
+            gaps = [b - a for (a, _), (b, _) in zip(arrived, arrived[1:])]
+            assert len(arrived) >= 10 and max(gaps) < 1.0, max(gaps)  # never a second without one
+            assert arrived[-1][1] == pytest.approx({"u_mps": 0.8, "height_m": 4.0})  # REAL32
             with connect(f"{server.ws_url}/ws/control?token={server.token}") as control:
                 control.recv(timeout=5)
                 control.send('{"yaw_rate_dps": 10}')
@@ -42,14 +47,21 @@ def test_closed_loop_setpoints_keep_streaming_and_a_refused_mission_changes_noth
 
             first = api.post("/api/missions", json={"name": "A", "waypoints": WAYPOINTS}).json()["id"]
             assert api.post("/api/session/mission", json={"mission_id": first}).status_code == 200
-            vehicle.endpoint.missions.handle = lambda msg, now: msg.get_type().startswith("MISSION")  # deaf
+            heard: list[str] = []
+
+            def deaf(msg, now) -> bool:  # it hears the mission protocol, and does not answer
+                if not msg.get_type().startswith("MISSION"):
+                    return False
+                heard.append(msg.get_type())
+                return True
+            vehicle.endpoint.missions.handle = deaf
             second = api.post("/api/missions", json={"name": "B", "waypoints": WAYPOINTS[::-1]}).json()["id"]
             with ThreadPoolExecutor(1) as pool:
                 pending = pool.submit(api.post, "/api/session/mission", json={"mission_id": second})
-                time.sleep(0.5)
-                asked = time.monotonic()  # an emergency mode change does not wait behind the upload
+                wait_until(lambda: "MISSION_COUNT" in heard, 10, "the upload to start")
+                # an emergency mode change does not wait behind the upload (its tries take 9 s)
                 assert api.put("/api/session/mode", json={"mode": "idle"}).status_code == 200
-                assert time.monotonic() - asked < 2.0
+                assert not pending.done(), "the mode change waited for the upload to give up"
                 r = pending.result(timeout=30)
             assert r.status_code == 409 and "timed out" in r.text
             assert api.get("/api/session").json()["mission"]["name"] == "A"  # the old mission stays
@@ -90,7 +102,8 @@ def test_a_vehicle_heard_after_the_start_gives_the_flight_its_gains(tmp_path):
         assert api.get(f"/api/flights/{flight_id}").json()["gains"] == {}
         vehicle = StandInVehicle(f"udpout:127.0.0.1:{port}").start()
         try:
-            gains = wait_until(lambda: api.get(f"/api/flights/{flight_id}").json()["gains"], 10)
+            gains = wait_until(lambda: api.get(f"/api/flights/{flight_id}").json()["gains"], 10,
+                               "the flight's gains from the vehicle heard late")
             assert gains and api.get(f"/api/flights/{flight_id}").json()["gains"]["height"]["P"] == 0.7
         finally:
             api.delete("/api/session")
@@ -142,13 +155,15 @@ def test_a_reboot_faster_than_the_link_timeout_is_noticed_and_the_lost_gains_sho
         vehicle, flight_id = _live_session(server, api, port)
         try:
             assert api.put("/api/session/gains", json={"height": {"P": 0.5}}).status_code == 200
-            time.sleep(1.5)  # its boot clock passes 1 s
+            # the sample it closes: ATTITUDE with the boot clock (20 ms a tick), the 76th at 1.5 s at least
+            wait_until(lambda: api.get("/api/session").json()["samples"] >= 76, 10,
+                       "the ground station to hear the vehicle's boot clock pass 1.5 s")
             vehicle.stop()
             vehicle = StandInVehicle(f"udpout:127.0.0.1:{port}").start()  # back at once, unsaved gains gone
 
             def kinds() -> list[str]:
                 return [e["kind"] for e in api.get(f"/api/flights/{flight_id}").json()["events"]]
-            assert wait_until(lambda: "params_changed" in kinds(), 10), kinds()
+            wait_until(lambda: "params_changed" in kinds(), 10, "the params_changed event")
             events = api.get(f"/api/flights/{flight_id}").json()["events"]
             reboot = next(e for e in events if e["kind"] == "reboot")
             assert reboot["data"]["level"] == "warning" and reboot["data"]["before_s"] > 1.0

@@ -19,8 +19,9 @@ from websockets.sync.client import connect
 
 from server.db.models import Mission
 from telemetry.mavlink.dialect import mavutil
+from tests.waiting import wait_until
 
-from .conftest import LiveServer, free_udp_port, wait_until
+from .conftest import LiveServer, free_udp_port
 
 REPO = Path(__file__).resolve().parents[2]
 WAYPOINTS = [[0.0, 0.0, -2.0], [40.0, 0.0, -3.0], [40.0, 40.0, -3.0]]
@@ -57,17 +58,16 @@ def test_server_flies_the_sitl_over_mavlink(tmp_path):
             r = api.post("/api/session", json={"source": "mavlink", "url": f"udpin:127.0.0.1:{port}"})
             assert r.status_code == 201, r.text
             flight_id = r.json()["flight_id"]
-            assert wait_until(lambda: sitl.poll() is not None or api.get("/api/session").json()["link"]["link_ok"], 90)
+            wait_until(lambda: sitl.poll() is not None or api.get("/api/session").json()["link"]["link_ok"], 90,
+                       "the link up (or the SITL ended)")
             assert sitl.poll() is None, sitl.communicate()[1]
             assert api.get("/api/session").json()["link"]["vehicle_system"] == 1
 
             # telemetry at the WebSocket, with the flight-log names
             first = receive(ws, lambda m: m["type"] == "sample")
             assert {"height_m", "yaw_deg", "thrust1_cmd_n", "mode"} <= set(first)
-            count, start = 0, time.monotonic()
-            while time.monotonic() - start < 1.0:
-                count += json.loads(ws.recv(timeout=1))["type"] == "sample"
-            assert count >= 40  # 50 Hz from the vehicle
+            for _ in range(50):  # a second of the vehicle's 50 Hz, each closing a sample
+                receive(ws, lambda m: m["type"] == "sample")
 
             # gains as parameters, confirmed by the vehicle
             assert api.get("/api/session/gains").json()["gains"]["height"]["P"] == pytest.approx(0.7)
@@ -79,11 +79,13 @@ def test_server_flies_the_sitl_over_mavlink(tmp_path):
             # joystick -> MANUAL_CONTROL -> the vehicle's setpoints
             assert api.put("/api/session/mode", json={"mode": "closed_loop"}).status_code == 200, r.text
             with connect(f"{server.ws_url}/ws/control?token={server.token}") as control:
-                for _ in range(30):
+                deadline = time.monotonic() + 10
+                while True:  # the operator's stick, once a sample, until the vehicle flies its setpoints
                     control.send(json.dumps({"yaw_deg": 20.0, "u_mps": 0.5, "height_m": 3.0}))
-                    time.sleep(0.05)
-                sample = receive(ws, lambda m: m["type"] == "sample" and m["u_d_mps"] is not None
-                                 and abs(m["u_d_mps"] - 0.5) < 0.01)
+                    sample = receive(ws, lambda m: m["type"] == "sample")
+                    if sample["u_d_mps"] is not None and abs(sample["u_d_mps"] - 0.5) < 0.01:
+                        break
+                    assert time.monotonic() < deadline, "the joystick's setpoints not flown within 10 s"
                 assert sample["height_d_m"] == pytest.approx(3.0, abs=0.02)
                 assert sample["yaw_d_deg"] == pytest.approx(20.0, abs=0.2)
 

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import socket
 import threading
-import time
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -12,9 +11,10 @@ import httpx
 import pytest
 import uvicorn
 
-from server.app import create_app
 from cli.serve import uvicorn_config
+from server.app import create_app
 from server.settings import Settings
+from tests.waiting import wait_until
 
 TOKEN = "test-operator-token"
 AUTH = {"Authorization": f"Bearer {TOKEN}"}
@@ -38,11 +38,11 @@ class LiveServer:
 
     def __enter__(self) -> LiveServer:
         self._thread.start()
-        deadline = time.monotonic() + WARM_UP_S  # a fresh clone compiles the numba kernels first
-        while not (self._server.started and self.app.state.runtime.warmed_up()):
-            if time.monotonic() > deadline or not self._thread.is_alive():
-                raise RuntimeError("the server did not start")
-            time.sleep(0.02)
+        # a fresh clone compiles the numba kernels first
+        wait_until(lambda: not self._thread.is_alive() or (self._server.started and self.app.state.runtime.warmed_up()),
+                   WARM_UP_S, "the server to start and warm up its sources")
+        if not self._thread.is_alive():
+            raise RuntimeError("the server's thread ended before it started")
         return self
 
     def __exit__(self, *exc) -> None:
@@ -74,14 +74,3 @@ def sim(api: httpx.Client) -> Iterator[dict]:
     yield r.json()
     if api.get("/api/session").json()["active"]:
         assert api.delete("/api/session").status_code == 200
-
-
-def wait_for(predicate, timeout: float = 10.0, interval: float = 0.05):
-    """Poll until `predicate()` is truthy (and return it) or fail after `timeout` seconds."""
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        value = predicate()
-        if value:
-            return value
-        time.sleep(interval)
-    raise AssertionError(f"condition not met within {timeout} s")

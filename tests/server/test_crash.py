@@ -4,7 +4,6 @@ up to at most one second before the kill (a real uvicorn process, a real SQLite 
 from __future__ import annotations
 
 import csv
-from datetime import datetime, timedelta, timezone
 import io
 import json
 import os
@@ -13,10 +12,13 @@ import subprocess
 import sys
 import time
 from contextlib import contextmanager
+from datetime import datetime, timedelta, timezone
 
 import httpx
 import pytest
 from websockets.sync.client import connect
+
+from tests.waiting import wait_until
 
 from .conftest import AUTH, TOKEN, WARM_UP_S
 
@@ -31,15 +33,13 @@ def serve(data_dir):
         line = proc.stdout.readline()
         assert "ground station at http://127.0.0.1:" in line, line
         url = line.split(" at ")[1].split("/ ")[0].rstrip("/")
-        deadline = time.monotonic() + WARM_UP_S
-        while True:
+        def warmed_up() -> bool:
+            assert proc.poll() is None, f"the server exited with {proc.returncode}"
             try:
-                if httpx.get(f"{url}/api/health", timeout=2).json()["warmed_up"]:
-                    break
+                return httpx.get(f"{url}/api/health", timeout=2).json()["warmed_up"]
             except httpx.TransportError:
-                pass
-            assert time.monotonic() < deadline and proc.poll() is None, "the server did not come up"
-            time.sleep(0.1)
+                return False
+        wait_until(warmed_up, WARM_UP_S, "the server to come up and warm up", interval_s=0.1)
         yield proc, url
     finally:
         if proc.poll() is None:
@@ -58,8 +58,9 @@ def test_kill_9_mid_flight_loses_at_most_the_last_second(tmp_path):
         api.put("/api/session/mode", json={"mode": "closed_loop", "setpoints": {"height_m": 2.0}})
         api.put("/api/session/sim", json={"time_warp": WARP})  # flight time runs ahead of the clock
         with connect(url.replace("http", "ws") + "/ws/telemetry") as ws:
-            last_seen, started = None, time.monotonic()
-            while time.monotonic() - started < 3.0:
+            last_seen, deadline = None, time.monotonic() + 60
+            while last_seen is None or last_seen < 3.0 * WARP:  # flown for about 3 s of the clock
+                assert time.monotonic() < deadline, f"the flight did not reach {3.0 * WARP} s in 60 s: {last_seen}"
                 msg = json.loads(ws.recv(timeout=5))
                 if msg["type"] == "sample":
                     last_seen = msg["t_s"]

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import sqlite3
-import time
 from datetime import datetime, timedelta, timezone
 from pathlib import Path
 
@@ -13,7 +12,7 @@ import sqlalchemy as sa
 from server.db.engine import make_engine
 from server.db.migrate import upgrade
 from server.db.models import Event, Flight, samples
-from tests.server.conftest import wait_for
+from tests.waiting import wait_until
 
 
 def test_list_filters_and_delete(server, api):
@@ -21,7 +20,7 @@ def test_list_filters_and_delete(server, api):
     for _ in range(2):
         ids.append(api.post("/api/session", json={"source": "sim"}).json()["flight_id"])
         assert api.delete(f"/api/flights/{ids[-1]}").status_code == 409  # flying
-        wait_for(lambda: api.get("/api/session").json()["samples"] > 0)
+        wait_until(lambda: api.get("/api/session").json()["samples"] > 0, 10, "a sample")
         api.delete("/api/session")
     listed = [f["id"] for f in api.get("/api/flights").json()]
     assert listed[:2] == ids[::-1]  # newest first
@@ -48,19 +47,25 @@ def test_a_locked_database_delays_the_log_and_loses_nothing(server, api):
     """Another connection holding the write lock past the 5 s busy timeout (a long delete, a
     backup): the writer writes its batch again once it can, and every sample reaches the file."""
     flight_id = api.post("/api/session", json={"source": "sim"}).json()["flight_id"]
-    time.sleep(1.0)
+    wait_until(lambda: api.get(f"/api/flights/{flight_id}").json()["sample_count"] > 0, 10,
+               "the flight's first samples written")
+    retries0 = api.get("/api/session").json()["db"]["lock_retries"]
     other = sqlite3.connect(server.app.state.engine.url.database, isolation_level=None)
     other.execute("BEGIN IMMEDIATE")
-    time.sleep(6.5)
-    other.execute("ROLLBACK")
-    other.close()
-    db = wait_for(lambda: (d := api.get("/api/session").json()["db"])["pending_batches"] == 0 and d)
-    assert db["lock_retries"] > 0 and db["errors"] == 0
+    try:
+        locked = wait_until(lambda: (s := api.get("/api/session").json())["db"]["lock_retries"] > retries0 and s,
+                            30, "the writer to find the database locked past its busy timeout")
+    finally:
+        other.execute("ROLLBACK")
+        other.close()
+    db = wait_until(lambda: (d := api.get("/api/session").json()["db"])["pending_batches"] == 0 and d,
+                    30, "the writer to catch up once unlocked")
+    assert db["lock_retries"] > retries0 and db["errors"] == 0
     api.delete("/api/session")
     flight = api.get(f"/api/flights/{flight_id}").json()
     rows = api.get(f"/api/flights/{flight_id}/log.csv", params={"columns": "t_s"}).text.splitlines()[1:]
-    assert flight["sample_count"] == len(rows) > 50 * 7
-    assert np.all(np.diff([float(t) for t in rows]) > 0)
+    assert flight["sample_count"] == len(rows) >= locked["samples"]  # with those made while it was locked
+    assert np.allclose(np.diff([float(t) for t in rows]), 0.02, rtol=0, atol=1e-9)  # every tick, none lost
 
 
 def test_deleting_a_flight_gives_its_disk_space_back(server, api):

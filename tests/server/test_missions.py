@@ -10,8 +10,7 @@ import pytest
 import sqlalchemy as sa
 
 from server.db.models import Mission as MissionRow
-
-from .conftest import wait_for
+from tests.waiting import wait_until
 
 HOME = (43.7735, -79.5019, 200.0)  # lat, lon, alt AMSL of the GPS base antenna
 ORIGIN = {"origin_lat_deg": HOME[0], "origin_lon_deg": HOME[1], "origin_alt_m": HOME[2]}
@@ -109,17 +108,18 @@ def test_flying_a_stored_mission_switches_to_waypoint_mode(api, sim):
     assert api.post("/api/session/mission", json={"mission_id": 99999}).status_code == 404
     r = api.post("/api/session/mission", json={"mission_id": mission_id})
     assert r.status_code == 200, r.text
-    events = wait_for(lambda: [e["kind"] for e in api.get(f"/api/flights/{sim['flight_id']}").json()["events"]
-                               if e["kind"] in ("mission", "mode")])
-    assert "mission" in events and "mode" in events
-    rows = wait_for(lambda: [ln for ln in api.get(f"/api/flights/{sim['flight_id']}/log.csv",
-                                                  params={"columns": "mode,wp_index"}).text.splitlines()
-                             if ln.startswith("waypoint,")])
+    def kinds() -> set[str]:
+        return {e["kind"] for e in api.get(f"/api/flights/{sim['flight_id']}").json()["events"]}
+    wait_until(lambda: {"mission", "mode"} <= kinds(), 10, "the flight's mission and mode events")
+    rows = wait_until(lambda: [ln for ln in api.get(f"/api/flights/{sim['flight_id']}/log.csv",
+                                                    params={"columns": "mode,wp_index"}).text.splitlines()
+                               if ln.startswith("waypoint,")], 10, "a logged sample in waypoint mode")
     assert rows[-1] == "waypoint,1"
     status = api.get("/api/session").json()["mission"]
     assert status["id"] == mission_id and status["name"] == "hop"
     assert status["waypoints"] == [[0, 0, -2], [20, 0, -2]] and status["guidance"]["law"] == "dynamic"
-    flight = wait_for(lambda: (f := api.get(f"/api/flights/{sim['flight_id']}").json())["mission_id"] and f)
+    flight = wait_until(lambda: (f := api.get(f"/api/flights/{sim['flight_id']}").json())["mission_id"] and f,
+                        10, "the flight's row to name its mission")
     assert flight["mission_id"] == mission_id and flight["mission_name"] == "hop"  # flown after the start
 
 

@@ -18,8 +18,9 @@ from server.db.engine import make_engine
 from server.db.migrate import alembic_config, mark_interrupted, upgrade
 from server.db.models import Base, Event, Flight, Mission, samples
 from server.settings import Settings
+from tests.waiting import wait_until
 
-from .conftest import LiveServer, wait_for
+from .conftest import LiveServer
 
 CLI = [sys.executable, "-m", "cli.main"]
 
@@ -145,4 +146,4 @@ def test_start_up_objects_are_kept_out_of_the_collectors_full_passes(tmp_path):
     import gc
 
     with LiveServer(tmp_path):  # it returns once warmed up
-        assert wait_for(lambda: gc.get_freeze_count() > 100_000, timeout=10)
+        assert wait_until(lambda: gc.get_freeze_count() > 100_000, 10, "start-up's objects to be frozen")

@@ -5,15 +5,18 @@ from __future__ import annotations
 import asyncio
 import json
 import time
+from types import SimpleNamespace
 
 import pytest
 from websockets.exceptions import ConnectionClosed
 from websockets.sync.client import connect
 
+from server.runtime import hub as hub_module
 from server.runtime.hub import CLOSE_TOO_SLOW, Hub
 from telemetry.columns import COLUMNS
+from tests.waiting import wait_until
 
-from .conftest import TOKEN, wait_for
+from .conftest import TOKEN
 
 
 def _messages(ws, n: int, kind: str = "sample", timeout: float = 10.0) -> list[dict]:
@@ -67,7 +70,8 @@ def test_joystick_setpoints_reach_the_controller_and_the_failsafe_takes_over_whe
             control.send(b"\x01\x02")  # a binary frame: answered, and the channel stays open
             error = json.loads(control.recv(timeout=5))
             assert error["type"] == "error" and "binary" in error["detail"]
-            samples = wait_for(lambda: [s for s in _messages(telemetry, 5) if s["yaw_d_deg"] == pytest.approx(42)])
+            samples = wait_until(lambda: [s for s in _messages(telemetry, 5) if s["yaw_d_deg"] == pytest.approx(42)],
+                                 10, "samples with the yaw setpoint sent over /ws/control")
             assert samples[-1]["u_d_mps"] == pytest.approx(0.5)
         failsafe = _messages(telemetry, 1, kind="event", timeout=5)  # the stick went quiet
     while failsafe[0]["kind"] != "failsafe":
@@ -75,25 +79,35 @@ def test_joystick_setpoints_reach_the_controller_and_the_failsafe_takes_over_whe
     assert failsafe[0]["data"]["timeout_s"] == 1.0 and "holding height" in failsafe[0]["data"]["message"]
 
 
-def test_a_client_that_stays_behind_is_dropped_with_a_reason_and_others_keep_everything():
+def test_a_client_that_stays_behind_is_dropped_with_a_reason_and_others_keep_everything(monkeypatch):
+    clock = [100.0]  # the hub's clock (time.monotonic there): 20 ms per message, as from the 50 Hz loop
+    monkeypatch.setattr(hub_module, "time", SimpleNamespace(monotonic=lambda: clock[0]))
+
     async def scenario():
         hub = Hub(maxlen=8, lag_limit_s=0.2)
         stuck, healthy = hub.subscribe(), hub.subscribe()
         received: list[str] = []
+        arrived: asyncio.Queue[str] = asyncio.Queue()
 
         async def never_returns(_text: str) -> None:
             await asyncio.Event().wait()  # a client that does not read: its send never completes
 
         async def keeps_up(text: str) -> None:
             received.append(text)
+            arrived.put_nowait(text)
 
         stuck.sender = asyncio.create_task(stuck.pump(never_returns))
         healthy.sender = asyncio.create_task(healthy.pump(keeps_up))
         started = time.monotonic()
-        for i in range(40):  # 50 Hz for 0.8 s
+        for i in range(40):  # 50 Hz for 0.8 s of the hub's clock
             hub.publish(str(i))
-            await asyncio.sleep(0.02)
-        await asyncio.sleep(0.05)
+            clock[0] += 0.02
+            try:  # the healthy client has it before the next one is published
+                assert await asyncio.wait_for(arrived.get(), 5) == str(i)
+            except TimeoutError:
+                raise AssertionError(f"the healthy client did not get message {i} within 5 s") from None
+        done, _ = await asyncio.wait([stuck.sender], timeout=5)
+        assert done, "the stuck client's sender was not cancelled within 5 s"
         elapsed = time.monotonic() - started
         hub.unsubscribe(stuck)  # its connection closes: what it dropped stays counted
         hub.unsubscribe(stuck)
@@ -123,7 +137,8 @@ def test_a_real_client_that_does_not_read_is_closed_with_code_4008(tmp_path):
         with connect(f"{live.ws_url}/ws/telemetry", sock=sock, ping_interval=None) as slow:  # it does not read
             slow.recv(timeout=5)
             api.put("/api/session/sim", json={"time_warp": 20})
-            kicked = wait_for(lambda: api.get("/api/session").json()["ws"]["kicked"], timeout=90, interval=0.2)
+            kicked = wait_until(lambda: api.get("/api/session").json()["ws"]["kicked"], 90,
+                                "the client that does not read to be kicked", interval_s=0.2)
             assert kicked == 1
             with pytest.raises(ConnectionClosed) as closed:
                 while True:  # the backlog, then the close frame
@@ -149,7 +164,8 @@ def test_a_fault_in_the_source_ends_the_flight_as_interrupted_with_an_error_even
     spec = SourceSpec("sim", SOURCES["sim"].request, Faulty, SOURCES["sim"].config)
     with LiveServer(tmp_path, sources={"sim": spec}) as live, live.client() as api:
         flight_id = api.post("/api/session", json={"source": "sim"}).json()["flight_id"]
-        flight = wait_for(lambda: (f := api.get(f"/api/flights/{flight_id}").json())["status"] != "active" and f)
+        flight = wait_until(lambda: (f := api.get(f"/api/flights/{flight_id}").json())["status"] != "active" and f,
+                            10, "the faulty flight to end")
         assert flight["status"] == "interrupted"
         assert flight["events"][-1]["kind"] == "error"
         assert "plant diverged" in flight["events"][-1]["data"]["message"]

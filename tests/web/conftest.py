@@ -13,6 +13,7 @@ sys.path.insert(0, str(REPO_ROOT))
 from bench.gui_harness import CHROMIUM_PATH, GuiServer, launch_chromium  # noqa: E402
 
 ARTIFACTS = REPO_ROOT / "artifacts" / "web"
+EXPECT_TIMEOUT_MS = 15_000  # Playwright's expect() retries its assertion this long (5 s by default)
 
 
 def _require_browser_deps() -> None:
@@ -32,8 +33,9 @@ def server(tmp_path_factory):
 @pytest.fixture(scope="session")
 def browser():
     _require_browser_deps()
-    from playwright.sync_api import sync_playwright
+    from playwright.sync_api import expect, sync_playwright
 
+    expect.set_options(timeout=EXPECT_TIMEOUT_MS)
     with sync_playwright() as pw:
         browser = launch_chromium(pw)
         yield browser

@@ -4,25 +4,51 @@ from __future__ import annotations
 
 import csv
 import io
+import re
 
 import pytest
 from PIL import Image
+from playwright.sync_api import TimeoutError as PlaywrightTimeoutError, expect
 
 from telemetry.columns import COLUMNS
+from tests.waiting import wait_until
 
 TABS = ("fly", "tune", "mission", "joystick", "flights")
+WRAP180 = "((a) => ((a + 180) % 360 + 360) % 360 - 180)"  # an angle in deg to [-180, 180), in the page
+
+
+def wait_js(page, expression: str, what: str, timeout_ms: int = 30_000) -> None:
+    """Wait until `expression` holds in the page (page.wait_for_function), or fail naming `what`."""
+    try:
+        page.wait_for_function(expression, timeout=timeout_ms)
+    except PlaywrightTimeoutError:
+        raise AssertionError(f"waited {timeout_ms / 1000:g} s in the page for {what}: {expression}") from None
 
 
 def wait_for_link(page, timeout_ms: int = 15000) -> None:
     page.wait_for_function("document.getElementById('link-status').textContent === 'link ok'", timeout=timeout_ms)
 
 
+def plots_drawn(page) -> None:
+    """Every live plot drawn with samples (their time axes span the plot window from then on)."""
+    wait_js(page, "window.airshipGs.plots.plots.every((p) => p.version > 0)", "every live plot drawn with samples")
+
+
+def joystick_badge_over_reads(page, reads: int) -> list[str]:
+    """The joystick's badge as each of its next `reads` reads of the inputs (20 a second, each reading
+    the gamepads) left it: counted by wrapping navigator.getGamepads."""
+    page.evaluate("""() => {
+        const badge = document.getElementById('joy-state');
+        window.__joyGamepads ??= navigator.getGamepads ? navigator.getGamepads.bind(navigator) : () => [];
+        window.__joyReads = [];
+        navigator.getGamepads = () => { window.__joyReads.push(badge.textContent); return window.__joyGamepads(); };
+    }""")
+    wait_js(page, f"window.__joyReads.length > {reads}", f"{reads} reads of the joystick's inputs")
+    return page.evaluate(f"window.__joyReads.slice(1, {reads + 1})")  # [0]: as it was before the first
+
+
 def latest(page, field: str):
     return page.evaluate(f"window.airshipGs.state.latest?.[{field!r}] ?? null")
-
-
-def wrap180(angle: float) -> float:
-    return (angle + 180.0) % 360.0 - 180.0
 
 
 def stored_gain(server, loop: str, term: str) -> float:
@@ -30,11 +56,23 @@ def stored_gain(server, loop: str, term: str) -> float:
     return doc["gains"][loop][term]
 
 
-def test_every_view_loads_without_console_errors(operator):
-    wait_for_link(operator.page)
+def test_every_view_loads_without_console_errors(operator, server):
+    page = operator.page
+    wait_for_link(page)
+    shown = {  # what each view shows once it has loaded what it asks the server for
+        "fly": lambda: (plots_drawn(page), expect(page.locator("td[data-r=t_s]")).not_to_have_text("\u2013")),
+        "tune": lambda: expect(page.locator("#gains-table input[data-path='height.P']")).to_have_value(
+            str(stored_gain(server, "height", "P"))),
+        "mission": lambda: expect(page.locator("#missions-table tbody tr")).to_have_count(
+            len(server.call("GET", "/api/missions").json())),
+        "joystick": lambda: expect(page.locator("#joy-state")).to_have_text("off"),
+        "flights": lambda: expect(page.locator("#flights-table tbody tr")).to_have_count(
+            len(server.call("GET", "/api/flights").json())),
+    }
     for tab in TABS:
         operator.tab(tab)
-        operator.page.wait_for_timeout(700)
+        expect(page.locator(f"#tab-{tab}")).to_be_visible()
+        shown[tab]()
         operator.screenshot(f"view-{tab}")
     assert operator.errors == []
 
@@ -49,17 +87,15 @@ def test_readouts_and_plots_follow_the_simulator(operator, server):
     h0 = page.text_content("td[data-r=height_m]")
     t0 = page.text_content("td[data-r=t_s]")
     redraws0 = page.evaluate("window.airshipGs.plots.redraws")
-    page.wait_for_timeout(1500)
+    expect(page.locator("td[data-r=t_s]"), "the time readout did not move").not_to_have_text(t0)
     t1 = page.text_content("td[data-r=t_s]")
-    assert t0 != t1, "the time readout did not move"
     assert float(t1.split()[0]) > float(t0.split()[0])
     page.wait_for_function(f"window.airshipGs.state.latest.height_m > {height + 0.05}", timeout=20000)
-    page.wait_for_timeout(300)
-    assert page.text_content("td[data-r=height_m]") != h0, "the height readout did not follow the climb"
-    assert page.text_content("td[data-r=height_d_m]").startswith(f"{height + 2:.2f}")
-    redraws = page.evaluate("window.airshipGs.plots.redraws") - redraws0
-    assert redraws >= 30, f"only {redraws} plot redraws in 1.5 s"
-    # the plots hold the stream at the full 50 Hz: about 75 new points in 1.5 s
+    expect(page.locator("td[data-r=height_m]"), "the height readout did not follow the climb").not_to_have_text(h0)
+    expect(page.locator("td[data-r=height_d_m]")).to_have_text(re.compile("^" + re.escape(f"{height + 2:.2f}")))
+    wait_js(page, f"window.airshipGs.plots.redraws >= {redraws0 + 30}", "30 plot redraws")
+    # the plots hold the stream at the full 50 Hz: every sample a point
+    wait_js(page, "window.airshipGs.plots.plots[2].plot.data[0].length >= 60", "60 points in the height plot")
     xs = page.evaluate("window.airshipGs.plots.plots[2].plot.data[0]")
     assert len(xs) >= 60
     steps = [b - a for a, b in zip(xs[-50:], xs[-49:])]
@@ -168,13 +204,11 @@ def test_the_virtual_stick_moves_the_yaw_setpoint(operator, server):
     page.mouse.down()
     page.mouse.move(cx + stick["width"] / 2, cy, steps=5)   # full right: yaw at the full-stick rate
     page.wait_for_function("document.getElementById('joy-state').textContent === 'streaming'")
-    page.wait_for_timeout(2000)
-    operator.screenshot("joystick-streaming")
-    yaw1 = latest(page, "yaw_d_deg")
-    page.mouse.up()
     rate = float(page.input_value("[data-joy=yawRate]"))
-    turned = wrap180(yaw1 - yaw0)
-    assert turned > 0.5 * rate, f"yaw setpoint moved {turned:.1f} deg in 2 s at {rate} deg/s"
+    wait_js(page, f"{WRAP180}(window.airshipGs.state.latest.yaw_d_deg - {yaw0}) > {0.5 * rate}",
+            f"the stick at full right to turn the yaw setpoint {0.5 * rate:g} deg right (at {rate:g} deg/s)")
+    operator.screenshot("joystick-streaming")
+    page.mouse.up()
     page.wait_for_function("document.getElementById('joy-state').textContent === 'dead-man released'")
 
     # a tab that loses focus stops streaming and says so (the browser stops reading the gamepad)
@@ -211,7 +245,8 @@ def test_the_csv_download_holds_the_flight_log_columns(operator):
         page.check(f"#csv-columns input[value={name}]")
     rows = download_csv(page)
     assert rows[0] == ["t_s", "height_m", "yaw_deg"]
-    page.wait_for_timeout(500)
+    expect(page.locator("#csv-columns input:checked")).to_have_count(3)
+    wait_js(page, "window.airshipGs.flights.track.sample !== null", "the flight's plots and track")
     operator.screenshot("flights")
     assert operator.errors == []
 
@@ -230,7 +265,7 @@ def test_without_the_token_the_gui_is_read_only_and_says_so(viewer):
             assert el.is_disabled(), f"{selector} is usable without the token"
     wait_for_link(page)   # viewing still works
     page.reload()
-    page.wait_for_timeout(500)
+    viewer.wait_until_wired()   # main.js has run: the dialog is asked for first thing, or not at all
     assert page.locator("#token-dialog").get_attribute("open") is None, "asked for the token twice"
     assert "read-only" in page.text_content("#auth-status")
     viewer.screenshot("read-only")
@@ -284,7 +319,7 @@ def test_a_mission_exported_as_plan_imports_back_and_is_flown(operator, server):
     page.wait_for_function(f"window.airshipGs.state.flown?.id === {imported_id}")
     operator.tab("fly")
     page.click("#btn-plan-fit")
-    page.wait_for_timeout(1500)
+    wait_js(page, "!window.airshipGs.livePlan.dirty", "the live plan drawn to fit the mission")
     operator.screenshot("fly-waypoint")
     assert latest(page, "wp_index") == 1
     assert [e for e in operator.errors if "422" not in e] == []
@@ -324,7 +359,7 @@ def test_a_preset_loads_as_pending_values_and_setpoints_apply(operator, server):
 def test_dragging_across_a_plot_zooms_every_plot_and_pauses(operator):
     page = operator.page
     wait_for_link(page)
-    page.wait_for_timeout(2500)
+    plots_drawn(page)
     over = page.locator("#plots .u-over").first.bounding_box()
     y = over["y"] + over["height"] / 2
     page.mouse.move(over["x"] + over["width"] * 0.2, y)
@@ -335,8 +370,10 @@ def test_dragging_across_a_plot_zooms_every_plot_and_pauses(operator):
     ranges = page.evaluate("window.airshipGs.plots.plots.map((p) => [p.plot.scales.x.min, p.plot.scales.x.max])")
     assert all(r == ranges[0] for r in ranges), "the plots did not zoom together"
     assert ranges[0][1] - ranges[0][0] == pytest.approx(0.2 * 60, rel=0.1)
-    redraws = page.evaluate("window.airshipGs.plots.redraws")
-    page.wait_for_timeout(500)
+    redraws, frames, version = page.evaluate(
+        "[window.airshipGs.plots.redraws, window.airshipGs.frameStats.frames, window.airshipGs.samples.version]")
+    wait_js(page, f"window.airshipGs.frameStats.frames >= {frames + 30} && window.airshipGs.samples.version >= {version + 25}",
+            "30 frames and 25 samples while paused")   # a live plot would have redrawn on them
     assert page.evaluate("window.airshipGs.plots.redraws") == redraws, "a paused plot kept redrawing"
     page.click("#btn-plot-pause")   # resume: every plot back on the whole window
     page.wait_for_function("window.airshipGs.plots.plots.every((p) => Math.abs(p.plot.scales.x.max - p.plot.scales.x.min - 60) < 1e-6)")
@@ -362,13 +399,13 @@ def test_a_gamepad_streams_setpoints_only_with_the_dead_man_held(browser, server
         page.check("#joy-enable")
         page.wait_for_function("document.getElementById('joy-state').textContent === 'dead-man released'")
         page.evaluate("window.__pad.axes[0] = 1; window.__pad.axes[1] = -0.04")   # full yaw; speed within the dead-zone
-        page.wait_for_timeout(500)
-        assert page.text_content("#joy-state") == "dead-man released", "streamed without the dead-man"
+        shown = joystick_badge_over_reads(page, 10)
+        assert shown == ["dead-man released"] * 10, f"streamed without the dead-man: {shown}"
         yaw0 = latest(page, "yaw_d_deg")
         page.evaluate("window.__pad.buttons[0].pressed = true")
         page.wait_for_function("document.getElementById('joy-state').textContent === 'streaming'")
-        page.wait_for_timeout(1500)
-        assert wrap180(latest(page, "yaw_d_deg") - yaw0) > 10
+        wait_js(page, f"{WRAP180}(window.airshipGs.state.latest.yaw_d_deg - {yaw0}) > 10",
+                "the gamepad's full yaw to turn the yaw setpoint 10 deg")
         assert latest(page, "u_d_mps") == pytest.approx(0, abs=1e-9)
         page.evaluate("window.__pad.buttons[0].pressed = false")
         page.wait_for_function("document.getElementById('joy-state').textContent === 'dead-man released'")
@@ -382,8 +419,8 @@ def test_the_keyboard_fallback_needs_space_as_the_dead_man(operator, server):
     page = joystick_in_closed_loop(operator, server)
     page.locator("#vstick").focus()   # keys typed into an input field are not stick commands
     page.keyboard.down("w")
-    page.wait_for_timeout(400)
-    assert page.text_content("#joy-state") == "dead-man released"
+    shown = joystick_badge_over_reads(page, 10)
+    assert shown == ["dead-man released"] * 10, f"W streamed without the dead-man: {shown}"
     page.keyboard.down(" ")
     page.wait_for_function("document.getElementById('joy-state').textContent === 'streaming'")
     page.wait_for_function("window.airshipGs.state.latest?.u_d_mps > 1")   # W: full forward speed
@@ -429,10 +466,11 @@ def test_map_tiles_from_a_tile_url_are_drawn_under_the_grid(operator):
     page.dispatch_event("#tile-url", "change")
     page.evaluate("(() => { const v = window.airshipGs.editPlan; v.follow = false; v.centre = [0, 0]; v.scale = 8; v.dirty = true; })()")
     page.wait_for_function("document.getElementById('plan-edit') && window.airshipGs.editPlan.size.w > 0")
-    page.wait_for_timeout(500)
-    shot = Image.open(io.BytesIO(page.locator("#plan-edit").screenshot())).convert("RGB")
-    count, colour = max(shot.getcolors(maxcolors=1 << 24))
-    assert colour == (40, 160, 60), "the tiles are not under the grid"
+
+    def most_drawn() -> tuple[int, int, int]:
+        shot = Image.open(io.BytesIO(page.locator("#plan-edit").screenshot())).convert("RGB")
+        return max(shot.getcolors(maxcolors=1 << 24))[1]
+    wait_until(lambda: most_drawn() == (40, 160, 60), 15, "the tiles drawn under the grid", interval_s=0.1)
     z = {r[0] for r in requested}
     assert len(z) == 1
     (zoom,) = z

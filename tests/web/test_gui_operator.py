@@ -5,7 +5,8 @@ from __future__ import annotations
 
 import pytest
 from conftest import Page
-from test_gui import latest, wait_for_link, wrap180
+from playwright.sync_api import expect
+from test_gui import WRAP180, latest, plots_drawn, wait_for_link, wait_js
 
 GAINS_FIELD = "#gains-table input[data-path='{}']"
 SETPOINT = "#gains-table input.setpoint[data-path='setpoint.{}']"
@@ -31,10 +32,14 @@ def test_a_blank_manual_thrust_is_refused_and_an_edited_one_stays_pending(operat
     page = closed_loop_page(operator, server)
     operator.tab("tune")
     page.fill("#manual-thrust", "")
+    mode_requests: list[str] = []
+    page.on("request", lambda r: "/api/session/mode" in r.url and mode_requests.append(r.method))
     page.click("#mode-buttons button[data-mode=manual]")
     page.wait_for_function("document.getElementById('toast').textContent.includes('Constant thrust level (manual)')")
     assert "rejected" in page.get_attribute("#manual-thrust", "class")
-    page.wait_for_timeout(300)
+    with page.expect_request(lambda r: r.method == "GET" and r.url.endswith("/api/session")):
+        pass   # the page's next status poll (once a second) comes after anything the click sent
+    assert mode_requests == [], "a blank thrust was sent"
     assert server_mode(server) == "closed_loop", "a blank thrust was sent"
 
     page.fill("#manual-thrust", "1.5")
@@ -65,7 +70,8 @@ def test_the_yaw_rate_loop_shows_and_gives_way_to_yaw_hold(operator, server):
     page.click("#btn-setpoints-apply")
     page.wait_for_function("window.airshipGs.state.latest?.yaw_rate_d_dps === 10")
     assert latest(page, "yaw_d_deg") is None, "a yaw setpoint shown as held in the yaw-rate loop"
-    page.wait_for_timeout(400)
+    # the panel's next pass over the setpoints (4 a second) shows the rate tracked, and keeps the field
+    expect(page.locator("[data-applied-for='setpoint.yaw_rate_dps']")).to_have_text("now 10.00 deg/s")
     assert rate_field.input_value() == "10" and "pending" not in rate_field.get_attribute("class")
     operator.tab("fly")
     page.wait_for_function("document.getElementById('yaw-loop').textContent === 'yaw rate'")
@@ -89,7 +95,7 @@ def test_the_yaw_rate_loop_shows_and_gives_way_to_yaw_hold(operator, server):
     page.click("#btn-setpoints-apply")
     page.wait_for_function("window.airshipGs.state.latest?.yaw_rate_d_dps === null")
     assert latest(page, "yaw_d_deg") == pytest.approx(30)
-    page.wait_for_timeout(400)
+    expect(page.locator("[data-applied-for='setpoint.yaw_rate_dps']")).to_have_text("now: yaw hold (blank)")
     assert rate_field.input_value() == ""
 
     # the joystick's A/D steer the yaw even when the yaw-rate loop was running
@@ -104,8 +110,8 @@ def test_the_yaw_rate_loop_shows_and_gives_way_to_yaw_hold(operator, server):
     page.wait_for_function("document.getElementById('joy-state').textContent === 'streaming'")
     page.wait_for_function("window.airshipGs.state.latest?.yaw_rate_d_dps === null")
     yaw0 = latest(page, "yaw_d_deg")
-    page.wait_for_timeout(1000)
-    assert wrap180(latest(page, "yaw_d_deg") - yaw0) < -5, "A did not turn the yaw setpoint left"
+    wait_js(page, f"{WRAP180}(window.airshipGs.state.latest.yaw_d_deg - {yaw0}) < -5",
+            "A to turn the yaw setpoint 5 deg left")
     page.keyboard.up("a")
     page.keyboard.up(" ")
     page.uncheck("#joy-enable")
@@ -186,8 +192,12 @@ def test_a_paused_simulator_says_paused_and_raises_no_link_alarm(operator):
     wait_for_link(page)
     page.click("#btn-sim-pause")
     page.wait_for_function("document.getElementById('link-status').textContent === 'paused'")
-    page.wait_for_timeout(2000)   # no sample for 2 s
+    # the badge's pass (4 a second) with no sample for 1.5 s, past the 1 s that is a lost link
+    wait_js(page, "parseFloat(document.getElementById('link-age').textContent.split(' ')[2]) >= 1.5",
+            "the link badge with no sample for 1.5 s")
     assert page.text_content("#link-status") == "paused"
+    now = page.evaluate("import('/js/warnings.js').then((m) => m.currentWarnings().map((w) => w.text))")
+    assert not any("link lost" in w for w in now) and any("paused" in w for w in now), now
     warnings = page.text_content("#warnings")
     assert "link lost" not in warnings and "paused" in warnings
     page.click("#btn-sim-resume")
@@ -269,7 +279,7 @@ def test_the_right_token_is_shown_as_verified(operator):
 def test_a_double_click_after_zooming_returns_the_plots_to_live(operator):
     page = operator.page
     wait_for_link(page)
-    page.wait_for_timeout(1500)
+    plots_drawn(page)
     over = page.locator("#plots .u-over").nth(2).bounding_box()
     y = over["y"] + over["height"] / 2
     page.mouse.move(over["x"] + over["width"] * 0.2, y)
