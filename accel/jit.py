@@ -23,7 +23,6 @@ import json
 import os
 import sys
 import threading
-import warnings
 from pathlib import Path
 from typing import Any, Callable
 
@@ -36,35 +35,11 @@ _llvm_options_applied = 0  # how many of them LLVM has been given
 _lock = threading.RLock()  # a server's warm-up thread and its event loop may both reach a kernel first
 
 
-# The CPU features every kernel is compiled for, on top of this CPU's own: LLVM otherwise keeps
-# CPUs with AVX-512 to 256-bit vectors (its `prefer-256-bit` tuning). The loops over airships
-# run faster on 512-bit ones (Monte Carlo 6-14 % here); on other CPUs this is a no-op.
-# numba's JIT takes them through its CPU_FEATURES setting (unless NUMBA_CPU_FEATURES gives its
-# own), the build ahead of time through its code generator (accel.native_build), so the two
-# still agree bit for bit. (Against 256-bit code, gusty flights move in the last digits: the
-# fused multiply-adds fall differently.)
-CPU_FEATURES = "-prefer-256-bit"
-
-
 def numba() -> Any:
-    """The numba module, imported on first use, with the LLVM options asked for so far and
-    CPU_FEATURES (given before numba compiles anything, when this is its first import)."""
+    """The numba module, imported on first use, with the LLVM options asked for so far."""
     import numba as module
     _apply_llvm_options()
-    config = module.core.config
-    if config.CPU_FEATURES is None:
-        if "_toplevel_target_context" in vars(module.core.registry.cpu_target):
-            warnings.warn("numba compiled code before accel.jit.numba() was called: its kernels are "
-                          "not compiled for accel.jit.CPU_FEATURES (the build ahead of time and other "
-                          "processes are)", CpuFeaturesWarning, stacklevel=2)
-        else:
-            import llvmlite.binding as llvm
-            config.CPU_FEATURES = f"{llvm.get_host_cpu_features().flatten()},{CPU_FEATURES}"
     return module
-
-
-class CpuFeaturesWarning(UserWarning):
-    """numba's JIT was set up before `numba()` could give it CPU_FEATURES."""
 
 
 def llvm_option(option: str) -> None:

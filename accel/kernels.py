@@ -1,6 +1,7 @@
 """The decorators of the controller kernels, and `column`.
 
-`kernel` is numba's njit with an on-disk cache and without the runtime's reference counting:
+`kernel` is numba's njit with an on-disk cache and without the runtime's reference counting
+(`accel.numba_internals.NO_REFCOUNT`):
 the kernels never allocate, and the atomic reference-count updates numba otherwise makes on
 every array passed to a helper cost more than the arithmetic itself (measured: a guidance tick
 went from about 370 ns to 160 ns). Division follows IEEE (error_model="numpy": no
@@ -15,9 +16,10 @@ of such a many-airship array.
 """
 
 from accel.jit import njit
+from accel.numba_internals import NO_REFCOUNT
 
-kernel = njit(cache=True, _nrt=False, error_model="numpy")
-lane_kernel = njit(cache=True, _nrt=False, error_model="numpy", inline="always")
+kernel = njit(cache=True, **NO_REFCOUNT, error_model="numpy")
+lane_kernel = njit(cache=True, **NO_REFCOUNT, error_model="numpy", inline="always")
 
 
 @lane_kernel

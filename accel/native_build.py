@@ -8,16 +8,16 @@ manifest lists no exports, and numba's JIT runs everything. `flight.native` name
 
 from __future__ import annotations
 
-import contextlib
 import importlib.metadata
 import json
 import shutil
 import sys
 import tempfile
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any
 
-from accel.jit import CPU_FEATURES, MANIFEST, ROOT, Kernel, load_native, numba, source_digest
+from accel.jit import MANIFEST, ROOT, Kernel, load_native, numba, source_digest
+from accel.numba_internals import releasing_the_gil
 
 MODULE = "airship_gs_native"
 A1, A2 = "f8[::1]", "f8[:,::1]"  # the signature types of a vector and a C-ordered matrix
@@ -79,9 +79,8 @@ def build(table: dict[Kernel, str], directory: Path) -> dict:
 
 def compile_module(table: dict[Kernel, str], directory: Path) -> str:
     """Compile `table`'s kernels into one extension module in `directory`; its file name."""
-    from numba.core import codegen
     from numba.pycc import CC, compiler
-    with tempfile.TemporaryDirectory() as tmp, _releasing_the_gil(compiler), _with_cpu_features(codegen):
+    with tempfile.TemporaryDirectory() as tmp, releasing_the_gil(compiler):
         cc = CC(MODULE)
         cc.output_dir, cc.target_cpu, cc.verbose = tmp, "host", False
         for kernel, signature in table.items():
@@ -90,36 +89,6 @@ def compile_module(table: dict[Kernel, str], directory: Path) -> str:
         built = next(Path(tmp).glob(f"{MODULE}*"))
         shutil.copy(built, directory / built.name)
     return built.name
-
-
-@contextlib.contextmanager
-def _releasing_the_gil(compiler: Any) -> Iterator[None]:
-    """Make pycc's Python wrappers release the GIL around each call (pycc has no option for
-    it; it compiles every export with a fresh `Flags()`, whose `release_gil` is nogil's)."""
-    plain = compiler.Flags
-
-    def flags() -> Any:
-        made = plain()
-        made.release_gil = True
-        return made
-
-    compiler.Flags = flags
-    try:
-        yield
-    finally:
-        compiler.Flags = plain
-
-
-@contextlib.contextmanager
-def _with_cpu_features(codegen: Any) -> Iterator[None]:
-    """Compile the exports for `accel.jit.CPU_FEATURES` on top of the CPU model's own, as numba's
-    JIT compiles the kernels they call (pycc's code generator takes the model's alone)."""
-    plain = codegen.AOTCPUCodegen._customize_tm_features
-    codegen.AOTCPUCodegen._customize_tm_features = lambda self: CPU_FEATURES
-    try:
-        yield
-    finally:
-        codegen.AOTCPUCodegen._customize_tm_features = plain
 
 
 def clear_jit_cache() -> None:

@@ -16,6 +16,7 @@ from typing import NamedTuple
 import numpy as np
 
 from accel.jit import njit
+from accel.numba_internals import NO_REFCOUNT
 from control.controller import ControllerState
 from control.guidance import guidance_step_columns, track_position
 from control.kinematics import wrap_angle
@@ -100,7 +101,7 @@ class _Lanes(NamedTuple):
     accs: np.ndarray
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, **NO_REFCOUNT)
 def log_row(row, t, x, act, wrench, wind, truth, setp, cmd, gstate, closed, waypoint_mode):
     """One sample in LOG_FIELDS order (as FlightController.sample() and Airship.fields() give
     it; NaN for a blank cell: the setpoints outside the closed-loop modes, the track outside
@@ -124,7 +125,7 @@ def log_row(row, t, x, act, wrench, wind, truth, setp, cmd, gstate, closed, wayp
     row[j + 16] = gstate[GS_TARGET] if waypoint_mode else nan
 
 
-@njit(cache=True, _nrt=False, error_model="numpy")
+@njit(cache=True, **NO_REFCOUNT, error_model="numpy")
 def _accumulate(accs, truth, sensing, setps, cmds, gstates, waypoint_mode, t, dt):
     """Add one tick to every airship's metric accumulators (one airship per column of each
     array), in one loop over the group's airships. The attitude and cross-track errors are the
@@ -153,7 +154,7 @@ def _accumulate(accs, truth, sensing, setps, cmds, gstates, waypoint_mode, t, dt
         accs[A_XT_N, i] += 1.0 if counted else 0.0
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, **NO_REFCOUNT)
 def _remember(ctl, cmds, t):
     """Push every airship's command at time t into its frozen-mode history (if it keeps one)."""
     if ctl.history_t.shape[1] == 0:
@@ -167,7 +168,7 @@ def _remember(ctl, cmds, t):
         ctl.history_next[i] = (slot + 1) % size
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, **NO_REFCOUNT)
 def _control_tick(k, t, drive, plant, wind, ctl, lanes, truth, meas, log):
     """One controller tick of every airship of a group at time t, from their true measurement
     vectors `truth` and what the sensors made of them `meas` (the same array with ideal

@@ -21,6 +21,7 @@ from typing import NamedTuple
 import numpy as np
 
 from accel.jit import FASTMATH, njit, prange
+from accel.numba_internals import NO_REFCOUNT
 from sim.forces import (
     gravity_buoyancy,
     hull_viscous,
@@ -198,7 +199,7 @@ def derivative(x, drive, sc, inv_mass, j_a, out):
         out[12, i] = i50 * rhs0 + i51 * rhs1 + i52 * rhs2 + i53 * rhs3 + i54 * rhs4 + i55 * rhs5
 
 
-@njit(cache=True, _nrt=False, fastmath=FASTMATH, inline="always")
+@njit(cache=True, **NO_REFCOUNT, fastmath=FASTMATH, inline="always")
 def _thruster_step(act, cmd, drive, i, t, h, per_h, decay, t_max, s_max, s_rate, omega, k_q, i_t,
                    react, gyro, rx, ry, rz):
     """Thruster t of airship i over one step: its thrust and servo moved on in `act`, its gyro
@@ -220,7 +221,7 @@ def _thruster_step(act, cmd, drive, i, t, h, per_h, decay, t_max, s_max, s_rate,
     return fx, fy, fz, ry * fz - rz * fy + q0, rz * fx - rx * fz + q1, rx * fy - ry * fx + q2
 
 
-@njit(cache=True, _nrt=False, fastmath=FASTMATH)
+@njit(cache=True, **NO_REFCOUNT, fastmath=FASTMATH)
 def actuate(act, cmd, h, decay, sc, positions, drive):
     """Advance thrusters and servos by one step h; set the step's thruster wrench and gyro data.
 

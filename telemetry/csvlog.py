@@ -34,7 +34,7 @@ _IPOW10 = np.array([10 ** k for k in range(19)], dtype=np.int64)
 _DIGIT_PAIRS = np.frombuffer(b"".join(b"%02d" % k for k in range(100)), dtype=np.uint8)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True)
 def _scaled_round(x: float, s: int) -> int:
     """round(x * 10**s) with one rounding for |s| <= 22 (exact powers of ten)."""
     while s > 22:
@@ -47,7 +47,7 @@ def _scaled_round(x: float, s: int) -> int:
     return np.int64(math.floor(v + 0.5))
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True)
 def _put_pairs(m: int, nd: int, out: np.ndarray, end: int) -> None:
     """Write the last `nd` digits of `m` so that they end before out[end], two at a time."""
     while nd >= 2:
@@ -62,7 +62,7 @@ def _put_pairs(m: int, nd: int, out: np.ndarray, end: int) -> None:
         out[end - 1] = 48 + m % 10
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True)
 def _put_digits(m: int, nd: int, out: np.ndarray, pos: int) -> int:
     """Write the last `nd` decimal digits of `m` (leading zeros included); return the new
     position. The two halves are independent, so the CPU overlaps them."""
@@ -76,7 +76,7 @@ def _put_digits(m: int, nd: int, out: np.ndarray, pos: int) -> int:
     return end
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True)
 def _put_int(v: int, out: np.ndarray, pos: int) -> int:
     if v < 0:
         out[pos] = 45
@@ -88,7 +88,7 @@ def _put_int(v: int, out: np.ndarray, pos: int) -> int:
     return _put_digits(v, nd, out, pos)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True)
 def _strip_zeros(m: int) -> tuple[int, int]:
     """A 10-digit mantissa without its trailing zeros, and how many digits remain."""
     nd = 10
@@ -109,7 +109,7 @@ def _strip_zeros(m: int) -> tuple[int, int]:
     return m, nd
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True)
 def _insert_point(out: np.ndarray, start: int, nd: int, k: int) -> int:
     """Put a '.' after the first `k` of the `nd` digits at out[start:]; return the end."""
     for b in range(start + nd, start + k, -1):
@@ -118,7 +118,7 @@ def _insert_point(out: np.ndarray, start: int, nd: int, k: int) -> int:
     return start + nd + 1
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True)
 def _put_float(x: float, out: np.ndarray, pos: int) -> int:
     """Write `x` as '%.10g' does (NaN: nothing; +-0: '0'); return the new position."""
     if x != x:
@@ -165,7 +165,7 @@ def _put_float(x: float, out: np.ndarray, pos: int) -> int:
     return _put_digits(e, 3 if e >= 100 else 2, out, pos + 2)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True)
 def format_block(values: np.ndarray, kinds: np.ndarray, codes: np.ndarray,
                   text: np.ndarray, offsets: np.ndarray, out: np.ndarray) -> int:
     """CSV rows of `values` (n x k) into `out`; text cell (i, j) is entry codes[i, kinds[j]-2]

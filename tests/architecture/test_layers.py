@@ -72,3 +72,15 @@ def test_the_check_sees_an_upward_import(tmp_path):
     finally:
         probe.unlink()
     assert (2, "server.app", ["create_app"]) in found and (3, "sim.plant", ["_x"]) in found
+
+
+NUMBA_INTERNALS = ("_nrt", "compiler.Flags", "_customize_tm_features", "_toplevel_target_context")
+
+
+@pytest.mark.parametrize("path", sources(), ids=lambda p: p.relative_to(ROOT).as_posix())
+def test_numbas_private_internals_stay_in_one_module(path):
+    """Only accel/numba_internals.py touches numba's private API, each use beside the figure it buys."""
+    if path == ROOT / "accel" / "numba_internals.py":
+        return
+    text = path.read_text()
+    assert not [name for name in NUMBA_INTERNALS if name in text]

@@ -53,12 +53,6 @@ def test_the_build_is_current():
     assert measure_truth.name in exports, "build/native is missing or stale: run make"
 
 
-def test_numbas_jit_compiles_for_lazyjits_cpu_features():
-    """As the build ahead of time does, so that the gusty flight below agrees bit for bit (built
-    for 256-bit vectors and flown on 512-bit ones, its last digits move from 4.7 s on)."""
-    assert accel.jit.numba().core.config.CPU_FEATURES.endswith("," + accel.jit.CPU_FEATURES)
-
-
 def test_simulate_flies_without_numba_bit_for_bit_as_numba(tmp_path):
     """The Table 3-2 mission with 0.3 m/s gusts added."""
     scenario = json.loads(MISSION.read_text())
