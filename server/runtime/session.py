@@ -21,6 +21,7 @@ from concurrent.futures import Future
 from datetime import datetime, timezone
 from typing import Any
 
+from flight.pacing import TickSchedule
 from server.db.writer import SampleWriter, WriteBatch
 from server.runtime.hub import Hub
 from server.runtime.warnings import WarningMonitor
@@ -261,26 +262,21 @@ class Session:
     async def _run(self) -> None:
         clock = self.clock
         period = self.source.dt_s
-        start = clock()
-        last_commit = start
-        tick = 0  # index of the last deadline handled
+        schedule = TickSchedule(period, clock(), MAX_CATCH_UP_TICKS)
+        last_commit = schedule.start
         try:
             while self._stop_status is None:
-                deadline = start + (tick + 1) * period
+                deadline = schedule.deadline
                 while (delay := deadline - clock()) > EARLY_WAKE_S:  # uvloop's timers may fire early
                     await asyncio.sleep(delay)
                 if self._stop_status is not None:  # stopped while waiting: no sample after session_stop
                     break
                 now = clock()
                 self.jitter_s.append(abs(now - deadline))  # early wake-ups (timer rounding) count too
-                due = int((now - start) / period + 1e-9) - tick  # deadlines passed (1 unless late)
-                if due > MAX_CATCH_UP_TICKS:
-                    self.late_resets += 1
-                    tick += due - 1
-                    due = 1
-                tick += max(due, 1)
+                due = schedule.take(now)  # deadlines passed (1 unless late)
+                self.late_resets = schedule.resets
                 self.ticks += 1
-                self._tick(max(due, 1))
+                self._tick(due)
                 if self._flush_now or now - last_commit >= self.commit_interval_s:
                     self._flush()
                     last_commit = now
