@@ -6,11 +6,10 @@ import re
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
+from hypothesis import given, settings, strategies as st
 
-from accel.lanemath import asin, atan2, exp, sincos
 from accel.jit import numba
+from accel.lanemath import asin, atan2, exp, sincos
 from sim.plant import measure_columns
 
 

@@ -9,8 +9,25 @@ import numpy as np
 
 from control.gains import GainSet
 from control.layout import (
-    CMD_SIZE, M_DOWN, M_P, M_PITCH, M_Q, M_R, M_ROLL, M_VD, M_VE, M_VN, M_YAW, MEAS_SIZE,
-    S_HEIGHT, S_PITCH, S_ROLL, S_U, S_YAW, S_YAW_RATE, SETP_SIZE,
+    CMD_SIZE,
+    M_DOWN,
+    M_P,
+    M_PITCH,
+    M_Q,
+    M_R,
+    M_ROLL,
+    M_VD,
+    M_VE,
+    M_VN,
+    M_YAW,
+    MEAS_SIZE,
+    S_HEIGHT,
+    S_PITCH,
+    S_ROLL,
+    S_U,
+    S_YAW,
+    S_YAW_RATE,
+    SETP_SIZE,
 )
 from control.llc import llc_initial_state, llc_step
 

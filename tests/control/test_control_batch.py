@@ -3,16 +3,20 @@ the same numbers as the Python-driven controller; their column forms (airships a
 give each airship the same numbers as the one-airship kernels."""
 
 import numpy as np
+from control_testkit import DT, meas
 
+from accel.jit import njit
 from control.controller import FlightController
 from control.gains import GainSet
 from control.guidance import (
-    GuidanceConfig, checked_waypoints, guidance_initial_state, guidance_step, guidance_step_columns,
+    GuidanceConfig,
+    checked_waypoints,
+    guidance_initial_state,
+    guidance_step,
+    guidance_step_columns,
 )
 from control.layout import CMD_SIZE, GS_DONE, GS_TARGET, P_THRUST_MAX, S_YAW_RATE, SETP_SIZE
 from control.llc import llc_engage, llc_initial_state, llc_step, llc_step_columns
-from control_testkit import DT, meas
-from accel.jit import njit
 
 
 @njit(cache=True)

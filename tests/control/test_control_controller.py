@@ -4,11 +4,11 @@ import math
 
 import numpy as np
 import pytest
+from control_testkit import DT, meas
 
 from control.controller import FlightController
 from control.gains import GainSet
 from telemetry.columns import COLUMNS
-from control_testkit import DT, meas
 
 HOVER = meas(height=4.0)
 

@@ -6,8 +6,20 @@ import pytest
 
 from control.gains import GAIN_UNITS, LOOPS, PRESETS, GainSet
 from control.layout import (
-    F_HEADING, F_HEIGHT, L_HEIGHT, L_PITCH, L_ROLL, L_SPEED, L_YAW_RATE, P_CUTOFF, P_GAIN,
-    P_HOVER_TRIM, P_THRUST_MAX, T_D, T_I, T_P,
+    F_HEADING,
+    F_HEIGHT,
+    L_HEIGHT,
+    L_PITCH,
+    L_ROLL,
+    L_SPEED,
+    L_YAW_RATE,
+    P_CUTOFF,
+    P_GAIN,
+    P_HOVER_TRIM,
+    P_THRUST_MAX,
+    T_D,
+    T_I,
+    T_P,
 )
 
 DEG = 180.0 / math.pi

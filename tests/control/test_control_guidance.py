@@ -5,22 +5,47 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
+from control_testkit import DT, meas
+from hypothesis import given, settings, strategies as st
 
 from control.guidance import (
-    GuidanceConfig, checked_waypoints, guidance_initial_state, guidance_step,
+    GuidanceConfig,
+    checked_waypoints,
+    guidance_initial_state,
+    guidance_step,
 )
 from control.guidance_laws import (
-    course_angles, ghost_setpoints, mu, mu_slope, sigma, sigma_slope, to_track_frame,
-    track_rotation, wayline_angles,
+    course_angles,
+    ghost_setpoints,
+    mu,
+    mu_slope,
+    sigma,
+    sigma_slope,
+    to_track_frame,
+    track_rotation,
+    wayline_angles,
 )
 from control.layout import (
-    G_CHI_MAX, G_KP_H, G_LAW, G_SWITCH_RADIUS, G_U_D, GS_DONE, GS_TARGET, GS_XT, GS_YT, GS_ZT, LAW_DYNAMIC, LAW_GHOST,
-    S_HEIGHT, S_PITCH, S_ROLL, S_U, S_YAW, S_YAW_RATE,
+    G_CHI_MAX,
+    G_KP_H,
+    G_LAW,
+    G_SWITCH_RADIUS,
+    G_U_D,
+    GS_DONE,
+    GS_TARGET,
+    GS_XT,
+    GS_YT,
+    GS_ZT,
+    LAW_DYNAMIC,
+    LAW_GHOST,
+    S_HEIGHT,
+    S_PITCH,
+    S_ROLL,
+    S_U,
+    S_YAW,
+    S_YAW_RATE,
     SETP_SIZE,
 )
-from control_testkit import DT, meas
 
 CHI_MAX, A = math.radians(45), 1.2
 ETA_MAX, B = math.radians(20), 0.8

@@ -5,16 +5,23 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
+from control_testkit import DT, llc_command, meas, setp, wrench
+from hypothesis import given, settings, strategies as st
 
 from control.gains import GainSet
 from control.kinematics import wrap_angle
 from control.layout import (
-    CMD_SIZE, L_HEIGHT, L_PITCH, L_SPEED, L_YAW, L_YAW_RATE, P_HOVER_TRIM, X_FILT, X_ITERM,
+    CMD_SIZE,
+    L_HEIGHT,
+    L_PITCH,
+    L_SPEED,
+    L_YAW,
+    L_YAW_RATE,
+    P_HOVER_TRIM,
+    X_FILT,
+    X_ITERM,
 )
 from control.llc import llc_engage, llc_initial_state, llc_retune, llc_step
-from control_testkit import DT, llc_command, meas, setp, wrench
 
 G = GainSet.preset()
 PARAMS = G.to_params()

@@ -6,9 +6,9 @@ import math
 
 import numpy as np
 import pytest
+from control_testkit import llc_command, meas, setp, wrench
 
 from control.gains import GainSet
-from control_testkit import llc_command, meas, setp, wrench
 
 DEG = math.radians(1.0)
 SUM_RY = 0.994 + 0.977 + 0.977 + 0.994  # sum of |r_y| over the thrusters [m]

@@ -7,13 +7,12 @@ import math
 
 import numpy as np
 import pytest
+from control_testkit import meas
 
 from control.controller import FlightController
 from control.guidance import GuidanceConfig
 from control.guidance_runner import SETPOINT_INDEX, GuidanceRunner
 from control.layout import S_YAW_RATE
-
-from control_testkit import meas
 
 WAYPOINTS = [[0.0, 0.0, -2.0], [8.0, 0.0, -3.0], [8.0, 8.0, -3.0]]
 DT = 0.02

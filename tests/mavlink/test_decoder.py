@@ -11,8 +11,13 @@ from control.gains import FILTERS, LOOPS, TERMS, GainSet
 from control.guidance import GuidanceConfig
 from telemetry.columns import COLUMNS
 from telemetry.mavlink.decoder import (
-    NAMED_VALUE_COLUMNS, NAMED_VALUE_MAX, SAMPLE_FIELDS, SampleDecoder, body_velocity,
-    servo_deg_from_pwm, servo_pwm_from_deg,
+    NAMED_VALUE_COLUMNS,
+    NAMED_VALUE_MAX,
+    SAMPLE_FIELDS,
+    SampleDecoder,
+    body_velocity,
+    servo_deg_from_pwm,
+    servo_pwm_from_deg,
 )
 from telemetry.mavlink.dialect import mavlink
 from telemetry.mavlink.encoder import TelemetryStreamer

@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import io
 
+import pytest
 import sqlalchemy as sa
 
 from server.csv_export import iter_flight_csv, parse_columns
@@ -13,8 +14,6 @@ from server.db.migrate import upgrade
 from server.db.models import Flight, samples
 from telemetry.columns import COLUMNS, INTEGER_COLUMNS, NUMERIC_COLUMNS
 from telemetry.csvlog import CsvLogWriter
-
-import pytest
 
 
 @pytest.fixture

@@ -4,7 +4,7 @@ converge at their orders, and the batch API takes only those two."""
 import numpy as np
 import pytest
 
-from sim.dynamics import PlantState, MIDPOINT, RK4, WORK_ROWS, advance, build_model
+from sim.dynamics import MIDPOINT, RK4, WORK_ROWS, PlantState, advance, build_model
 from sim.params import load_params
 from sim.plant import AirshipBatch, initial_state
 from sim.wind import Wind

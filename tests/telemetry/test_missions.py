@@ -11,9 +11,19 @@ import pymap3d
 import pytest
 from pymavlink import mavwp
 
-from telemetry.missions import (GeodeticOrigin, Mission, MissionError, export_mission,
-                                import_mission, load_mission, mission_to_json, mission_to_plan,
-                                mission_to_wpl, plan_to_mission, wpl_to_mission)
+from telemetry.missions import (
+    GeodeticOrigin,
+    Mission,
+    MissionError,
+    export_mission,
+    import_mission,
+    load_mission,
+    mission_to_json,
+    mission_to_plan,
+    mission_to_wpl,
+    plan_to_mission,
+    wpl_to_mission,
+)
 
 # The thesis' guidance test course (Table 4-10) about a base antenna in Calgary.
 BASE = GeodeticOrigin(lat_deg=51.0797, lon_deg=-114.1283, alt_m=1110.0)

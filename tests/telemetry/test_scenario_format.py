@@ -8,8 +8,7 @@ import json
 
 import pytest
 
-from telemetry.scenario import (ClosedLoopPhase, ManualPhase, ScenarioError, WaypointPhase,
-                                load_scenario, parse_scenario)
+from telemetry.scenario import ClosedLoopPhase, ManualPhase, ScenarioError, WaypointPhase, load_scenario, parse_scenario
 
 # The example of shared/spec/scenario-format.md, verbatim.
 SPEC_EXAMPLE = """{

@@ -11,10 +11,14 @@ import numpy as np
 import pytest
 
 from validation.cases import (
-    TABLE_3_2, FlightLog, distance_from_path, munk_moment_eq_4_12, run_case, step_response,
+    TABLE_3_2,
+    FlightLog,
+    distance_from_path,
+    munk_moment_eq_4_12,
+    run_case,
+    step_response,
     turn_overshoots,
 )
-
 
 # Checks this model does not reproduce yet, with the cause found; each stays a strict xfail test
 # below (it fails the suite the day it starts to pass, so the entry can go).

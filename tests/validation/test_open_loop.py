@@ -3,8 +3,7 @@
 import math
 
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
+from hypothesis import given, settings, strategies as st
 
 from validation.cases import descent_rate_log, ideal_fluid_energy_drift, open_loop_yaw_rate
 

@@ -7,8 +7,8 @@ import sys
 import pytest
 
 from cli.main import main
-from validation.report import report, selected_cases
 from validation.cases import CASES, Check, Outcome
+from validation.report import report, selected_cases
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 

@@ -7,8 +7,9 @@ from __future__ import annotations
 import subprocess
 import sys
 
-from bench.gui_harness import GuiServer
 from conftest import REPO_ROOT, Page
+
+from bench.gui_harness import GuiServer
 from tests.mavlink.conftest import free_udp_port
 
 MISSION = [[0.0, 0.0, -2.0], [8.0, 0.0, -3.0], [12.0, 8.0, -3.0]]
