@@ -1,8 +1,11 @@
 """The Mk-II ALTAV parameter set (shared/spec/mk2-parameters.md), with each value's source.
 
 All values are SI. A `Params` is immutable; `load_params(preset, overrides)` is the one way the
-rest of the project builds one, and it rejects unknown keys, wrong shapes and non-finite values
-with a `ParamError` whose message starts with the key.
+rest of the project builds one, and it rejects unknown keys, wrong shapes, non-finite values and
+values that leave no meaningful model (a zero mass, a negative drag coefficient, an inertia that
+is not positive definite) with a `ParamError` whose message starts with the key and gives the
+reason. Zero is accepted wherever physics allows it: no gravity, no drag or damping, no added
+mass (case V1's ideal fluid).
 """
 
 from __future__ import annotations
@@ -82,9 +85,41 @@ class Params:
 
 
 _SHAPES: dict[str, tuple[int, ...]] = {"r_cg": (3,), "J": (3, 3), "thruster_positions": (4, 3)}
-_POSITIVE = {"rho", "g", "mass", "volume", "length", "d_max", "A_f", "A_p", "tau_thrust",
-             "thrust_max", "k_T", "servo_max", "servo_rate", "x_m"}
+_POSITIVE: dict[str, str] = {
+    # A zero (or negative) value of these leaves no model to integrate: each with the reason.
+    "rho": "the air's density: without air there is no buoyancy rho V and no displaced-air mass",
+    "mass": "the airship's inertial mass: its weight m g and the body's inertia",
+    "volume": "the hull's volume: without it there is no buoyancy and no displaced-air mass",
+    "length": "a hull dimension",
+    "d_max": "a hull dimension",
+    "x_m": "the centre of buoyancy lies aft of the nose",
+    "A_f": "a hull area (to leave out the axial drag, set C_A0 to 0)",
+    "A_p": "a hull area (to leave out the cross-flow drag, set C_d or eta to 0)",
+    "tau_thrust": "the thrust lag's time constant: each step's exp(-h / tau) divides by it",
+    "thrust_max": "the thrusters' limit: the flight controller allocates thrust within it",
+    "k_T": "the propeller speed sqrt(T / k_T) of eq 2.24 divides by it",
+}
+_NON_NEGATIVE: dict[str, str] = {
+    # Zero is physics (V1's ideal fluid has no gravity, drag or damping); negative is not.
+    "g": "gravity's magnitude, pointing down (+z in NED); 0 is no gravity",
+    "nu": "a kinematic viscosity; 0 is an ideal fluid",
+    "m11": "an added mass; 0 leaves it out",
+    "m22": "an added mass; 0 leaves it out",
+    "m33": "an added inertia; 0 leaves it out",
+    "C_d": "a drag coefficient; 0 is no cross-flow drag",
+    "eta": "a drag proportionality factor; 0 is no cross-flow drag",
+    "C_A0": "a drag coefficient; 0 is no axial drag",
+    "k_omega": "a damping coefficient; 0 is no rotational damping",
+    "k_Q": "the reaction torque per thrust; 0 is none",
+    "I_t": "a spinning inertia; 0 is none",
+    "I_t_transverse": "a spinning inertia; 0 is none",
+    "servo_max": "the servos' range +-servo_max; 0 holds the thrusters pointing up",
+    "servo_rate": "the servos' rate limit; 0 holds them where they start",
+}
 _FLAGS = {"gyroscopic", "reaction_torque"}
+SERVO_RANGE_MAX = math.pi / 2
+"""The largest servo range: beyond +-90 deg a thruster would push down, which it cannot
+(mk2-parameters.md), and the servo's sine and cosine polynomials are exact only up to it."""
 MAX_SCALE = 100.0
 """A scalar override is at most this many times the Mk-II's value: beyond it the model is no
 longer an airship like it (and a stiff one, k_omega 1e9, fails on its first step)."""
@@ -118,11 +153,14 @@ def _coerce(key: str, value: Any) -> float | tuple[float, ...]:
     if not math.isfinite(number):
         raise ParamError(f"{key}: must be finite, got {value}")
     if key in _POSITIVE and number <= 0:
-        raise ParamError(f"{key}: must be positive, got {value}")
+        raise ParamError(f"{key}: must be positive ({_POSITIVE[key]}), got {value}")
+    if key in _NON_NEGATIVE and number < 0:
+        raise ParamError(f"{key}: must not be negative ({_NON_NEGATIVE[key]}), got {value}")
     if key in _FLAGS and number not in (0.0, 1.0):
-        raise ParamError(f"{key}: must be 0 or 1, got {value}")
-    if number < 0 and key not in _FLAGS:
-        raise ParamError(f"{key}: must not be negative, got {value}")
+        raise ParamError(f"{key}: must be 0 or 1 (1 includes the term, 0 leaves it out), got {value}")
+    if key == "servo_max" and number > SERVO_RANGE_MAX * (1.0 + 1e-12):
+        raise ParamError(f"{key}: must be at most pi/2 = {SERVO_RANGE_MAX:.6g} rad (90 deg: a "
+                         f"thruster cannot push down), got {value}")
     mk2 = getattr(Params, key)
     if mk2 > 0 and number > mk2 * MAX_SCALE:
         raise ParamError(f"{key}: {value:g} is more than {MAX_SCALE:g} times the Mk-II's {mk2:g}")
@@ -140,6 +178,24 @@ def load_params(preset: str = "mk2", overrides: Mapping[str, Any] | None = None)
             raise ParamError(f"{key}: unknown parameter")
         values[key] = _coerce(key, value)
     params = Params(**values)
-    if np.any(np.linalg.eigvalsh(params.inertia + params.inertia.T) <= 0):
-        raise ParamError("J: the inertia matrix must be symmetric positive definite")
+    _check_inertia(params, "r_cg" in values and "J" not in values)
     return params
+
+
+def _check_inertia(params: Params, cg_moved: bool) -> None:
+    """J must be an inertia matrix (symmetric, positive definite), and so must the inertia about
+    the CG that it implies with the mass at r_cg (parallel axes): otherwise the body's kinetic
+    energy, 1/2 nu^T M nu of eq 2.4, is not positive and the model is meaningless. The second
+    names r_cg when only r_cg was given, else J."""
+    inertia = params.inertia
+    if not np.allclose(inertia, inertia.T, rtol=0.0, atol=1e-12 * float(np.abs(inertia).max())):
+        raise ParamError("J: must be symmetric (an inertia matrix)")
+    if np.any(np.linalg.eigvalsh(inertia) <= 0):
+        raise ParamError("J: must be positive definite (an inertia matrix: every axis' moment "
+                         "of inertia is positive)")
+    r = np.array(params.r_cg)
+    about_cg = inertia - params.mass * (float(r @ r) * np.eye(3) - np.outer(r, r))
+    if np.any(np.linalg.eigvalsh(about_cg) <= 0):
+        raise ParamError(f"{'r_cg' if cg_moved else 'J'}: the inertia about the CG, "
+                         "J - mass (|r_cg|^2 I - r_cg r_cg^T), must be positive definite (the CG "
+                         "is too far from the CB for this J and mass)")

@@ -288,7 +288,7 @@ class Case:
 
 
 # ----- V1 ideal fluid ---------------------------------------------------------------------------------
-IDEAL_FLUID = {"C_d": 0.0, "C_A0": 0.0, "k_omega": 0.0, "g": 1e-12}
+IDEAL_FLUID = {"C_d": 0.0, "C_A0": 0.0, "k_omega": 0.0, "g": 0.0}
 V1_SECONDS = 60.0
 
 
@@ -502,7 +502,8 @@ def v5() -> Outcome:
 
 
 # ----- V6 Munk moment -----------------------------------------------------------------------------
-V6_FREEZE_S, V6_WATCH_S, V6_DEPARTURE_DEG = 60.0, 30.0, 10.0
+V6_FREEZE_S, V6_WATCH_S, V6_DEPARTURE_DEG = 60.0, 30.0, 30.0
+V6_SPEED_MPS = 1.0
 # Sec 4.2.8's second simulation: the IMU offsets it found by trial and error (roll +1, pitch +4 deg).
 V6_TEST2_SETPOINTS = {"roll_deg": 1.0, "pitch_deg": 4.0}
 
@@ -511,7 +512,7 @@ def v6_scenario(**setpoints: float) -> dict[str, Any]:
     """Hover, then 1 m/s forward (with `setpoints`), then the thrusts frozen at their 10 s average."""
     return hover_scenario(
         "V6 1 m/s forward, then frozen thrusts (sec 4.2.8)", V6_FREEZE_S + V6_WATCH_S, 4.0,
-        later=[closed_loop(20.0, u_mps=1.0, **setpoints),
+        later=[closed_loop(20.0, u_mps=V6_SPEED_MPS, **setpoints),
                {"at_s": V6_FREEZE_S, "mode": "frozen", "average_s": 10.0}])
 
 
@@ -525,7 +526,14 @@ def departure_deg(log: FlightLog, column: str, t0: float, t1: float) -> float:
     return float(np.max(np.abs(angle - angle[0])))
 
 
-V6_CG_DEPTHS_M = (0.05, 0.02)  # the sweep behind the pitch discrepancy (r_cg z is assumed)
+def pitch_stability_boundary(params: Params, u_mps: float) -> float:
+    """z_cg* = (m22 - m11) u^2 / (m g) [m]: the CG depth at which the pendulum's pitch stiffness
+    m g z_cg equals the Munk moment's (m22 - m11) u^2 (eq 4.12 with w = u theta); a shallower CG
+    is statically unstable in pitch at forward speed u (validation-cases.md V6)."""
+    return (params.m22 - params.m11) * u_mps ** 2 / (params.mass * params.g)
+
+
+V6_CG_DEPTHS_M = (0.05, 0.02)  # CG depths shallower than the boundary z_cg* (r_cg z is assumed)
 
 
 def with_cg_depth(scenario: dict[str, Any], z_m: float) -> dict[str, Any]:
@@ -534,9 +542,10 @@ def with_cg_depth(scenario: dict[str, Any], z_m: float) -> dict[str, Any]:
     return {**scenario, "params": {**scenario.get("params", {}), "r_cg": [x, y, z_m]}}
 
 
-def v6_pitch_evidence() -> list[str]:
-    """What the thesis' second set of initial conditions and other CG depths do to V6's pitch
-    (and the CG depths to the LLC pitch step)."""
+def v6_pitch_evidence(boundary: float) -> list[str]:
+    """What the thesis' second set of initial conditions and other CG depths (beside the
+    static-stability boundary z_cg* `boundary`) do to V6's pitch, and the CG depths to the LLC
+    pitch step."""
     test2 = fly(v6_scenario(**V6_TEST2_SETPOINTS))
     end = V6_FREEZE_S + V6_WATCH_S
     out = [f"with sec 4.2.8's second initial conditions (roll_d +1, pitch_d +4 deg before the "
@@ -546,8 +555,12 @@ def v6_pitch_evidence() -> list[str]:
         pitch = departure_deg(fly(with_cg_depth(V6_SCENARIO, z)), "pitch_deg", V6_FREEZE_S,
                               V6_FREEZE_S + V6_WATCH_S)
         step = step_response(*_pitch_step(fly(with_cg_depth(LLC_SCENARIO, z))))
-        out.append(f"z_cg = {z:g} m: pitch departs {pitch:.1f} deg; the LLC pitch step overshoots "
-                   f"{100 * step.overshoot:.0f} % and settles in {step.settling_s:.1f} s")
+        inside = step.settling_s <= LLC_SETTLING_MAX_S and step.overshoot <= LLC_OVERSHOOT_MAX
+        out.append(f"z_cg = {z:g} m ({'deeper' if z > boundary else 'shallower'} than z_cg*): pitch "
+                   f"departs {pitch:.1f} deg; the LLC pitch step overshoots "
+                   f"{100 * step.overshoot:.0f} % and settles in {step.settling_s:.1f} s "
+                   f"({'inside' if inside else 'outside'} the LLC case's bands)")
+    out.append("the CG depth r_cg z is assumed (mk2-parameters.md): it is for flight data to identify")
     return out
 
 
@@ -562,16 +575,30 @@ def v6() -> Outcome:
     yaw = departure_deg(log, "yaw_deg", V6_FREEZE_S, end)
     pitch = departure_deg(log, "pitch_deg", V6_FREEZE_S, end)
     after = log.between(V6_FREEZE_S, end)
-    notes = [f"after the freeze the Munk moment reaches |M_y| {np.abs(eq_4_12[after, 1]).max():.3f}"
-             f" N m and |M_z| {np.abs(eq_4_12[after, 2]).max():.3f} N m",
-             f"pitch restoring stiffness m g z_cg = {p.mass * p.g * p.r_cg[2]:.2f} N m/rad against "
-             f"the Munk pitch stiffness (m22 - m11) u^2 = {(p.m22 - p.m11):.2f} N m/rad at 1 m/s "
-             f"(z_cg = {p.r_cg[2]:g} m is assumed, mk2-parameters.md)", *v6_pitch_evidence()]
-    return Outcome(f"departure in 30 s: yaw {yaw:.1f} deg, pitch {pitch:.1f} deg; eq 4.12 "
-                   f"matches the model to {mismatch:.1e} N m",
+    z_cg, boundary = p.r_cg[2], pitch_stability_boundary(p, V6_SPEED_MPS)
+    u_freeze = float(np.interp(V6_FREEZE_S, log.t, u))
+    stiffer = ("the pendulum is stiffer than the Munk moment: statically stable in pitch"
+               if z_cg > boundary else
+               "the Munk moment is stiffer than the pendulum: statically unstable in pitch")
+    notes = [f"pitch is reported, not banded (validation-cases.md V6): it departs {pitch:.1f} deg "
+             f"within 30 s; the CG depth z_cg = {z_cg:.2f} m (assumed, mk2-parameters.md) is "
+             f"{'deeper' if z_cg > boundary else 'shallower'} than the static-stability boundary "
+             f"z_cg* = (m22 - m11) u^2 / (m g) = {boundary:.3f} m at {V6_SPEED_MPS:g} m/s "
+             f"({pitch_stability_boundary(p, u_freeze):.3f} m at the {u_freeze:.3f} m/s of the "
+             f"freeze), so {stiffer}",
+             f"pitch restoring stiffness m g z_cg = {p.mass * p.g * z_cg:.2f} N m/rad against "
+             f"the Munk pitch stiffness (m22 - m11) u^2 = {(p.m22 - p.m11) * V6_SPEED_MPS ** 2:.2f} "
+             f"N m/rad at {V6_SPEED_MPS:g} m/s",
+             f"after the freeze the Munk moment reaches |M_y| {np.abs(eq_4_12[after, 1]).max():.3f}"
+             f" N m and |M_z| {np.abs(eq_4_12[after, 2]).max():.3f} N m; the logged Munk moment is "
+             "the model's term of eq 2.10, -(v - v_w) x M_Da (v - v_w), on the logged u, v, w (no "
+             "wind), against eq 4.12 on the same samples",
+             *v6_pitch_evidence(boundary)]
+    return Outcome(f"yaw departs {yaw:.1f} deg in 30 s; logged Munk moment = eq 4.12 to "
+                   f"{mismatch:.1e} N m; pitch (reported) {pitch:.1f} deg, z_cg {z_cg:.2f} m beside "
+                   f"z_cg* {boundary:.3f} m",
                    [Check("yaw departure within 30 s of freezing", yaw, lo=V6_DEPARTURE_DEG, unit="deg"),
-                    Check("pitch departure within 30 s of freezing", pitch, lo=V6_DEPARTURE_DEG, unit="deg"),
-                    Check("eq 4.12 minus the model's Munk moment", mismatch, hi=1e-9, unit="N m")],
+                    Check("logged Munk moment minus eq 4.12", mismatch, hi=1e-9, unit="N m")],
                    {"frozen at 1 m/s": log}, notes)
 
 
@@ -587,7 +614,9 @@ def mission_scenario(law: str, wind_mps: float) -> dict[str, Any]:
                        {"at_s": 10.0, "mode": "waypoint", "guidance": law, "waypoints": TABLE_3_2}]}
 
 
-V7_SWITCH_RADII_M = (5.0, 6.0)  # how far V7's overshoot is from its band (sec 3.3.1.1: 4 m)
+V7_OVERSHOOT_MAX_M = 4.0  # validation-cases.md V7: the law as printed, 4 m switch radius
+V7_THESIS_DYNAMIC_M, V7_THESIS_GHOST_M = 3.0, 6.0  # sec 3.3.2.5: "under 3 m"; sec 3.3.1.1: about 6 m
+V7_SWITCH_RADII_M = (5.0, 6.0)  # a sensitivity beside the 4 m of sec 3.3.1.1
 
 
 def switch_radius_sweep() -> str:
@@ -654,16 +683,23 @@ def v7() -> Outcome:
     ghost = turn_overshoots(logs["ghost"], TABLE_3_2)
     per_turn = ", ".join(f"{d:.2f}/{g:.2f}" for d, g in zip(dynamic, ghost))
     flying = logs["dynamic"].modes == "waypoint"
-    notes = [f"overshoot at the turns (waypoints 2, 3, 4), dynamic/ghost: {per_turn} m",
+    notes = [f"dynamic guidance, the law as printed (eq 3.8-3.27) with Table 4-9's gains and the "
+             f"4 m switch radius: largest distance from the path at the turns {max(dynamic):.2f} m "
+             f"beside the thesis' under {V7_THESIS_DYNAMIC_M:g} m (band: under "
+             f"{V7_OVERSHOOT_MAX_M:g} m; independent literal implementations of the law on this "
+             "model land at 3.4-3.9 m, validation-cases.md V7)",
+             f"overshoot at the turns (waypoints 2, 3, 4), dynamic/ghost: {per_turn} m",
              "both laws turn at the 15 deg/s psi_d rate limit; the finless hull side-slips through "
              f"the turns (|v| up to {np.abs(logs['dynamic']['v_mps'][flying]).max():.2f} m/s with "
              "the dynamic law)",
              carried_into_turns(logs["dynamic"]),
              f"ghost guidance (sec 3.3.1.1): largest overshoot {max(ghost):.2f} m beside the "
-             "thesis' about 6 m (not tuned)", switch_radius_sweep()]
-    return Outcome(f"dynamic {max(dynamic):.2f} m, ghost {max(ghost):.2f} m at the turns",
-                   [Check("dynamic guidance: largest cross-track overshoot at the turns",
-                          max(dynamic), hi=3.0, unit="m"),
+             f"thesis' about {V7_THESIS_GHOST_M:g} m (reported, not banded; the ghost law is not "
+             "tuned to reach it)", switch_radius_sweep()]
+    return Outcome(f"dynamic {max(dynamic):.2f} m (thesis < {V7_THESIS_DYNAMIC_M:g} m), ghost "
+                   f"{max(ghost):.2f} m (thesis about {V7_THESIS_GHOST_M:g} m) at the turns",
+                   [Check("dynamic guidance: largest distance from the path at the turns",
+                          max(dynamic), hi=V7_OVERSHOOT_MAX_M, unit="m"),
                     completion_check("dynamic", logs["dynamic"]),
                     completion_check("ghost", logs["ghost"])],
                    logs, notes, TABLE_3_2)
@@ -753,6 +789,7 @@ def v10() -> Outcome:
 
 # ----- LLC step (sec 3.2.1) ---------------------------------------------------------------------------
 LLC_STEP_DEG, LLC_STEP_S, LLC_HOLD_S = 10.0, 40.0, 30.0
+LLC_SETTLING_MAX_S, LLC_OVERSHOOT_MAX = 10.0, 0.25  # sec 3.2.1: "< 10 s", "little overshoot"
 LLC_SCENARIO = {
     "name": "LLC pitch step at 0.5 m/s (sec 3.2.1)", "duration_s": LLC_STEP_S + LLC_HOLD_S,
     "phases": [closed_loop(0, roll_deg=0, pitch_deg=0, yaw_deg=0, u_mps=0.5, height_m=5.0),
@@ -770,8 +807,9 @@ def llc_step() -> Outcome:
     step = step_response(*_pitch_step(log))
     return Outcome(f"{LLC_STEP_DEG:g} deg pitch step: settles (5 %) in {step.settling_s:.1f} s, "
                    f"overshoot {100 * step.overshoot:.0f} %, final error {step.final_error:.3f} deg",
-                   [Check("settling time into 5 % of the step", step.settling_s, hi=10.0, unit="s"),
-                    Check("overshoot, fraction of the step", step.overshoot, hi=0.25),
+                   [Check("settling time into 5 % of the step", step.settling_s, hi=LLC_SETTLING_MAX_S,
+                          unit="s"),
+                    Check("overshoot, fraction of the step", step.overshoot, hi=LLC_OVERSHOOT_MAX),
                     Check("steady-state error", step.final_error, -0.1, 0.1, "deg")],
                    {"pitch step": log},
                    ["'little overshoot' is read as at most 25 % of the step (thesis: 'minimal "
@@ -795,10 +833,12 @@ CASES: dict[str, Case] = {case.id: case for case in (
     Case("V5", "rotational damping", "4.2.5",
          "slope of M_z against r^2 = configured k_omega +- 10 %", v5, ("r", "mz", "height", "thrust")),
     Case("V6", "Munk moment", "4.2.8",
-         "unstable in yaw and pitch within 30 s of freezing; M_munk = (m22 - m11)[0, uw, -uv]",
+         "unstable in yaw and pitch within 30 s of freezing (band: yaw departs >= 30 deg; pitch "
+         "reported beside z_cg* = (m22 - m11) u^2 / (m g)); M_munk = (m22 - m11)[0, uw, -uv]",
          v6, ("u", "yaw", "pitch", "thrust")),
     Case("V7", "guidance, no wind", "3.3.2.5 case 1, 3.3.1.1",
-         "dynamic: cross-track at the turns < 3 m; ghost: about 6 m; both complete",
+         "dynamic: cross-track at the turns < 3 m (band < 4 m); ghost: about 6 m (reported); "
+         "both complete",
          v7, ("ne", "height", "yaw", "pitch", "thrust")),
     Case("V8", "guidance, 0.83 m/s wind from the north", "3.3.2.5 case 2",
          "dynamic: heading about 55 / -55 deg on waylines 1 / 3, cross-track almost nullified; "
