@@ -260,7 +260,8 @@ class MavlinkLink:
                 readable, _, _ = select.select([self._conn.fd], [], [], 0.1)
                 if not readable:
                     continue
-                data = self._conn.recv(4096)
+                with self._send_lock:  # pymavlink's UDP recv adds to the client set its write iterates
+                    data = self._conn.recv(4096)
             except (OSError, ValueError):
                 self.read_errors += 1
                 self._stop.wait(0.1)
