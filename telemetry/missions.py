@@ -25,7 +25,6 @@ from typing import Annotated, Any, Literal
 import numpy as np
 import pymap3d
 from pydantic import Field, ValidationError
-from pymavlink.dialects.v20 import common as mavlink
 
 from control.guidance import GuidanceConfig
 from telemetry.documents import (
@@ -37,6 +36,7 @@ from telemetry.documents import (
     describe_value,
     loads_json,
 )
+from telemetry.mavlink.dialect import mavlink
 
 FLYABLE_FRAMES = (mavlink.MAV_FRAME_GLOBAL, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT)
 WPL_HEADER = "QGC WPL 110"

@@ -9,7 +9,6 @@ import json
 import numpy as np
 import pymap3d
 import pytest
-from pymavlink import mavwp
 
 from telemetry.missions import (
     GeodeticOrigin,
@@ -227,6 +226,8 @@ def test_wpl_written_here_is_read_by_pymavlink(tmp_path):
     mission = Mission(name="sq", waypoints=SQUARE, origin=BASE)
     path = tmp_path / "sq.waypoints"
     path.write_text(mission_to_wpl(mission))
+    from pymavlink import mavwp  # after telemetry.mavlink.dialect has chosen MAVLink 2
+
     loader = mavwp.MAVWPLoader()
     assert loader.load(str(path)) == 5  # home + 4 waypoints
     home = loader.wp(0)
@@ -240,6 +241,8 @@ def test_wpl_written_here_is_read_by_pymavlink(tmp_path):
 
 
 def test_wpl_saved_by_pymavlink_is_read_here(tmp_path):
+    from pymavlink import mavwp  # after telemetry.mavlink.dialect has chosen MAVLink 2
+
     loader = mavwp.MAVWPLoader()
     MI = mavwp.mavutil.mavlink.MAVLink_mission_item_message
     rows = [(0, 0, 16, 51.0797, -114.1283, 1110.0), (1, 3, 16, 51.0799, -114.1283, 6.0),
