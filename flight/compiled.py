@@ -78,7 +78,7 @@ class Drive(NamedTuple):
 
 class FlightLog(NamedTuple):
     """What a chunk leaves besides the state: the metric accumulators (N x N_ACC) and the logged
-    samples (N x n_ticks x LOG_FIELDS, or NO_LOG.rows: nothing logged)."""
+    samples (N x n_ticks x LOG_FIELDS, or NO_LOG_ROWS: nothing logged)."""
 
     accs: np.ndarray
     rows: np.ndarray
