@@ -50,6 +50,7 @@ bench: $(TSTAMP) $(NATIVE)
 	$(BIN)/python -m bench.logging_cost
 	$(BIN)/python -m bench.csv_export
 	$(BIN)/python -m bench.gui_frame_time
+	$(BIN)/python -m bench.identify_speed
 
 validate: $(STAMP)
 	$(BIN)/airship-gs validate --out out/validation

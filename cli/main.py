@@ -24,6 +24,7 @@ COMMANDS = {
     "db": "cli.db",
     "sitl": "cli.sitl",
     "validate": "cli.validate",
+    "identify": "cli.identify",
 }
 
 # Short-lived batch commands run without Python's cyclic garbage collector: they make little
@@ -31,7 +32,7 @@ COMMANDS = {
 # its cached kernels cost about 70 ms of a 0.75 s `simulate` run. They also leave without the
 # collections Python's finalisation runs over every object still alive (about 60 ms of a
 # Monte Carlo run): `gc.freeze()` puts those out of the collector's sight.
-BATCH_COMMANDS = {"simulate", "montecarlo", "validate"}
+BATCH_COMMANDS = {"simulate", "montecarlo", "validate", "identify"}
 
 
 class _Parser(argparse.ArgumentParser):
