@@ -34,7 +34,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help=f"pymavlink URL: udpout:HOST:PORT, udpin:HOST:PORT, tcp:HOST:PORT or a serial "
                         f"device (default {DEFAULT_URL}, where a ground station listens)")
     p.add_argument("--baud", type=int, default=57600, help="serial baud rate")
-    p.add_argument("--preset", default="mk2", choices=sorted(PRESETS), help="airship parameter preset")
+    p.add_argument("--preset", default="mk2", help=f"airship parameter preset: {', '.join(PRESETS)}, or one "
+                                                   f"saved in $AIRSHIP_GS_DATA_DIR/presets (default ./data/presets)")
     p.add_argument("--wind", nargs=2, type=float, default=(0.0, 0.0), metavar=("SPEED", "FROM"),
                    help="steady wind: speed [m/s] and the direction it blows from [deg]")
     p.add_argument("--gust", type=float, default=0.0, metavar="SIGMA", help="gust intensity [m/s]")
@@ -62,9 +63,16 @@ def run(args: argparse.Namespace) -> int:
     if speed < 0:
         sys.stderr.write(f"airship-gs sitl: error: --wind speed must be >= 0, got {speed:g}\n")
         return 2
+    from flight.presets import PresetError, resolve
+
     try:
-        vehicle = SitlVehicle(args.mavlink, preset=args.preset, wind_speed_mps=speed, wind_from_deg=from_deg,
-                              gust_sigma_mps=args.gust, sensors=args.sensors, seed=args.seed,
+        preset, params = resolve(args.preset)
+    except PresetError as exc:
+        sys.stderr.write(f"airship-gs sitl: error: {exc}\n")
+        return 2
+    try:
+        vehicle = SitlVehicle(args.mavlink, preset=preset, params=params, wind_speed_mps=speed,
+                              wind_from_deg=from_deg, gust_sigma_mps=args.gust, sensors=args.sensors, seed=args.seed,
                               origin=args.origin, system=args.sysid,
                               secret_key=signing_key(args.signing_key) if args.signing_key else None,
                               guidance=not args.no_guidance)

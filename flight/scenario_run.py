@@ -14,17 +14,20 @@ from flight.compiled import CHUNK_S, LOG_FIELDS
 from flight.flight import Flight
 from flight.modes import phase_options
 from flight.outputs import Outputs, UsageError
+from flight.presets import PresetError, expand_scenario
 from telemetry.columns import NUMERIC_COLUMNS
 from telemetry.csvlog import write_csv
-from telemetry.scenario import Scenario, ScenarioError, load_scenario
+from telemetry.documents import loads_json
+from telemetry.scenario import Scenario, ScenarioError, parse_scenario
 
 PROGRESS_AFTER_S = float(os.environ.get("AIRSHIP_GS_PROGRESS_AFTER_S", "2.0"))  # show the bar after this
 LOG_COLUMNS = [NUMERIC_COLUMNS.index(name) for name in LOG_FIELDS]
 GPS_SATS = NUMERIC_COLUMNS.index("gps_sats")
 
 
-def read_scenario(source: str) -> Scenario:
-    """The scenario at `source` (a path, or - for stdin), validated."""
+def read_scenario(source: str, presets: Path | None = None) -> Scenario:
+    """The scenario at `source` (a path, or - for stdin), validated; its `preset` may be a saved
+    one of the folder `presets` (`flight.presets.default_folder()` when None)."""
     if source == "-" and sys.stdin is None:
         raise UsageError("-: standard input is closed")
     try:  # bytes: the JSON parser names text that is not UTF-8
@@ -32,8 +35,12 @@ def read_scenario(source: str) -> Scenario:
     except OSError as exc:
         raise UsageError(f"{source}: {exc.strerror}") from None
     try:
-        return load_scenario(text)
-    except ScenarioError as exc:
+        document = loads_json(text)
+    except ValueError as exc:  # what load_scenario says of it
+        raise UsageError(str(exc)) from None
+    try:
+        return parse_scenario(expand_scenario(document, presets))
+    except (ScenarioError, PresetError) as exc:
         raise UsageError(str(exc)) from None
 
 

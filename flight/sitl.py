@@ -39,12 +39,13 @@ MAX_BEHIND_TICKS = 25  # further behind real time than this (0.5 s), the loop sk
 class SitlVehicle:
     """One simulated airship on a MAVLink link (see the module docstring)."""
 
-    def __init__(self, url: str, *, preset: str = "mk2", wind_speed_mps: float = 0.0,
+    def __init__(self, url: str, *, preset: str = "mk2", params: Mapping[str, Any] | None = None,
+                 wind_speed_mps: float = 0.0,
                  wind_from_deg: float = 0.0, gust_sigma_mps: float = 0.0, sensors: str = "ideal",
                  seed: int = 0, initial: Mapping[str, float] | None = None,
                  origin: tuple[float, float, float] = DEFAULT_ORIGIN, system: int = 1,
                  secret_key: bytes | None = None, guidance: bool = True) -> None:
-        self.flight = Flight(preset=preset, wind_speed_mps=wind_speed_mps,
+        self.flight = Flight(preset=preset, params=params, wind_speed_mps=wind_speed_mps,
                                 wind_from_deg=wind_from_deg, gust_sigma_mps=gust_sigma_mps,
                                 sensors=sensors, seed=seed, initial=initial)
         self.origin = origin

@@ -10,13 +10,14 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.middleware.cors import CORSMiddleware
 from fastapi.staticfiles import StaticFiles
 
-from server.api import flights, health, missions, session, tlog, ws
+from server.api import calibrate, flights, health, missions, session, tlog, ws
 from server.api.errors import validation_error
 from server.api.limits import BodySizeLimit
 from server.auth import load_or_create_token
 from server.db.engine import make_engine, make_sessionmaker
 from server.db.migrate import mark_interrupted, upgrade
 from server.db.writer import SampleWriter
+from server.runtime.calibrations import Calibrations
 from server.runtime.hub import Hub
 from server.runtime.manager import Runtime
 from server.settings import Settings
@@ -56,6 +57,7 @@ def create_app(settings: Settings | None = None, *, sources: dict[str, SourceSpe
             yield
         finally:
             await app.state.runtime.shutdown()
+            app.state.calibrations.close()
             writer.close()
             engine.dispose()
 
@@ -64,11 +66,12 @@ def create_app(settings: Settings | None = None, *, sources: dict[str, SourceSpe
     app.state.settings = settings
     app.state.token = token
     app.state.token_created = token_created
+    app.state.calibrations = Calibrations()
     app.add_middleware(CORSMiddleware, allow_origins=[settings.own_origin(port), *settings.cors_origins],
                        allow_methods=["*"], allow_headers=["*"])
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_upload_bytes)
     app.add_exception_handler(RequestValidationError, validation_error)
-    for module in (health, session, missions, flights, tlog, ws):
+    for module in (health, session, missions, flights, calibrate, tlog, ws):
         app.include_router(module.router)
     if settings.web_dir.is_dir():
         app.mount("/", StaticFiles(directory=settings.web_dir, html=True), name="web")

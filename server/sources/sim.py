@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
@@ -26,7 +27,8 @@ class SimSessionRequest(_Strict):
     """Start the simulator: parameter preset and overrides, gains, wind, sensors, initial state."""
 
     source: Literal["sim"] = "sim"
-    preset: str = Field("mk2", max_length=64, description="mk2, flight-2012-04-12, flight-2012-04-15")
+    preset: str = Field("mk2", max_length=64, description="mk2, flight-2012-04-12, flight-2012-04-15, "
+                                                       "or a saved preset (GET /api/presets)")
     params: dict[str, float | list[float]] = Field(default_factory=dict, description="overrides by name, SI")
     gain_preset: str = Field("retuned", max_length=64, description="retuned or as_in_8 (Table 3-1)")
     gains: dict[str, dict[str, float]] = Field(default_factory=dict, description='e.g. {"height": {"P": 0.5}}')
@@ -44,12 +46,15 @@ class SimSource:
     detail = None
     steps_in_time = True
 
-    def __init__(self, request: SimSessionRequest) -> None:
+    def __init__(self, request: SimSessionRequest, presets: Path | None = None) -> None:
+        """`presets`: the folder of saved presets (`flight.presets`) `request.preset` may name."""
         from control.gains import GainSet
         from flight.flight import Flight
+        from flight.presets import resolve
 
         gains = GainSet.preset(request.gain_preset).updated(request.gains)
-        self.flight = Flight(preset=request.preset, params=request.params, gains=gains.as_dict(),
+        base, params = resolve(request.preset, request.params, presets)  # ParamError naming preset
+        self.flight = Flight(preset=base, params=params, gains=gains.as_dict(),
                                 wind_speed_mps=request.wind.speed_mps, wind_from_deg=request.wind.from_deg,
                                 gust_sigma_mps=request.wind.gust_sigma_mps, sensors=request.sensors,
                                 seed=request.seed, initial=request.initial.given())
@@ -171,3 +176,20 @@ def _warm_up() -> None:
 
 
 SIM_SPEC = SourceSpec(name="sim", request=SimSessionRequest, create=SimSource, config=_config, warm_up=_warm_up)
+
+
+def sim_spec(presets: Path) -> SourceSpec:
+    """The simulator with the saved presets of the folder `presets`; a flight flown on one
+    records what it held then (config `preset_saved`: its base and params)."""
+    def config(request: SimSessionRequest) -> dict[str, Any]:
+        from flight.presets import PresetError, get
+
+        out = _config(request)
+        try:
+            preset = get(request.preset, presets)
+        except PresetError:
+            return out
+        return out if preset.builtin else {**out, "preset_saved": {"base": preset.base, "params": preset.params}}
+
+    return SourceSpec(name="sim", request=SimSessionRequest, create=lambda request: SimSource(request, presets),
+                      config=config, warm_up=_warm_up)

@@ -88,6 +88,12 @@ export const api = {
     const q = new URLSearchParams(Object.entries(params).filter(([, v]) => v !== null && v !== undefined && v !== ""));
     return `/api/flights/${id}/log.csv${q.size ? `?${q}` : ""}`;
   },
+  // calibration of the model from a stored flight, and the parameter presets
+  calibrate: (id, body) => request("POST", `/api/flights/${id}/calibrate`, { json: body }),
+  calibration: (job) => request("GET", `/api/calibrations/${encodeURIComponent(job)}`),
+  calibrationPlotUrl: (job, name) => `/api/calibrations/${encodeURIComponent(job)}/plots/${encodeURIComponent(name)}.png`,
+  presets: () => request("GET", "/api/presets"),
+  savePreset: (body) => request("POST", "/api/presets", { json: body }),
 };
 
 /** Run `fn` for a button: disables it meanwhile and reports failure in the toast; returns the result or null. */

@@ -1,5 +1,7 @@
-// Past flights: the list (status, duration, mission), one flight's events and plots, CSV download by column.
+// Past flights: the list (status, duration, mission), one flight's events and plots, CSV download by column,
+// and the model's calibration from the flight (calibrate.js).
 import { api, guarded } from "./api.js";
+import { CalibratePanel } from "./calibrate.js";
 import { $, duration, parseNum } from "./format.js";
 import { parseCsv } from "./csv.js";
 import { fromServer } from "./mission.js";
@@ -40,6 +42,7 @@ export class FlightsPanel {
     $("btn-cols-none").addEventListener("click", () => this.checkAll(false));
     for (const id of ["csv-from", "csv-to"]) $(id).addEventListener("input", () => this.updateLink());
     $("csv-columns").addEventListener("change", () => this.updateLink());
+    this.calibrate = new CalibratePanel();
   }
 
   async refresh() {
@@ -60,6 +63,7 @@ export class FlightsPanel {
     for (const tr of document.querySelectorAll("#flights-table tbody tr")) tr.classList.toggle("selected", tr.dataset.id === String(id));
     const f = await api.flight(id);
     $("flight-title").textContent = `Flight ${id}: ${f.status}`;
+    this.calibrate.select(f);
     const meta = { source: f.source_detail ? `${f.source} ${f.source_detail}` : f.source, preset: f.preset,
       mission: f.mission_name, samples: f.sample_count, start: f.started_at, end: f.ended_at, duration: duration(f.duration_s) };
     $("flight-meta").replaceChildren(...Object.entries(meta).filter(([, v]) => v !== undefined && v !== null)
