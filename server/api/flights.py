@@ -1,4 +1,4 @@
-"""Stored flights: list, metadata with events, the log as CSV, delete."""
+"""Stored flights: list, metadata with events, the log as CSV, windows of samples as JSON, delete."""
 
 from __future__ import annotations
 
@@ -17,6 +17,7 @@ from server.auth import require_operator
 from server.csv_export import iter_flight_csv, parse_columns
 from server.db.engine import reclaim_space
 from server.db.models import Flight
+from server.samples_window import MAX_POINTS, samples_window
 
 router = APIRouter(prefix="/api/flights", tags=["flights"])
 DB = Annotated[DBSession, Depends(deps.db)]
@@ -68,6 +69,25 @@ def flight_csv(flight_id: RowId, request: Request, db: DB,
     return StreamingResponse(iter_flight_csv(request.app.state.engine, flight_id, names, t_from, t_to),
                              media_type="text/csv",
                              headers={"Content-Disposition": f'attachment; filename="flight-{flight_id}.csv"'})
+
+
+@router.get("/{flight_id}/samples", summary="A window of the flight's samples as columns, decimated keeping peaks")
+def flight_samples(flight_id: RowId, request: Request, db: DB,
+                   t_from: Annotated[float | None, Query(allow_inf_nan=False, description="from t_s >= this")] = None,
+                   t_to: Annotated[float | None, Query(allow_inf_nan=False, description="to t_s <= this")] = None,
+                   columns: Annotated[str | None, Query(description="comma-separated selection (t_s always)")] = None,
+                   max_points: Annotated[int, Query(ge=4, le=MAX_POINTS,
+                                                    description="at most this many rows: beyond, the "
+                                                                "minimum and maximum of each time bucket")] = 2000,
+                   ) -> dict:
+    try:
+        names = parse_columns(columns)
+    except ValueError as exc:
+        raise HTTPException(422, str(exc)) from None
+    if t_from is not None and t_to is not None and t_from > t_to:
+        raise HTTPException(422, f"t_from: {t_from:g} is after t_to {t_to:g}")
+    _flight(db, flight_id)
+    return samples_window(request.app.state.engine, flight_id, names, t_from, t_to, max_points)
 
 
 @router.delete("/{flight_id}", status_code=204, summary="Delete a flight, its samples and events")

@@ -1,0 +1,72 @@
+"""A window of a flight's samples as columns, for the GUI's replay and plots (GET /api/flights/{id}/samples).
+
+Up to `max_points` samples in the window are returned as stored. Beyond, the window is cut into
+`max_points // 2` equal time buckets and each bucket gives two rows, computed by SQLite (the samples
+never come to Python): at the bucket's first time, every numeric column's minimum in the bucket, and at
+its last time, every maximum. A peak of one tick anywhere in an hour at 50 Hz is in the answer, so a
+plot of it draws the same envelope as the full log. Text columns (mode) carry the bucket's first
+sample's value in both rows.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import sqlalchemy as sa
+
+from server.csv_export import csv_query
+from server.db.models import samples
+from telemetry.columns import TEXT_COLUMNS
+
+MAX_POINTS = 100_000
+
+
+def _in_window(query: sa.Select, flight_id: int, t_from: float | None, t_to: float | None) -> sa.Select:
+    query = query.where(samples.c.flight_id == flight_id)
+    if t_from is not None:
+        query = query.where(samples.c.t_s >= t_from)
+    if t_to is not None:
+        query = query.where(samples.c.t_s <= t_to)
+    return query
+
+
+def samples_window(engine: sa.Engine, flight_id: int, columns: Sequence[str], t_from: float | None = None,
+                   t_to: float | None = None, max_points: int = 2000) -> dict:
+    """{columns, count (samples in the window), decimated, bucket_s, data: {column: [values]}}."""
+    names = ["t_s", *(c for c in columns if c != "t_s")]
+    with engine.connect() as conn:
+        count, t_lo, t_hi = conn.execute(_in_window(
+            sa.select(sa.func.count(), sa.func.min(samples.c.t_s), sa.func.max(samples.c.t_s)),
+            flight_id, t_from, t_to)).one()
+        doc = {"flight_id": flight_id, "columns": names, "count": count, "t_min": t_lo, "t_max": t_hi,
+               "decimated": False, "bucket_s": None}
+        if count <= max_points or t_hi <= t_lo:
+            rows = conn.execute(csv_query(flight_id, names, t_from, t_to).limit(max_points)).all()
+            doc["data"] = {c: [r[i] for r in rows] for i, c in enumerate(names)}
+            return doc
+        buckets = max_points // 2
+        width = (t_hi - t_lo) / buckets
+        key = sa.func.min(sa.cast((samples.c.t_s - t_lo) / width, sa.Integer), buckets - 1).label("k")
+        numeric = [c for c in names if c not in TEXT_COLUMNS and c != "t_s"]
+        grouped = _in_window(sa.select(
+            key, sa.func.min(samples.c.seq).label("first_seq"),
+            sa.func.min(samples.c.t_s).label("t_lo"), sa.func.max(samples.c.t_s).label("t_hi"),
+            *(sa.func.min(samples.c[c]).label(f"lo_{c}") for c in numeric),
+            *(sa.func.max(samples.c[c]).label(f"hi_{c}") for c in numeric),
+        ), flight_id, t_from, t_to).group_by(key).subquery()
+        first = samples.alias("first")
+        text = [c for c in names if c in TEXT_COLUMNS]
+        query = (sa.select(grouped, *(first.c[c].label(f"text_{c}") for c in text))
+                 .join(first, sa.and_(first.c.flight_id == flight_id, first.c.seq == grouped.c.first_seq))
+                 .order_by(grouped.c.k))
+        data: dict[str, list] = {c: [] for c in names}
+        for row in conn.execute(query).mappings():
+            ends = ("lo", "hi") if row["t_hi"] > row["t_lo"] else ("lo",)
+            for end in ends:
+                data["t_s"].append(row[f"t_{end}"])
+                for c in numeric:
+                    data[c].append(row[f"{end}_{c}"])
+                for c in text:
+                    data[c].append(row[f"text_{c}"])
+        doc.update(decimated=True, bucket_s=width, data=data)
+        return doc
