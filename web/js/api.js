@@ -88,6 +88,11 @@ export const api = {
     const q = new URLSearchParams(Object.entries(params).filter(([, v]) => v !== null && v !== undefined && v !== ""));
     return `/api/flights/${id}/log.csv${q.size ? `?${q}` : ""}`;
   },
+  /** A window of stored samples as columns: {columns, count, decimated, bucket_s, t_min, t_max, data: {column: []}}. */
+  flightSamples: (id, params = {}) => {
+    const q = new URLSearchParams(Object.entries(params).filter(([, v]) => v !== null && v !== undefined && v !== ""));
+    return request("GET", `/api/flights/${id}/samples${q.size ? `?${q}` : ""}`);
+  },
   // calibration of the model from a stored flight, and the parameter presets
   calibrate: (id, body) => request("POST", `/api/flights/${id}/calibrate`, { json: body }),
   calibration: (job) => request("GET", `/api/calibrations/${encodeURIComponent(job)}`),

@@ -1,5 +1,5 @@
 // Wires the panels together and runs the one animation-frame loop that draws everything.
-import { api } from "./api.js";
+import { api, guarded } from "./api.js";
 import { initAuth } from "./auth.js";
 import { on, state } from "./bus.js";
 import { parseCsv, rowsOf } from "./csv.js";
@@ -11,6 +11,7 @@ import { fromSession, MissionEditor } from "./mission.js";
 import { PlanView } from "./planview.js";
 import { LivePlots, PLOT_COLUMNS } from "./plots.js";
 import { drawThrusters, renderReadouts } from "./readouts.js";
+import { Replay } from "./replay.js";
 import { SampleWindow } from "./samples.js";
 import { initSession } from "./session.js";
 import { connectTelemetry, maskYawSetpoint } from "./telemetry.js";
@@ -25,25 +26,39 @@ initWarnings();
 
 const samples = new SampleWindow([...new Set([...PLOT_COLUMNS, "north_m", "east_m", "yaw_rate_d_dps"])], WINDOW_CAPACITY);
 on("sample", (s) => samples.push(s));
+/** Replay of a stored flight: while it runs, the Fly view reads its window and sample instead of the live ones. */
+const READOUT_COLUMNS = [...document.querySelectorAll("#readouts [data-r]")].map((el) => el.dataset.r);
+const THRUSTER_COLUMNS = [1, 2, 3, 4].flatMap((i) => [`thrust${i}_n`, `thrust${i}_cmd_n`, `servo${i}_deg`, `servo${i}_cmd_deg`]);
+const replay = new Replay(samples.columns, WINDOW_CAPACITY, { fetched: [...READOUT_COLUMNS, ...THRUSTER_COLUMNS, "wp_index"], onChange: (replaying) => {
+  plots.window = replaying ? replay.window : samples;
+  plots.redrawAll();
+  document.querySelector(".fly-plots h3").textContent = replaying ? "Replay plots" : "Live plots";
+  livePlan.dirty = true;
+  if (replaying) livePlan.fit();
+} });
+replay.onLock = () => { if ($("joy-enable").checked) { $("joy-enable").checked = false; joystick.setEnabled(false); } };
+const viewed = () => (replay.active ? replay.window : samples);
 on("flight-restart", () => { samples.clear(); livePlan.dirty = true; });
 
 const tileSettings = () => ({ url: $("tile-url").value.trim(), lat: parseFloat($("tile-lat").value), lon: parseFloat($("tile-lon").value) });
-const trail = () => ({ north: samples.tail(["north_m"], 120)[0], east: samples.tail(["east_m"], 120)[0] });
+const trail = (from) => ({ north: from.tail(["north_m"], 120)[0], east: from.tail(["east_m"], 120)[0] });
 /** What a plan view shows: the live one the mission being flown, the editor the mission being edited. */
-const planSource = (missionOf) => (withTrail) => {
+const planSource = (missionOf, replayed = false) => (withTrail) => {
   const mission = missionOf();
-  const flying = mission && state.flown && mission.id === state.flown.id;
+  const inReplay = replayed && replay.active;
+  const flying = inReplay ? Boolean(mission) : mission && state.flown && mission.id === state.flown.id;
+  const sample = inReplay ? replay.current : state.latest;
   return {
-    mission, sample: state.latest, activeIndex: flying ? state.latest?.wp_index ?? -1 : -1,
-    trail: withTrail ? trail() : null, tiles: withTrail ? tileSettings() : null,
+    mission, sample, activeIndex: flying ? sample?.wp_index ?? -1 : -1,
+    trail: withTrail ? trail(inReplay ? replay.window : samples) : null, tiles: withTrail ? tileSettings() : null,
   };
 };
 
-const livePlan = new PlanView($("plan-live"), { source: planSource(() => state.flown ?? state.mission) });
+const livePlan = new PlanView($("plan-live"), { source: planSource(() => (replay.active ? replay.mission : state.flown ?? state.mission), true) });
 livePlan.follow = $("plan-follow").checked;
 $("plan-follow").addEventListener("change", () => { livePlan.follow = $("plan-follow").checked; livePlan.dirty = true; });
 $("btn-plan-fit").addEventListener("click", () => { $("plan-follow").checked = false; livePlan.follow = false; livePlan.fit(); });
-$("btn-trail-clear").addEventListener("click", () => { samples.clear(); livePlan.dirty = true; });
+$("btn-trail-clear").addEventListener("click", () => { viewed().clear(); livePlan.dirty = true; });
 
 let editor;
 const editPlan = new PlanView($("plan-edit"), {
@@ -89,7 +104,13 @@ for (const id of ["tile-url", "tile-lat", "tile-lon"]) $(id).addEventListener("c
 const plots = new LivePlots($("plots"), samples, { pauseButton: $("btn-plot-pause"), windowSelect: $("plot-window") });
 const gains = new GainsPanel();
 const flights = new FlightsPanel();
-new Joystick();
+const joystick = new Joystick();
+$("btn-flight-replay").addEventListener("click", (e) => guarded(e.target, async () => {
+  if (flights.selected === null) return;
+  await replay.start(flights.selected);
+  document.querySelector("#tabs button[data-tab=fly]").click();
+}));
+on("session", () => { if (replay.active) replay.showTitle(); });
 
 // tabs
 let flyVisible = true;
@@ -109,21 +130,26 @@ for (const tab of document.querySelectorAll("#tabs button")) {
 // One animation-frame loop: each view draws at most once per frame, and only when something changed.
 let drawnSample = null;
 let readoutsAt = 0;
+let readoutsDue = false;
 export const frameStats = { frames: 0, work: new Float64Array(4096) };   // ms of work per frame, a ring
 function frame(now) {
   const started = performance.now();
-  const fresh = state.latest !== drawnSample;
-  drawnSample = state.latest;
+  const replayed = replay.tick(now);
+  const shown = replay.active ? replayed : state.latest;
+  const fresh = shown !== drawnSample;
+  drawnSample = shown;
+  if (fresh) readoutsDue = true;   // drawn at the next readout period even if no newer sample comes (a paused replay)
   plots.render(now);
   livePlan.render(fresh);
   editPlan.render(fresh);
   flights.render();
-  if (fresh && now - readoutsAt >= READOUT_PERIOD_MS) {
+  if (readoutsDue && now - readoutsAt >= READOUT_PERIOD_MS) {
     readoutsAt = now;
-    renderMode(state.latest);
+    readoutsDue = false;
+    renderMode(state.latest);   // the live vehicle's mode, in replay too
     if (flyVisible) {
-      renderReadouts($("readouts"), state.latest);
-      drawThrusters($("thrusters"), state.latest);
+      renderReadouts($("readouts"), shown);
+      drawThrusters($("thrusters"), shown);
     }
   }
   frameStats.work[frameStats.frames++ % frameStats.work.length] = performance.now() - started;
@@ -133,4 +159,4 @@ drawThrusters($("thrusters"), null);
 renderReadouts($("readouts"), null);
 requestAnimationFrame(frame);
 connectTelemetry();
-window.airshipGs = { state, samples, plots, frameStats, livePlan, editPlan, flights };   // for tests and the console
+window.airshipGs = { state, samples, plots, frameStats, livePlan, editPlan, flights, replay };   // for tests and the console
