@@ -2,6 +2,7 @@
 // and the model's calibration from the flight (calibrate.js).
 import { api, guarded } from "./api.js";
 import { CalibratePanel } from "./calibrate.js";
+import { CustomPlots } from "./customplots.js";
 import { $, duration, parseNum } from "./format.js";
 import { parseCsv } from "./csv.js";
 import { fromServer } from "./mission.js";
@@ -43,6 +44,12 @@ export class FlightsPanel {
     for (const id of ["csv-from", "csv-to"]) $(id).addEventListener("input", () => this.updateLink());
     $("csv-columns").addEventListener("change", () => this.updateLink());
     this.calibrate = new CalibratePanel();
+    /** The plots the user adds, of any columns of the flight open (decimated keeping peaks, by the server). */
+    this.custom = new CustomPlots($("flight-custom-plots"), {
+      scope: "flights", syncKey: () => `flight-${this.selected}`,
+      load: async (columns) => (this.selected === null ? {}
+        : (await api.flightSamples(this.selected, { columns: columns.join(","), max_points: 4000 })).data),
+    });
   }
 
   async refresh() {
@@ -79,6 +86,7 @@ export class FlightsPanel {
     const header = await csvHeader(id);
     this.renderColumns(header);
     await this.renderPlots(id, header, f.mission_id);
+    this.custom.rebuild();
   }
 
   /** Called on animation frames: the track view draws when it changed. */

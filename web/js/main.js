@@ -3,6 +3,7 @@ import { api, guarded } from "./api.js";
 import { initAuth } from "./auth.js";
 import { on, state } from "./bus.js";
 import { parseCsv, rowsOf } from "./csv.js";
+import { CustomPlots, NUMERIC_COLUMNS } from "./customplots.js";
 import { FlightsPanel } from "./flights.js";
 import { $ } from "./format.js";
 import { GainsPanel } from "./gains.js";
@@ -24,7 +25,8 @@ initAuth();
 const { renderMode, refreshSession } = initSession();
 initWarnings();
 
-const samples = new SampleWindow([...new Set([...PLOT_COLUMNS, "north_m", "east_m", "yaw_rate_d_dps"])], WINDOW_CAPACITY);
+// every numeric column: the plots the user adds may draw any of them
+const samples = new SampleWindow([...new Set([...PLOT_COLUMNS, "north_m", "east_m", "yaw_rate_d_dps", ...NUMERIC_COLUMNS])], WINDOW_CAPACITY);
 on("sample", (s) => samples.push(s));
 /** Replay of a stored flight: while it runs, the Fly view reads its window and sample instead of the live ones. */
 const READOUT_COLUMNS = [...document.querySelectorAll("#readouts [data-r]")].map((el) => el.dataset.r);
@@ -35,6 +37,7 @@ const replay = new Replay(samples.columns, WINDOW_CAPACITY, { fetched: [...READO
   document.querySelector(".fly-plots h3").textContent = replaying ? "Replay plots" : "Live plots";
   livePlan.dirty = true;
   if (replaying) livePlan.fit();
+  flyCustom.drawnVersion = -1;
 } });
 replay.onLock = () => { if ($("joy-enable").checked) { $("joy-enable").checked = false; joystick.setEnabled(false); } };
 const viewed = () => (replay.active ? replay.window : samples);
@@ -103,6 +106,11 @@ for (const id of ["tile-url", "tile-lat", "tile-lon"]) $(id).addEventListener("c
 
 const plots = new LivePlots($("plots"), samples, { pauseButton: $("btn-plot-pause"), windowSelect: $("plot-window") });
 const gains = new GainsPanel();
+/** The plots the user adds to the Fly view: the plot window's samples (live or replayed), any columns. */
+const flyCustom = new CustomPlots($("fly-custom-plots"), { scope: "fly", syncKey: () => "airship", load: (columns) => {
+  const [t, ...cols] = viewed().tail(["t_s", ...columns], plots.seconds);
+  return Object.fromEntries([["t_s", t], ...columns.map((c, i) => [c, cols[i]])]);
+} });
 const flights = new FlightsPanel();
 const joystick = new Joystick();
 $("btn-flight-replay").addEventListener("click", (e) => guarded(e.target, async () => {
@@ -140,6 +148,7 @@ function frame(now) {
   drawnSample = shown;
   if (fresh) readoutsDue = true;   // drawn at the next readout period even if no newer sample comes (a paused replay)
   plots.render(now);
+  flyCustom.render(now, viewed().version);
   livePlan.render(fresh);
   editPlan.render(fresh);
   flights.render();
@@ -159,4 +168,4 @@ drawThrusters($("thrusters"), null);
 renderReadouts($("readouts"), null);
 requestAnimationFrame(frame);
 connectTelemetry();
-window.airshipGs = { state, samples, plots, frameStats, livePlan, editPlan, flights, replay };   // for tests and the console
+window.airshipGs = { state, samples, plots, frameStats, livePlan, editPlan, flights, replay, flyCustom };   // for tests and the console
