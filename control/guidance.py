@@ -18,6 +18,11 @@ control), it turns back toward the waypoint at the yaw-rate limit and flies to i
 metre beyond the radius, at most u_d (see `_hover`). On the first tick the setpoints start
 from the measured yaw, pitch (limited) and height. psi_d is integrated, so it is continuous and may leave
 +-180 deg; the LLC wraps the yaw error.
+
+On the waylines the forward-speed setpoint is u_d as printed (sec 3.3.2.4), unless the setting
+`turn_anticipation` (0 to 1) cuts it at the turns, the thesis' own next step (Ch. 5: guidance
+that also generates the desired velocity, "regulating the velocity to reduce cross-track errors
+at the turns"): see `_speed` and `control.guidance_laws.speed_cut`.
 """
 
 from __future__ import annotations
@@ -31,11 +36,13 @@ from pydantic import BaseModel, ConfigDict, Field
 from accel.kernels import column, kernel, lane_kernel
 from accel.lanemath import atan2, sincos
 from control.guidance_laws import (
+    SPEED_CUT_RATE,
     course_angles,
     ghost_setpoints,
     height_setpoint_rate,
     pitch_setpoint_rate,
     rate_limited,
+    speed_cut,
     to_track_frame,
     track_rotation,
     wayline_angles,
@@ -58,6 +65,7 @@ from control.layout import (
     G_SWITCH_RADIUS,
     G_THETA_MAX,
     G_THETA_RATE_MAX,
+    G_TURN_ANTICIPATION,
     G_U_D,
     GCFG_SIZE,
     GS_CHI_T,
@@ -70,6 +78,7 @@ from control.layout import (
     GS_LINE,
     GS_PSI_D,
     GS_ROT,
+    GS_SPEED_CUT,
     GS_TARGET,
     GS_THETA_D,
     GS_U_D,
@@ -119,6 +128,8 @@ class GuidanceConfig(BaseModel):
     lookahead_m: float = Field(4.0, gt=0.0, le=100.0, description="ghost look-ahead Delta [m]")
     min_ground_speed_mps: float = Field(0.1, gt=0.0, le=2.0,
                                         description="below it the course angles fall back to yaw/pitch")
+    turn_anticipation: float = Field(0.0, ge=0.0, le=1.0,
+                                     description="0: u_d as printed; 1: u_d cut at the turns (see _speed)")
 
     def updated(self, update: dict) -> GuidanceConfig:
         """A validated copy with `update` applied (pydantic.ValidationError, a ValueError,
@@ -139,6 +150,7 @@ class GuidanceConfig(BaseModel):
         cfg[G_U_D], cfg[G_PHI_D] = self.u_d_mps, rad(self.phi_d_deg)
         cfg[G_SWITCH_RADIUS], cfg[G_LOOKAHEAD] = self.switch_radius_m, self.lookahead_m
         cfg[G_MIN_GROUND_SPEED] = self.min_ground_speed_mps
+        cfg[G_TURN_ANTICIPATION] = self.turn_anticipation
         return cfg
 
 
@@ -162,6 +174,7 @@ def guidance_reset(gstate: np.ndarray) -> None:
     gstate[GS_FRESH] = 1.0
     gstate[GS_TARGET] = 1.0
     gstate[GS_DONE] = 0.0
+    gstate[GS_SPEED_CUT] = 0.0
 
 
 def guidance_initial_state() -> np.ndarray:
@@ -328,12 +341,31 @@ def _begin(cfg: np.ndarray, gstates: np.ndarray, i: int, waypoints: np.ndarray, 
 
 
 @lane_kernel
-def _setpoints(cfg: np.ndarray, gstates: np.ndarray, i: int, setps: np.ndarray) -> None:
-    """The LLC setpoints of the guidance state."""
+def _speed(cfg: np.ndarray, gstates: np.ndarray, i: int, meas: np.ndarray, dt: float) -> float:
+    """The forward-speed setpoint on the waylines: u_d*(1 - turn_anticipation*cut), the cut
+    (`control.guidance_laws.speed_cut`) of the ground course's angle chi~ to the active wayline
+    (none below the minimum ground speed), kept in GS_SPEED_CUT: it grows by at most
+    SPEED_CUT_RATE per second and falls at once. Both laws fly it; turn_anticipation 0 leaves
+    u_d exactly as it is (the cut is always finite)."""
+    vn, ve = meas[M_VN, i], meas[M_VE, i]
+    ground = math.sqrt(vn * vn + ve * ve)
+    along = gstates[GS_ROT, i] * vn + gstates[GS_ROT + 1, i] * ve
+    cos_error = along / ground if ground >= cfg[G_MIN_GROUND_SPEED] else 1.0
+    cut = gstates[GS_SPEED_CUT, i]
+    cut = min(speed_cut(cos_error), cut + SPEED_CUT_RATE * dt)
+    gstates[GS_SPEED_CUT, i] = cut
+    return cfg[G_U_D] * (1.0 - cfg[G_TURN_ANTICIPATION] * cut)
+
+
+@lane_kernel
+def _setpoints(cfg: np.ndarray, gstates: np.ndarray, i: int, meas: np.ndarray, dt: float,
+               setps: np.ndarray) -> None:
+    """The LLC setpoints of the guidance state (and turn anticipation's speed cut, `_speed`)."""
+    u_wayline = _speed(cfg, gstates, i, meas, dt)
     setps[S_ROLL, i] = cfg[G_PHI_D]
     setps[S_PITCH, i] = gstates[GS_THETA_D, i]
     setps[S_YAW, i] = gstates[GS_PSI_D, i]
-    setps[S_U, i] = gstates[GS_U_D, i] if gstates[GS_DONE, i] != 0.0 else cfg[G_U_D]
+    setps[S_U, i] = gstates[GS_U_D, i] if gstates[GS_DONE, i] != 0.0 else u_wayline
     setps[S_HEIGHT, i] = gstates[GS_H_D, i]
     setps[S_YAW_RATE, i] = math.nan
 
@@ -371,7 +403,7 @@ def guidance_step_columns(cfg: np.ndarray, gstates: np.ndarray, waypoints: np.nd
         for i in range(n):
             _hover(cfg, gstates, i, waypoints, meas, dt)
     for i in range(n):
-        _setpoints(cfg, gstates, i, setps)
+        _setpoints(cfg, gstates, i, meas, dt, setps)
 
 
 @kernel

@@ -144,3 +144,35 @@ def height_setpoint_rate(h_line: float, h_line_rate: float, h_d: float, kp_h: fl
 def rate_limited(value: float, rate: float, max_rate: float, dt: float) -> float:
     """Integrate `value` by `rate` over dt with |rate| <= max_rate (eq 3.21, 3.24 with limits)."""
     return value + min(max(rate, -max_rate), max_rate) * dt
+
+
+# Turn anticipation (GuidanceConfig.turn_anticipation): the commanded forward speed shaped at the
+# turns, the step the thesis names for its guidance (Ch. 5, future work: "generate desired
+# velocity as a guidance output ... regulating the velocity to reduce cross-track errors at the
+# turns"). The three constants were chosen by sweeping them over the Table 3-2 mission without
+# wind and in the 0.83 m/s north wind, and the Monte Carlo of README.md "Turn anticipation".
+SPEED_CUT_GAIN = 1.6
+"""The cut per unit of sin^2(chi~/2), the course error's squared half-angle sine."""
+SPEED_CUT_MAX = 0.6
+"""The largest cut: through a right-angle turn u_d falls to 40 %, never to a standstill."""
+SPEED_CUT_RATE = 0.16
+"""How fast the cut may grow [1/s] (0.6 in about 4 s; it is released at once): cut at once, the
+slowed airship drifted into the headwind-to-crosswind corner of the 0.83 m/s north wind."""
+
+
+@lane_kernel
+def speed_cut(cos_course_error: float) -> float:
+    """The fraction of u_d that turn anticipation takes off for a ground course at chi~ to the
+    wayline (given as cos chi~): min(SPEED_CUT_GAIN*sin^2(chi~/2), SPEED_CUT_MAX), that is
+    u_d scaled by cos^2(chi~/2) made steeper and floored.
+
+    Right after a switch chi~ is the turn angle, so the airship slows by the turn it has to make
+    and speeds up again as its course comes round onto the new wayline. Slower, it turns
+    tighter: a turn flown at the yaw-rate limit has the radius R = V/psi_dot_max, the radius
+    waypoint path managers plan their turns with (Beard & McLain, Small Unmanned Aircraft, 2012,
+    ch. 11), and the finless hull's side-slip through the turn, which carries it past the new
+    wayline (V7's notes), shrinks with its speed. Switching early instead, by the lead distance
+    R*tan(turn/2) at which that chapter's fillet leaves the old line, was tried and left out:
+    in the 0.83 m/s north wind it cut the headwind-to-crosswind corner (wayline 3) inwards.
+    """
+    return min(SPEED_CUT_GAIN * 0.5 * (1.0 - min(max(cos_course_error, -1.0), 1.0)), SPEED_CUT_MAX)

@@ -44,7 +44,8 @@ LLC state  float64[LLC_STATE_SIZE]  (built by `control.llc.llc_initial_state`)
     X_LP_DT, X_LP_CUTOFF + f, X_LP_GAIN + f   cache of the filter blend factors for dt, cut-offs
 
 Guidance config  float64[GCFG_SIZE]  (built by `control.guidance.GuidanceConfig.to_array`)
-    G_* entries, SI (rad, rad/s, 1/m, 1/s, m, m/s); G_LAW is LAW_DYNAMIC or LAW_GHOST.
+    G_* entries, SI (rad, rad/s, 1/m, 1/s, m, m/s); G_LAW is LAW_DYNAMIC or LAW_GHOST;
+    G_TURN_ANTICIPATION is the setting in [0, 1] (0: the law as printed).
 
 Guidance state  float64[GSTATE_SIZE]  (built by `control.guidance.guidance_initial_state`)
     GS_FRESH       1 until the first tick: setpoints start from the measured state
@@ -55,6 +56,8 @@ Guidance state  float64[GSTATE_SIZE]  (built by `control.guidance.guidance_initi
     GS_LINE        target index whose wayline geometry is cached in GS_CHI_T, GS_ETA_T,
                    GS_LENGTH [rad, rad, m], GS_ROT + 0..3 (cos/sin chi_t, cos/sin eta_t),
                    GS_W0 + 0..2 (its start, NED m) and GS_DIR + 0..2 (unit vector along it)
+    GS_U_D         forward-speed setpoint of the hover after the last waypoint [m/s]
+    GS_SPEED_CUT   turn anticipation's cut of u_d, rate-limited as it grows (a fraction)
 """
 
 # measurement
@@ -104,8 +107,8 @@ LLC_STATE_SIZE = X_LP_GAIN + N_FILTERS
 # guidance config
 (G_LAW, G_KP_CHI, G_KP_ETA, G_KP_H, G_CHI_MAX, G_A, G_ETA_MAX, G_B, G_PSI_RATE_MAX,
  G_THETA_RATE_MAX, G_THETA_MAX, G_U_D, G_PHI_D, G_SWITCH_RADIUS, G_LOOKAHEAD,
- G_MIN_GROUND_SPEED) = range(16)
-GCFG_SIZE = 16
+ G_MIN_GROUND_SPEED, G_TURN_ANTICIPATION) = range(17)
+GCFG_SIZE = 17
 LAW_DYNAMIC = 0.0
 LAW_GHOST = 1.0
 
@@ -116,4 +119,5 @@ GS_ROT = GS_LENGTH + 1
 GS_W0 = GS_ROT + 4
 GS_DIR = GS_W0 + 3
 GS_U_D = GS_DIR + 3  # forward-speed setpoint of the hover after the last waypoint
-GSTATE_SIZE = GS_U_D + 1
+GS_SPEED_CUT = GS_U_D + 1  # turn anticipation's speed cut, a fraction of u_d (0: none)
+GSTATE_SIZE = GS_SPEED_CUT + 1

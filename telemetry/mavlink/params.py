@@ -18,6 +18,7 @@
 | HLC_U_D, HLC_PHI_D | desired forward speed m/s, desired roll deg |
 | HLC_SWITCH_R, HLC_LOOKAHEAD | wayline switch radius, ghost look-ahead Delta, m |
 | HLC_MIN_GS | ground speed below which the course angles fall back to yaw and pitch, m/s |
+| HLC_TURN_ANTIC | turn anticipation, 0 (the law as printed) to 1 (u_d cut at the turns) |
 
 Each maps to a (section, key) of the controller's settings: the gain dict ({"height": {"P":
 0.7}, "filters": {"height_hz": 1.0}, ...}) and, under "guidance", the guidance settings
@@ -45,7 +46,7 @@ GUIDANCE_PARAMS: dict[str, str] = {
     "psi_rate_max_dps": "HLC_PSI_RATE", "theta_rate_max_dps": "HLC_THT_RATE",
     "theta_max_deg": "HLC_THT_MAX", "u_d_mps": "HLC_U_D", "phi_d_deg": "HLC_PHI_D",
     "switch_radius_m": "HLC_SWITCH_R", "lookahead_m": "HLC_LOOKAHEAD",
-    "min_ground_speed_mps": "HLC_MIN_GS",
+    "min_ground_speed_mps": "HLC_MIN_GS", "turn_anticipation": "HLC_TURN_ANTIC",
 }
 LAWS = ("dynamic", "ghost")  # HLC_LAW 0, 1
 
