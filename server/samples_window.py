@@ -1,4 +1,5 @@
-"""A window of a flight's samples as columns, for the GUI's replay and plots (GET /api/flights/{id}/samples).
+"""A window of a flight's samples as columns, for the GUI's replay and plots (GET /api/flights/{id}/samples),
+and a flight's mission metrics (GET /api/flights/{id}/metrics).
 
 Up to `max_points` samples in the window are returned as stored. Beyond, the window is cut into
 `max_points // 2` equal time buckets and each bucket gives two rows, computed by SQLite (the samples
@@ -70,3 +71,33 @@ def samples_window(engine: sa.Engine, flight_id: int, columns: Sequence[str], t_
                     data[c].append(row[f"text_{c}"])
         doc.update(decimated=True, bucket_s=width, data=data)
         return doc
+
+
+CAPTURE_M = 1.0  # as flight.compiled: the cross-track error counts once a wayline is captured within this
+
+
+def flight_metrics(engine: sa.Engine, flight_id: int) -> dict:
+    """A stored flight's mission metrics, as Monte Carlo's (flight.montecarlo): its time, the largest and RMS
+    cross-track error after the first wayline is captured (both track errors within CAPTURE_M on a wayline
+    past the first waypoint), and the energy, the integral of the summed thrust commands, N s."""
+    s = samples.c
+    with engine.connect() as conn:
+        count, t_lo, t_hi = conn.execute(_in_window(
+            sa.select(sa.func.count(), sa.func.min(s.t_s), sa.func.max(s.t_s)), flight_id, None, None)).one()
+        captured_at = conn.scalar(_in_window(sa.select(sa.func.min(s.t_s)), flight_id, None, None).where(
+            s.wp_index >= 1, sa.func.abs(s.xtrack_m) < CAPTURE_M, sa.func.abs(s.vtrack_m) < CAPTURE_M))
+        xt_max = xt_rms = None
+        if captured_at is not None:
+            n, largest, sum2 = conn.execute(_in_window(sa.select(
+                sa.func.count(s.xtrack_m), sa.func.max(sa.func.abs(s.xtrack_m)), sa.func.sum(s.xtrack_m * s.xtrack_m)),
+                flight_id, captured_at, None)).one()
+            if n:
+                xt_max, xt_rms = largest, (sum2 / n) ** 0.5
+        thrust = sum(sa.func.coalesce(s[f"thrust{i}_cmd_n"], 0.0) for i in (1, 2, 3, 4))
+        ticks = _in_window(sa.select(
+            thrust.label("thrust"), (sa.func.lead(s.t_s).over(order_by=s.seq) - s.t_s).label("dt")),
+            flight_id, None, None).subquery()
+        energy = conn.scalar(sa.select(sa.func.sum(ticks.c.thrust * ticks.c.dt)))
+    return {"flight_id": flight_id, "samples": count, "time_s": None if t_lo is None else t_hi - t_lo,
+            "captured_at_s": captured_at, "xtrack_max_m": xt_max, "xtrack_rms_m": xt_rms,
+            "energy_ns": energy or 0.0}

@@ -17,7 +17,7 @@ from server.auth import require_operator
 from server.csv_export import iter_flight_csv, parse_columns
 from server.db.engine import reclaim_space
 from server.db.models import Flight
-from server.samples_window import MAX_POINTS, samples_window
+from server.samples_window import MAX_POINTS, flight_metrics, samples_window
 
 router = APIRouter(prefix="/api/flights", tags=["flights"])
 DB = Annotated[DBSession, Depends(deps.db)]
@@ -88,6 +88,12 @@ def flight_samples(flight_id: RowId, request: Request, db: DB,
         raise HTTPException(422, f"t_from: {t_from:g} is after t_to {t_to:g}")
     _flight(db, flight_id)
     return samples_window(request.app.state.engine, flight_id, names, t_from, t_to, max_points)
+
+
+@router.get("/{flight_id}/metrics", summary="Mission metrics: time, largest and RMS cross-track error, energy")
+def get_flight_metrics(flight_id: RowId, request: Request, db: DB) -> dict:
+    _flight(db, flight_id)
+    return flight_metrics(request.app.state.engine, flight_id)
 
 
 @router.delete("/{flight_id}", status_code=204, summary="Delete a flight, its samples and events")

@@ -79,3 +79,20 @@ def test_an_hour_at_50_hz_scrubs_in_windows_and_keeps_its_peaks(server, api):
     assert not window["decimated"] and window["count"] == len(window["data"]["t_s"]) in (3000, 3001)
     assert window["data"]["roll_deg"].count(-35.0) == 1 and window["data"]["roll_deg"].count(0.5) == window["count"] - 1
     assert spikes  # the fixture's spikes are all found above
+
+
+def test_mission_metrics_of_a_stored_flight(server, api):
+    """Time, the cross-track error after the first wayline is captured (largest, RMS), energy (N s)."""
+    with server.app.state.engine.begin() as conn:
+        flight_id = conn.execute(sa.insert(Flight).values(
+            status="completed", source="sim", config={}, gains={}, sample_count=1000, duration_s=20.0)).inserted_primary_key[0]
+        conn.execute(samples.insert(), [{
+            "flight_id": flight_id, "seq": i, "t_s": i * 0.02, "mode": "waypoint", "thrust1_cmd_n": 2.0,
+            "wp_index": 0 if i < 200 else 1, "vtrack_m": 0.0,
+            "xtrack_m": 5.0 if i < 300 else 0.5 if i < 600 else -0.8} for i in range(1000)])
+    m = api.get(f"/api/flights/{flight_id}/metrics").json()
+    assert m["samples"] == 1000 and math.isclose(m["time_s"], 999 * 0.02)
+    assert math.isclose(m["captured_at_s"], 6.0)  # the 5 m before were not on the line yet
+    assert math.isclose(m["xtrack_max_m"], 0.8) and math.isclose(m["xtrack_rms_m"], math.sqrt((300 * 0.25 + 400 * 0.64) / 700))
+    assert math.isclose(m["energy_ns"], 2.0 * 999 * 0.02)
+    assert api.get("/api/flights/999999/metrics").status_code == 404

@@ -93,6 +93,7 @@ export const api = {
     const q = new URLSearchParams(Object.entries(params).filter(([, v]) => v !== null && v !== undefined && v !== ""));
     return request("GET", `/api/flights/${id}/samples${q.size ? `?${q}` : ""}`);
   },
+  flightMetrics: (id) => request("GET", `/api/flights/${id}/metrics`),
   // calibration of the model from a stored flight, and the parameter presets
   calibrate: (id, body) => request("POST", `/api/flights/${id}/calibrate`, { json: body }),
   calibration: (job) => request("GET", `/api/calibrations/${encodeURIComponent(job)}`),

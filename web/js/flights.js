@@ -34,6 +34,7 @@ function td(text) {
 export class FlightsPanel {
   constructor() {
     this.selected = null;
+    this.compareIds = new Set();   // flights picked to compare, in the order picked
     this.plots = [];
     this.track = { mission: null, sample: null, trail: null };
     this.plan = new PlanView($("flight-plan"), { source: () => ({ ...this.track, activeIndex: -1, tiles: null }) });
@@ -59,10 +60,28 @@ export class FlightsPanel {
       tr.dataset.id = f.id;
       if (f.id === this.selected) tr.classList.add("selected");
       tr.append(td(f.id), td(f.started_at.replace("T", " ").slice(0, 16)), td(f.status),
-        td(duration(f.duration_s)), td(f.source), td(f.mission_name ?? ""));
+        td(duration(f.duration_s)), td(f.source), td(f.mission_name ?? ""), this.compareCell(f.id));
       tr.addEventListener("click", () => guarded(null, () => this.open(f.id)));
       return tr;
     }));
+  }
+
+  /** The row's "compare" box: picks the flight for the comparison (compare.js), without opening it. */
+  compareCell(id) {
+    const box = document.createElement("input");
+    box.type = "checkbox";
+    box.className = "compare-pick";
+    box.value = id;
+    box.checked = this.compareIds.has(id);
+    box.setAttribute("aria-label", `compare flight ${id}`);
+    box.addEventListener("click", (e) => e.stopPropagation());
+    box.addEventListener("change", () => {
+      if (box.checked) this.compareIds.add(id); else this.compareIds.delete(id);
+      this.onComparePick?.();
+    });
+    const cell = td("");
+    cell.append(box);
+    return cell;
   }
 
   async open(id) {

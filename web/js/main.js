@@ -3,9 +3,10 @@ import { api, guarded } from "./api.js";
 import { initAuth } from "./auth.js";
 import { on, state } from "./bus.js";
 import { parseCsv, rowsOf } from "./csv.js";
+import { ComparePanel } from "./compare.js";
 import { CustomPlots, NUMERIC_COLUMNS } from "./customplots.js";
 import { FlightsPanel } from "./flights.js";
-import { $ } from "./format.js";
+import { $, toast } from "./format.js";
 import { GainsPanel } from "./gains.js";
 import { Joystick } from "./joystick.js";
 import { fromSession, MissionEditor } from "./mission.js";
@@ -113,6 +114,17 @@ const flyCustom = new CustomPlots($("fly-custom-plots"), { scope: "fly", syncKey
 } });
 const flights = new FlightsPanel();
 const joystick = new Joystick();
+const compare = new ComparePanel({ picked: () => [...flights.compareIds], copyGains: async (flat, id) => {
+  if (!(await gains.refresh())) throw new Error("no session is running: start one to have pending gains");
+  let loaded = 0;
+  for (const [path, v] of Object.entries(flat)) {
+    const input = gains.inputs.get(path);
+    if (input) { input.value = v; gains.markPending(input); loaded++; }
+  }
+  document.querySelector("#tabs button[data-tab=tune]").click();
+  toast(`Gains of flight ${id} loaded as pending values (${loaded}): review, then apply`);
+} });
+flights.onComparePick = () => compare.update();
 $("btn-flight-replay").addEventListener("click", (e) => guarded(e.target, async () => {
   if (flights.selected === null) return;
   await replay.start(flights.selected);
@@ -168,4 +180,4 @@ drawThrusters($("thrusters"), null);
 renderReadouts($("readouts"), null);
 requestAnimationFrame(frame);
 connectTelemetry();
-window.airshipGs = { state, samples, plots, frameStats, livePlan, editPlan, flights, replay, flyCustom };   // for tests and the console
+window.airshipGs = { state, samples, plots, frameStats, livePlan, editPlan, flights, replay, flyCustom, compare, gains };   // for tests and the console
