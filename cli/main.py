@@ -25,6 +25,7 @@ COMMANDS = {
     "sitl": "cli.sitl",
     "validate": "cli.validate",
     "identify": "cli.identify",
+    "import": "cli.import_log",
 }
 
 # Short-lived batch commands run without Python's cyclic garbage collector: they make little

@@ -270,31 +270,20 @@ def _read_csv(path: Path) -> dict[str, np.ndarray]:
 
 
 def _read_tlog(path: Path) -> dict[str, np.ndarray]:
-    """The samples a .tlog's vehicle sent (telemetry.mavlink.decoder, one per ATTITUDE, timed
-    by its boot clock), resampled onto their mean period when the stream was irregular."""
-    from telemetry.mavlink.decoder import SAMPLE_FIELDS, SampleDecoder
-    from telemetry.mavlink.dialect import mavlink, mavutil
+    """The samples a .tlog's vehicle sent (telemetry.mavlink.tlogread: the live link's decoder, one
+    per ATTITUDE, timed here by its boot clock), resampled onto their mean period when the stream
+    was irregular."""
+    from telemetry.mavlink.decoder import SAMPLE_FIELDS
+    from telemetry.mavlink.dialect import mavlink
+    from telemetry.mavlink.tlogread import TlogError, read_tlog
 
     try:
-        log = mavutil.mavlink_connection(str(path), dialect="common")
+        log = read_tlog(path)
     except OSError as exc:
         raise UsageError(f"{path}: {exc.strerror}") from None
-    decoder = SampleDecoder()
-    rows: list[dict[str, Any]] = []
-    times: list[float] = []
-    vehicle_type = None
-    try:
-        while (msg := log.recv_msg()) is not None:
-            if msg.get_type() == "HEARTBEAT" and msg.type != mavlink.MAV_TYPE_GCS and vehicle_type is None:
-                vehicle_type = msg.type
-            if not hasattr(msg, "_header"):
-                continue
-            sample = decoder.feed(msg)
-            if sample is not None:
-                rows.append(sample)
-                times.append(msg.time_boot_ms * 1e-3)
-    finally:
-        log.close()
+    except TlogError as exc:
+        raise UsageError(f"{path}: {exc}") from None
+    rows, times, vehicle_type = log.samples, log.boot_s, log.vehicle_type
     if vehicle_type is None:
         raise UsageError(f"{path}: no vehicle HEARTBEAT: not a vehicle's tlog")
     if vehicle_type != mavlink.MAV_TYPE_AIRSHIP:

@@ -10,7 +10,7 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.middleware.cors import CORSMiddleware
 from fastapi.staticfiles import StaticFiles
 
-from server.api import calibrate, flights, health, missions, session, tlog, ws
+from server.api import calibrate, flights, health, imports, missions, session, tlog, ws
 from server.api.errors import validation_error
 from server.api.limits import BodySizeLimit
 from server.auth import load_or_create_token
@@ -71,7 +71,7 @@ def create_app(settings: Settings | None = None, *, sources: dict[str, SourceSpe
                        allow_methods=["*"], allow_headers=["*"])
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_upload_bytes)
     app.add_exception_handler(RequestValidationError, validation_error)
-    for module in (health, session, missions, flights, calibrate, tlog, ws):
+    for module in (health, session, missions, imports, flights, calibrate, tlog, ws):
         app.include_router(module.router)
     if settings.web_dir.is_dir():
         app.mount("/", StaticFiles(directory=settings.web_dir, html=True), name="web")

@@ -93,14 +93,19 @@ class SampleWriter:
     def write(self, batch: WriteBatch) -> None:
         """Write one batch in one transaction."""
         with self.engine.begin() as conn:
-            if batch.samples:
-                conn.execute(samples.insert().values(flight_id=batch.flight_id), batch.samples)
-            if batch.events:
-                conn.execute(sa.insert(Event), [{"flight_id": batch.flight_id, **e} for e in batch.events])
-            if batch.flight:
-                conn.execute(sa.update(Flight).where(Flight.id == batch.flight_id).values(**batch.flight))
+            write_batch(conn, batch)
         self.rows_written += len(batch.samples)
         self.batches_written += 1
+
+
+def write_batch(conn: sa.Connection, batch: WriteBatch) -> None:
+    """One batch's rows on `conn`, in the caller's transaction (a live flight's batch, an import)."""
+    if batch.samples:
+        conn.execute(samples.insert().values(flight_id=batch.flight_id), batch.samples)
+    if batch.events:
+        conn.execute(sa.insert(Event), [{"flight_id": batch.flight_id, **e} for e in batch.events])
+    if batch.flight:
+        conn.execute(sa.update(Flight).where(Flight.id == batch.flight_id).values(**batch.flight))
 
 
 def is_locked(exc: sa.exc.OperationalError) -> bool:

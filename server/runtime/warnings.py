@@ -11,6 +11,7 @@ from typing import Any
 
 from control.gains import THRUST_MAX_N
 from telemetry.columns import THRUSTERS
+from telemetry.mavlink.decoder import NO_ORIGIN  # a row's key (not a column): lat/lon cannot be placed yet
 
 HOLD_S = 0.5
 SERVO_LIMIT_DEG = 90.0 - 0.05  # sec 3.2: servos reach +-90 deg
@@ -43,9 +44,16 @@ def _low_battery(s: dict[str, Any]) -> str | None:
     return f"low battery: {', '.join(low)}" if low else None
 
 
+def _no_origin(s: dict[str, Any]) -> str | None:
+    if not s.get(NO_ORIGIN):
+        return None
+    return ("no origin: the vehicle's GLOBAL_POSITION_INT cannot be placed until its HOME_POSITION or a "
+            "GPS fix arrives (or give the station an origin)")
+
+
 RULES: dict[str, Callable[[dict[str, Any]], str | None]] = {
     "thrust_saturation": _saturated_thrusters, "servo_limit": _servo_limit,
-    "gps_lost": _gps_lost, "low_battery": _low_battery,
+    "gps_lost": _gps_lost, "low_battery": _low_battery, NO_ORIGIN: _no_origin,
 }
 
 

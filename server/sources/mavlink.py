@@ -42,6 +42,7 @@ from pydantic import BaseModel, ConfigDict, Field, SecretStr, ValidationError, f
 from flight.modes import mission_guidance
 from server.sources.base import SourceError, SourceSpec, one_line
 from server.sources.ground_guidance import GroundGuidance
+from telemetry.mavlink.decoder import NO_ORIGIN
 from telemetry.mavlink.dialect import FROZEN_AVERAGE_S, mode_number
 from telemetry.mavlink.link import LinkError, MavlinkLink, ParamRefused, signing_key
 from telemetry.mavlink.mission import DEFAULT_ORIGIN, MissionError, waypoint_items
@@ -95,6 +96,23 @@ def _checked_guidance(config: Any, update: dict[str, Any], field: str) -> None:
         raise ValueError(one_line(exc, field)) from None
 
 
+def stored_event(event: dict[str, Any]) -> dict[str, Any]:
+    """A link or decoder event (telemetry.mavlink.link, .decoder) as the flight's event: its kind and
+    data, with a message and level for the ones an operator must see (live and imported flights)."""
+    kind = event.get("type", "link")
+    data = {k: v for k, v in event.items() if k != "type"}
+    if kind == "link_lost":
+        data["message"] = f"link lost: no HEARTBEAT for {event['silent_s']:.1f} s"
+        data["level"] = "warning"
+    elif kind == "reboot":
+        data["message"] = (f"vehicle rebooted (up {event['uptime_s']:.1f} s, was {event['before_s']:.1f} s): "
+                           f"its parameters are read again; check its mode and mission")
+        data["level"] = "warning"
+    elif kind == "mode":
+        kind, data = "vehicle_mode", {"from": event["old"], "to": event["new"]}
+    return {"kind": kind, **data}
+
+
 def _gain_dict(params: dict[str, float]) -> dict[str, Any]:
     """The vehicle's parameters as the runtime's gain dict ({loop: {P, I, D}, filters, hlc})."""
     out: dict[str, dict[str, Any]] = {}
@@ -129,8 +147,9 @@ class MavlinkSource:
         self._held: dict[str, float] = {}  # the operator's setpoints, streamed while in closed_loop
         self._started = time.monotonic()
         secret = signing_key(request.signing_key.get_secret_value()) if request.signing_key else None
+        # positions about the configured origin, else the vehicle's home or first fix (never a default)
         self.mav = MavlinkLink(request.url, baud=request.baud, vehicle_system=request.vehicle_system,
-                                origin=self.origin, secret_key=secret,
+                                origin=origin, secret_key=secret,
                                 tlog_path=tlog_dir / f"pending-{uuid.uuid4().hex}.tlog",
                                 on_sample=self._on_sample, on_event=self._on_event)
         self.ground = GroundGuidance(self.mav, self._events.append) if request.guidance == "ground" else None
@@ -163,6 +182,8 @@ class MavlinkSource:
     def _on_sample(self, sample: dict[str, Any]) -> None:
         now = time.monotonic()
         sample["t_s"] = now - self._started
+        if self.mav.decoder.needs_origin:
+            sample[NO_ORIGIN] = True  # server.runtime.warnings: the station warns
         if self.ground is not None:
             self.ground.on_sample(sample, now)
         with self._lock:
@@ -176,21 +197,11 @@ class MavlinkSource:
             pass
 
     def _on_event(self, event: dict[str, Any]) -> None:
-        kind = event.get("type", "link")
-        data = {k: v for k, v in event.items() if k != "type"}
-        if kind == "link_lost":
-            data["message"] = f"link lost: no HEARTBEAT for {event['silent_s']:.1f} s"
-            data["level"] = "warning"
-        elif kind in ("link_restored", "link_up"):
+        record = stored_event(event)
+        kind = record["kind"]
+        if kind in ("link_restored", "link_up", "reboot"):
             self._worker.submit(self._fetch_params_quietly)
-        elif kind == "reboot":
-            data["message"] = (f"vehicle rebooted (up {event['uptime_s']:.1f} s, was {event['before_s']:.1f} s): "
-                               f"its parameters are read again; check its mode and mission")
-            data["level"] = "warning"
-            self._worker.submit(self._fetch_params_quietly)
-        elif kind == "mode":
-            kind, data = "vehicle_mode", {"from": event["old"], "to": event["new"]}
-        self._events.append({"kind": kind, **data})
+        self._events.append(record)
         if self.ground is not None:
             if kind == "link_lost":
                 self.ground.link_lost()

@@ -6,14 +6,18 @@ comes off the wire: bad frames, other systems' traffic and messages it does not 
 in `LinkCounters` and otherwise ignored.
 
 Message -> sample fields (units as in the flight-log spec):
-- HEARTBEAT: mode (custom_mode, see dialect.MODES); a change is an event.
+- HEARTBEAT: mode, a change is an event: an airship autopilot of this project's kind (type
+  MAV_TYPE_AIRSHIP, autopilot dialect.VEHICLE_AUTOPILOT) by its custom_mode (dialect.MODES); any
+  other vehicle by pymavlink's name for its mode, prefixed `other:` (e.g. `other:LOITER`).
 - SYS_STATUS: battery_motor_v (voltage_battery) unless BATTERY_STATUS reports the motor battery.
 - BATTERY_STATUS: battery_motor_v (battery_function PROPULSION), battery_cpu_v (AVIONICS).
 - ATTITUDE: roll/pitch/yaw_deg, p/q/r_dps; its time_boot_ms going back by more than 1 s is a
   reboot (an event), however fast the vehicle came back.
 - LOCAL_POSITION_NED: north/east/down_m, height_m, vn/ve/vd_mps, u/v/w_mps (eq 2.1 with ATTITUDE).
 - GLOBAL_POSITION_INT: position and velocity from lat/lon/relative_alt about `origin`, used only
-  while no LOCAL_POSITION_NED has arrived.
+  while no LOCAL_POSITION_NED has arrived; lat/lon 0,0 (no fix yet) is no position.
+- HOME_POSITION, GPS_RAW_INT: without a configured origin, the origin is the vehicle's home or its
+  first valid fix (fix_type 2D or better, not at 0,0), whichever comes first (an `origin` event).
 - GPS_RAW_INT: gps_sats.
 - SERVO_OUTPUT_RAW: servo1..4_cmd_deg from servo1..4_raw by eq 4.1 (alpha = 100 (PW - 0.6) - 90).
 - ACTUATOR_OUTPUT_STATUS: ACTUATOR_COLUMNS, actuator[0:4] thrust1..4_cmd_n, [4:8] thrust1..4_n,
@@ -24,6 +28,12 @@ Message -> sample fields (units as in the flight-log spec):
   unit suffix (roll_d, pitch_d, yaw_d, u_d, height_d, yaw_rate_d, fx_thrust, fz_thrust,
   mx_thrust, my_thrust, mz_thrust, airspeed, xtrack, vtrack, wp_index); NaN means blank.
 - STATUSTEXT: an event.
+
+Sequence numbers are tracked for every frame of the vehicle's system, whatever its message id: a
+frame of an id outside the dialect (ArduPilot's 150, 152, ...) is counted as `unknown` but fills
+its place in the sequence between two checked frames (`vehicle_unknown`), so it is not taken for
+a drop. A frame with a bad CRC is a lost one (its header cannot be trusted): it is counted in
+`bad_crc` and, by the gap it leaves, in `drops`.
 """
 
 from __future__ import annotations
@@ -35,7 +45,7 @@ from typing import Any, Callable
 import pymap3d
 
 from telemetry.columns import COLUMNS, INTEGER_COLUMNS, THRUSTERS
-from telemetry.mavlink.dialect import mavlink, mode_name
+from telemetry.mavlink.dialect import VEHICLE_AUTOPILOT, mavlink, mavutil, mode_name
 
 EXTRA_COLUMNS: tuple[str, ...] = ("sonar_m",)
 SAMPLE_FIELDS: tuple[str, ...] = COLUMNS + EXTRA_COLUMNS
@@ -45,6 +55,28 @@ DEG = 180.0 / math.pi
 UINT16_MAX = 65535
 UINT8_MAX = 255
 REBOOT_STEP_BACK_MS = 1000  # a boot clock this far behind its last reading: the vehicle rebooted
+NO_ORIGIN = "no_origin"  # a sample's key (not a column) while `needs_origin`, for the station's warning
+OTHER_MODE_PREFIX = "other:"  # the mode of a vehicle that is not an airship autopilot of ours
+MODE_TEXT_MAX = 32  # the samples' mode column is String(32)
+GPS_FIX_2D = 2  # GPS_RAW_INT.fix_type: at least a 2D fix
+MAGIC_V1, MAGIC_V2 = 0xFE, 0xFD
+
+
+def frame_header(frame: bytes | bytearray) -> tuple[int, int, int] | None:
+    """(seq, system, component) of a raw MAVLink 1 or 2 frame, None when it is not one."""
+    if len(frame) >= 7 and frame[0] == MAGIC_V2:
+        return frame[4], frame[5], frame[6]
+    if len(frame) >= 6 and frame[0] == MAGIC_V1:
+        return frame[2], frame[3], frame[4]
+    return None
+
+
+def vehicle_mode(msg: Any) -> str:
+    """The mode of a HEARTBEAT: an airship autopilot of ours by dialect.MODES, any other by
+    pymavlink's name for it (`other:LOITER`)."""
+    if msg.type == mavlink.MAV_TYPE_AIRSHIP and msg.autopilot == VEHICLE_AUTOPILOT:
+        return mode_name(msg.custom_mode)
+    return (OTHER_MODE_PREFIX + mavutil.mode_string_v10(msg))[:MODE_TEXT_MAX]
 
 
 def named_value_name(column: str) -> str:
@@ -115,6 +147,7 @@ class LinkCounters:
     messages: int = 0       # well-formed frames of the dialect, from anyone
     heartbeats: int = 0     # the vehicle's HEARTBEATs
     samples: int = 0        # samples handed out
+    vehicle_unknown: int = 0  # of `unknown`, the vehicle's frames in their place in its sequence (no drop)
 
     def as_dict(self) -> dict[str, int]:
         return asdict(self)
@@ -144,12 +177,15 @@ class SampleDecoder:
         self.vehicle_system = vehicle_system
         self.vehicle_component: int | None = None  # the autopilot's, from its first HEARTBEAT
         self.origin = origin
+        self.origin_source: str | None = None if origin is None else "configured"  # or home, first_fix
         self.frame_message = frame_message
         self.counters = LinkCounters()
         self.sample: dict[str, Any] = dict.fromkeys(SAMPLE_FIELDS)
         self.events: list[dict[str, Any]] = []
         self._last_seq: dict[int, int] = {}
+        self._unknown_seqs: dict[int, set[int]] = {}  # component -> seqs of unknown ids since its last
         self._have_local_position = False
+        self._global_seen = False  # a GLOBAL_POSITION_INT of the vehicle has arrived
         self._motor_from_battery_status = False
         self._boot_ms: int | None = None  # the vehicle's last ATTITUDE.time_boot_ms
         self._handlers: dict[int, Callable[[Any], None]] = {
@@ -166,7 +202,14 @@ class SampleDecoder:
             mavlink.MAVLINK_MSG_ID_WIND_COV: self._wind_cov,
             mavlink.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT: self._named_value,
             mavlink.MAVLINK_MSG_ID_STATUSTEXT: self._statustext,
+            mavlink.MAVLINK_MSG_ID_HOME_POSITION: self._home_position,
         }
+
+    @property
+    def needs_origin(self) -> bool:
+        """GLOBAL_POSITION_INT arrives but gives no position: no origin yet and no LOCAL_POSITION_NED
+        (the station warns)."""
+        return self._global_seen and self.origin is None and not self._have_local_position
 
     # -- accounting --------------------------------------------------------------------
     def feed(self, msg: Any) -> dict[str, Any] | None:
@@ -178,8 +221,11 @@ class SampleDecoder:
             if msg_id == mavlink.MAVLINK_MSG_ID_BAD_DATA:
                 field = classify_bad_data(msg.reason)
                 setattr(counters, field, getattr(counters, field) + 1)
-            else:
-                counters.unknown += 1
+                return None
+            counters.unknown += 1  # a well-formed frame of an id outside the dialect: its seq counts
+            header = frame_header(msg.get_msgbuf())
+            if header is not None and header[1] == self.vehicle_system:  # fills its place (_track_seq)
+                self._unknown_seqs.setdefault(header[2], set()).add(header[0])
             return None
         counters.messages += 1
         system = header.srcSystem
@@ -191,11 +237,8 @@ class SampleDecoder:
                 counters.before_vehicle += 1
                 return None
             self.vehicle_system = system
-        component, seq = header.srcComponent, header.seq
-        last = self._last_seq.get(component)
-        if last is not None and (gap := (seq - last - 1) & 0xFF) < 128:
-            counters.drops += gap  # a step back (a duplicate, a frame overtaken) drops none
-        self._last_seq[component] = seq
+        component = header.srcComponent
+        self._track_seq(component, header.seq)
         handler = self._handlers.get(msg_id)
         if msg_id == mavlink.MAVLINK_MSG_ID_HEARTBEAT and not self._autopilot_heartbeat(msg, component):
             handler = None  # a camera's or a gimbal's: not the vehicle's mode, nor its link
@@ -208,6 +251,20 @@ class SampleDecoder:
             return None
         counters.samples += 1
         return self.sample.copy()
+
+    def _track_seq(self, component: int, seq: int) -> None:
+        """A checked frame's seq: the ones between it and the last are drops, unless a frame of an
+        id outside the dialect (no CRC pymavlink can check: only its place here is trusted) came
+        with that seq in between."""
+        last = self._last_seq.get(component)
+        unknown = self._unknown_seqs.pop(component, None)
+        if last is not None and (gap := (seq - last - 1) & 0xFF) < 128:
+            if unknown:
+                arrived = sum(1 for k in range(1, gap + 1) if (last + k) & 0xFF in unknown)
+                self.counters.vehicle_unknown += arrived
+                gap -= arrived
+            self.counters.drops += gap  # a step back (a duplicate, a frame overtaken) drops none
+        self._last_seq[component] = seq
 
     def _autopilot_heartbeat(self, msg: Any, component: int) -> bool:
         """Whether a HEARTBEAT of the vehicle's system is its autopilot's: the component of the
@@ -224,7 +281,7 @@ class SampleDecoder:
     # -- handlers ------------------------------------------------------------------------
     def _heartbeat(self, msg: Any) -> None:
         self.counters.heartbeats += 1
-        mode = mode_name(msg.custom_mode)
+        mode = vehicle_mode(msg)
         old = self.sample["mode"]
         if mode != old:
             self.sample["mode"] = mode
@@ -263,7 +320,8 @@ class SampleDecoder:
         self._set_position(msg.x, msg.y, msg.z, msg.vx, msg.vy, msg.vz)
 
     def _global_position(self, msg: Any) -> None:
-        if self._have_local_position or self.origin is None:
+        self._global_seen = True
+        if self._have_local_position or self.origin is None or (msg.lat == 0 and msg.lon == 0):
             return
         lat0, lon0, alt0 = self.origin
         north, east, _ = pymap3d.geodetic2ned(msg.lat * 1e-7, msg.lon * 1e-7, alt0, lat0, lon0, alt0)
@@ -279,7 +337,20 @@ class SampleDecoder:
             s["u_mps"], s["v_mps"], s["w_mps"] = body_velocity(
                 s["roll_deg"] / DEG, s["pitch_deg"] / DEG, s["yaw_deg"] / DEG, vn, ve, vd)
 
+    def _set_origin(self, lat_e7: int, lon_e7: int, alt_mm: int, source: str) -> None:
+        if self.origin is not None or (lat_e7 == 0 and lon_e7 == 0):
+            return
+        self.origin = (lat_e7 * 1e-7, lon_e7 * 1e-7, alt_mm * 1e-3)
+        self.origin_source = source
+        self.events.append({"type": "origin", "source": source, "lat_deg": self.origin[0],
+                            "lon_deg": self.origin[1], "alt_m": self.origin[2]})
+
+    def _home_position(self, msg: Any) -> None:
+        self._set_origin(msg.latitude, msg.longitude, msg.altitude, "home")
+
     def _gps_raw(self, msg: Any) -> None:
+        if self.origin is None and msg.fix_type >= GPS_FIX_2D:
+            self._set_origin(msg.lat, msg.lon, msg.alt, "first_fix")
         sats = msg.satellites_visible
         self.sample["gps_sats"] = None if sats == UINT8_MAX else sats
 

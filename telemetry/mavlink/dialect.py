@@ -17,7 +17,7 @@ from control.frozen import FROZEN_AVERAGE_S  # noqa: E402  (frozen over MAVLink 
 
 __all__ = [
     "DIALECT", "FROZEN_AVERAGE_S", "GCS_COMPONENT_ID", "GCS_SYSTEM_ID", "MODES", "MODE_NUMBERS",
-    "VEHICLE_COMPONENT_ID", "VEHICLE_SYSTEM_ID", "mavlink", "mavutil", "mode_name", "mode_number",
+    "VEHICLE_AUTOPILOT", "VEHICLE_COMPONENT_ID", "VEHICLE_SYSTEM_ID", "mavlink", "mavutil", "mode_name", "mode_number",
 ]
 
 DIALECT = "common"
@@ -26,6 +26,7 @@ GCS_SYSTEM_ID = 255
 GCS_COMPONENT_ID = mavlink.MAV_COMP_ID_MISSIONPLANNER
 VEHICLE_SYSTEM_ID = 1
 VEHICLE_COMPONENT_ID = mavlink.MAV_COMP_ID_AUTOPILOT1
+VEHICLE_AUTOPILOT = mavlink.MAV_AUTOPILOT_GENERIC  # HEARTBEAT.autopilot of this project's vehicle (the SITL's)
 
 # The airship's operating modes as HEARTBEAT.custom_mode (with MAV_MODE_FLAG_CUSTOM_MODE_ENABLED).
 MODES: dict[int, str] = {

@@ -414,7 +414,11 @@ class MavlinkLink:
                         self.send(M.MAVLink_param_request_read_message(*self._target(), b"", index))
                 if count is None:
                     self.send(M.MAVLink_param_request_list_message(*self._target()))
-        raise LinkError(f"parameter list incomplete: {len(values)} of {count} after {retries + 1} tries")
+        if count is None:
+            raise LinkError(f"parameter list not received: no PARAM_VALUE after {retries + 1} "
+                            f"PARAM_REQUEST_LIST tries")
+        raise LinkError(f"parameter list incomplete: {len(values)} of the vehicle's {count} parameters "
+                        f"received after {retries + 1} tries")
 
     def set_param(self, name: str, value: float, timeout_s: float = COMMAND_TIMEOUT_S,
                   retries: int = COMMAND_RETRIES) -> float:

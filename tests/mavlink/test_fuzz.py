@@ -31,7 +31,8 @@ def read_everything(link: MavlinkLink) -> None:
 def every_vehicle_frame_accounted(counters, vehicle: _Frames, timeout_s: float = 10.0) -> dict:
     """Wait until every frame of `vehicle` was read or counted lost (the last one sent is a vehicle
     frame: nothing else is read after it); the link's counters then."""
-    return wait_until(lambda: (c := counters())["decoded"] + c["ignored"] + c["drops"] == vehicle.sent and c,
+    return wait_until(lambda: (c := counters())["decoded"] + c["ignored"] + c["vehicle_unknown"] + c["drops"]
+                      == vehicle.sent and c,
                       timeout_s, f"the {vehicle.sent} vehicle frames read or counted lost")
 
 
@@ -89,8 +90,8 @@ def test_garbage_never_stops_the_relay(seed):
         wait_until(lambda: len(samples) >= before + 40, 5, "40 samples of the clean traffic after the garbage")
         c = every_vehicle_frame_accounted(lambda: link.status()["counters"], vehicle)
     assert all(count > 0 for count in kinds.values()), kinds
-    vehicle_frames = c["decoded"] + c["ignored"]
-    assert vehicle_frames + c["drops"] == vehicle.sent  # every vehicle frame arrived or is counted lost
+    vehicle_frames = c["decoded"] + c["ignored"]  # a damaged id outside the dialect: vehicle_unknown
+    assert vehicle_frames + c["vehicle_unknown"] + c["drops"] == vehicle.sent  # arrived or counted lost
     assert c["messages"] == vehicle_frames + c["other_system"]
     assert 0 < c["other_system"] <= other.sent
     assert c["bad_crc"] > 0 and c["bad_data"] > 0
@@ -133,7 +134,7 @@ def test_server_port_survives_garbage_and_reports_counters(tmp_path):
         wait_until(lambda: api.get("/api/session").json()["samples"] >= before + 40, 5,
                    "40 samples of the clean traffic after the garbage")
         c = every_vehicle_frame_accounted(lambda: api.get("/api/session").json()["link"]["counters"], vehicle)
-        assert c["decoded"] + c["ignored"] + c["drops"] == vehicle.sent
+        assert c["decoded"] + c["ignored"] + c["vehicle_unknown"] + c["drops"] == vehicle.sent
         assert c["messages"] == c["decoded"] + c["ignored"] + c["other_system"] + c["before_vehicle"]
         assert c["bad_crc"] > 0 and c["bad_data"] > 0 and 0 < c["other_system"] <= other.sent
         assert api.delete("/api/session").status_code == 200
