@@ -79,11 +79,14 @@ CAPTURE_M = 1.0  # as flight.compiled: the cross-track error counts once a wayli
 def flight_metrics(engine: sa.Engine, flight_id: int) -> dict:
     """A stored flight's mission metrics, as Monte Carlo's (flight.montecarlo): its time, the largest and RMS
     cross-track error after the first wayline is captured (both track errors within CAPTURE_M on a wayline
-    past the first waypoint), and the energy, the integral of the summed thrust commands, N s."""
+    past the first waypoint), and the energy, the integral of the summed thrust commands, N s; and when it
+    first flew to a waypoint past the first (wp_index 1: the first wayline), where comparisons align."""
     s = samples.c
     with engine.connect() as conn:
         count, t_lo, t_hi = conn.execute(_in_window(
             sa.select(sa.func.count(), sa.func.min(s.t_s), sa.func.max(s.t_s)), flight_id, None, None)).one()
+        first_waypoint = conn.scalar(_in_window(sa.select(sa.func.min(s.t_s)), flight_id, None, None).where(
+            s.wp_index >= 1))
         captured_at = conn.scalar(_in_window(sa.select(sa.func.min(s.t_s)), flight_id, None, None).where(
             s.wp_index >= 1, sa.func.abs(s.xtrack_m) < CAPTURE_M, sa.func.abs(s.vtrack_m) < CAPTURE_M))
         xt_max = xt_rms = None
@@ -99,5 +102,5 @@ def flight_metrics(engine: sa.Engine, flight_id: int) -> dict:
             flight_id, None, None).subquery()
         energy = conn.scalar(sa.select(sa.func.sum(ticks.c.thrust * ticks.c.dt)))
     return {"flight_id": flight_id, "samples": count, "time_s": None if t_lo is None else t_hi - t_lo,
-            "captured_at_s": captured_at, "xtrack_max_m": xt_max, "xtrack_rms_m": xt_rms,
+            "first_waypoint_s": first_waypoint, "captured_at_s": captured_at, "xtrack_max_m": xt_max, "xtrack_rms_m": xt_rms,
             "energy_ns": energy or 0.0}

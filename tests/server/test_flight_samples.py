@@ -92,7 +92,7 @@ def test_mission_metrics_of_a_stored_flight(server, api):
             "xtrack_m": 5.0 if i < 300 else 0.5 if i < 600 else -0.8} for i in range(1000)])
     m = api.get(f"/api/flights/{flight_id}/metrics").json()
     assert m["samples"] == 1000 and math.isclose(m["time_s"], 999 * 0.02)
-    assert math.isclose(m["captured_at_s"], 6.0)  # the 5 m before were not on the line yet
+    assert math.isclose(m["first_waypoint_s"], 4.0) and math.isclose(m["captured_at_s"], 6.0)  # the 5 m before were not on the line yet
     assert math.isclose(m["xtrack_max_m"], 0.8) and math.isclose(m["xtrack_rms_m"], math.sqrt((300 * 0.25 + 400 * 0.64) / 700))
     assert math.isclose(m["energy_ns"], 2.0 * 999 * 0.02)
     assert api.get("/api/flights/999999/metrics").status_code == 404

@@ -93,6 +93,11 @@ def test_two_flights_compared_side_by_side_and_gains_copied_to_pending(operator,
         heights = server.call("GET", f"/api/flights/{fid}/samples", params={
             "columns": "height_m", "max_points": 3000}).json()["data"]["height_m"]
         assert [v for v in series if v is not None] == heights  # each flight's own samples, overlaid
+    page.select_option("#compare-align", "first_waypoint")  # neither flew a mission: said, and at their starts
+    expect(page.locator("#compare-plot .u-title")).to_have_text(
+        f"height_m, aligned at the first waypoint (at the start: flight {stored_flight}, {other}, no waypoint reached)")
+    page.select_option("#compare-align", "start")
+    expect(page.locator("#compare-plot .u-title")).to_have_text("height_m, aligned at the flights' starts")
     page.locator("#compare").scroll_into_view_if_needed()
     page.screenshot(path="/tmp/compare.png", full_page=False)
 

@@ -40,7 +40,9 @@ export class ComparePanel {
     const select = $("compare-columns");
     select.replaceChildren(...NUMERIC_COLUMNS.filter((c) => c !== "t_s").map((c) => new Option(c, c, false, c === "height_m")));
     $("btn-compare").addEventListener("click", (e) => guarded(e.target, () => this.compare()));
-    select.addEventListener("change", () => { if (this.flights.length) guarded(null, () => this.drawPlot()); });
+    for (const el of [select, $("compare-align")]) {
+      el.addEventListener("change", () => { if (this.flights.length) guarded(null, () => this.drawPlot()); });
+    }
     this.update();
   }
 
@@ -100,7 +102,8 @@ export class ComparePanel {
       ? `${rows.filter((r) => r.differ).length} value(s) differ (marked)` : "the gain snapshots are the same";
   }
 
-  /** The chosen columns of every flight on one time axis, each flight's time from its own start. */
+  /** The chosen columns of every flight on one time axis, each flight's time from its own start, or from when
+   * it first flew to a waypoint past the first (wp_index 1; its start when it never did, as the title says). */
   async drawPlot() {
     const columns = [...$("compare-columns").selectedOptions].map((o) => o.value);
     const container = $("compare-plot");
@@ -108,10 +111,15 @@ export class ComparePanel {
     this.plot = null;
     container.replaceChildren();
     if (!columns.length) return;
-    const tables = [], series = [{ label: "t from start, s", value: (u, v) => (v == null ? "-" : v.toFixed(2)) }];
-    for (const [fi, { id }] of this.flights.entries()) {
+    const atWaypoint = $("compare-align").value === "first_waypoint";
+    const tables = [], unaligned = [];
+    const series = [{ label: atWaypoint ? "t from the first waypoint, s" : "t from start, s",
+      value: (u, v) => (v == null ? "-" : v.toFixed(2)) }];
+    for (const [fi, { id, metrics }] of this.flights.entries()) {
       const doc = await api.flightSamples(id, { columns: columns.join(","), max_points: COMPARE_POINTS });
-      const t0 = doc.data.t_s[0] ?? 0;
+      let t0 = doc.data.t_s[0] ?? 0;
+      if (atWaypoint && Number.isFinite(metrics.first_waypoint_s)) t0 = metrics.first_waypoint_s;
+      else if (atWaypoint) unaligned.push(id);
       tables.push([doc.data.t_s.map((t) => t - t0), ...columns.map((c) => doc.data[c])]);
       columns.forEach((c, ci) => series.push({
         label: `#${id} ${c}`, stroke: PALETTE[fi % PALETTE.length], dash: DASHES[ci % DASHES.length], width: 1.5,
@@ -120,7 +128,9 @@ export class ComparePanel {
     const data = uPlot.join(tables);
     this.aligned = data;
     const width = Math.max(300, container.clientWidth - 4);
-    this.plot = new uPlot({ title: `${columns.join(", ")}, aligned at the flights' starts`, width, height: 220,
+    const aligned = !atWaypoint ? "aligned at the flights' starts" : `aligned at the first waypoint${
+      unaligned.length ? ` (at the start: flight ${unaligned.join(", ")}, no waypoint reached)` : ""}`;
+    this.plot = new uPlot({ title: `${columns.join(", ")}, ${aligned}`, width, height: 220,
       scales: { x: { time: false } }, series, cursor: { sync: { key: "compare" } }, legend: { live: true } }, data, container);
   }
 }

@@ -12,7 +12,8 @@ import { maskYawSetpoint } from "./telemetry.js";
 
 export const SPEEDS = [0.25, 0.5, 1, 2, 5, 10, 20];
 const BACK_S = 125;          // history held behind the replay time: the longest plot window, and some
-const AHEAD_S = 30;          // read ahead of it, at 1x; more at higher speeds
+const AHEAD_S = 30;          // read ahead of it, at 1x; more at higher speeds, up to MAX_AHEAD_S
+const MAX_AHEAD_S = 90;      // at 20x: 4.5 s of wall time, read in small steps as it plays
 const FETCH_POINTS = 40000;  // a window of samples is read as stored (50 Hz: 155 s is 7,750 rows)
 const COMMAND_CONTROLS = ".mutating, #joy-enable";   // every control that sends a command, and the joystick
 const REBUILD_JUMP_S = 5;    // a step larger than this (a scrub) rebuilds the plot window instead of appending
@@ -176,6 +177,11 @@ export class Replay {
     if (!this.covers(this.t)) this.load(this.t).catch((err) => { this.loading = null; toast(`replay: ${err.message}`, true); });
   }
 
+  /** How far ahead of the replay time samples are read, s of flight time. */
+  ahead() {
+    return Math.min(MAX_AHEAD_S, AHEAD_S * Math.max(1, this.speed / 2));
+  }
+
   covers(t) {
     const lo = Math.max(this.tMin, t - BACK_S + 5), hi = Math.min(this.tMax, t + 2);
     return lo >= this.bufFrom - 1e-9 && hi <= this.bufTo + 1e-9;
@@ -185,7 +191,7 @@ export class Replay {
   async load(t) {
     const generation = ++this.generation;
     const lo = Math.max(this.tMin, t - BACK_S);
-    const hi = Math.min(this.tMax, t + AHEAD_S * Math.max(1, this.speed / 2));
+    const hi = Math.min(this.tMax, t + this.ahead());
     const extend = t >= this.bufFrom && t <= this.bufTo && lo >= this.bufFrom - 1e-9;
     const from = extend ? this.bufTo : lo;
     const doc = await (this.loading = api.flightSamples(this.flight.id, {
@@ -215,7 +221,7 @@ export class Replay {
     }
     this.lastNow = this.playing ? now : null;
     if (!this.loading && !this.covers(this.t) || (!this.loading && this.playing && this.bufTo < this.tMax
-        && this.bufTo - this.t < AHEAD_S / 3 * Math.max(1, this.speed / 2))) {
+        && this.bufTo - this.t < this.ahead() / 2)) {
       this.load(this.t).catch((err) => { this.loading = null; toast(`replay: ${err.message}`, true); });
     }
     this.feed();
