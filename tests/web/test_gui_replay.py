@@ -81,8 +81,16 @@ def test_a_stored_flight_replays_scrubs_and_changes_speed_and_commands_are_off(o
     assert plot_t == pytest.approx(stored["t_s"])  # the plots and trail end at the scrubbed time
     expect(page.locator("#replay-clock")).to_contain_text(f"t {SCRUB_TO_S:.2f} s")
 
-    box = page.locator("#replay-time").bounding_box()
-    page.mouse.move(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
+    # a plot added in replay draws the replayed samples of its column, up to the scrubbed time
+    root = page.locator("#fly-custom-plots")
+    root.locator(".cp-columns").select_option(["fx_thrust_n"])
+    root.locator(".cp-add").click()
+    wait_js(page, f"window.airshipGs.flyCustom.plots[0]?.plot.data[0].at(-1) === {stored['t_s']}",
+            "the added plot drawn from the replay")
+    fx = page.evaluate("window.airshipGs.flyCustom.plots[0].plot.data[1].at(-1)")
+    assert fx == pytest.approx(page.evaluate("window.airshipGs.replay.current.fx_thrust_n"))
+
+    page.locator("#replay-time").hover()  # scrolled into view, the pointer at its middle
     expect(page.locator("#replay-hover")).to_have_text(re.compile(r"cursor: t \d+\.\d\d s"))
     page.screenshot(path="/tmp/replay.png", full_page=False)
 
