@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+import math
 import re
 
 import pytest
+import sqlalchemy as sa
 from playwright.sync_api import expect
 
+from server.db.engine import make_engine
+from server.db.models import Flight, samples
 from tests.waiting import wait_until
 from tests.web.test_gui import wait_js
 
@@ -102,4 +106,48 @@ def test_a_stored_flight_replays_scrubs_and_changes_speed_and_commands_are_off(o
     expect(page.locator(".fly-plots h3")).to_have_text("Live plots")
     wait_js(page, f"window.airshipGs.plots.window === window.airshipGs.samples && "
                   f"window.airshipGs.state.latest?.flight_id === {live_id}", "the live view again")
+    assert operator.errors == []
+
+
+@pytest.fixture(scope="module")
+def hour_flight(server) -> int:
+    """A stored one-hour 50 Hz flight (180,000 samples) written into the server's database."""
+    ticks = 3600 * 50
+    engine = make_engine(f"sqlite:///{(server.data_dir / 'airship-gs.sqlite3').as_posix()}")
+    with engine.begin() as conn:
+        flight_id = conn.execute(sa.insert(Flight).values(
+            status="completed", source="sim", config={}, gains={}, sample_count=ticks,
+            duration_s=ticks * 0.02)).inserted_primary_key[0]
+        rows = [{"flight_id": flight_id, "seq": i, "t_s": i * 0.02, "mode": "closed_loop",
+                 "height_m": 10 + math.sin(i * 0.02 / 60), "yaw_deg": (i * 0.02) % 360 - 180} for i in range(ticks)]
+        for k in range(0, ticks, 20_000):
+            conn.execute(samples.insert(), rows[k:k + 20_000])
+    engine.dispose()
+    return flight_id
+
+
+def test_an_hour_long_flight_scrubs_without_loading_it_all(operator, server, hour_flight):
+    page = operator.page
+    operator.tab("flights")
+    page.locator(f"#flights-table tbody tr[data-id='{hour_flight}']").click()
+    expect(page.locator("#flight-title")).to_have_text(re.compile(f"Flight {hour_flight}:"))
+    page.click("#btn-flight-replay")
+    expect(page.locator("#replay-title")).to_contain_text(f"Replay of flight {hour_flight}")
+    expect(page.locator("#replay-clock")).to_contain_text("of 0.0 to 3600.0 s")
+    for t in (3000.0, 1234.56, 3599.98):
+        page.evaluate(f"""() => {{ const r = document.getElementById('replay-time');
+            r.value = '{t}'; r.dispatchEvent(new Event('input')); }}""")
+        stored = stored_at(server, hour_flight, t)
+        expect(page.locator("td[data-r=height_m]")).to_have_text(f"{stored['height_m']:.2f} m")
+        expect(page.locator("td[data-r=yaw_deg]")).to_have_text(f"{stored['yaw_deg']:.1f} deg")
+        held = page.evaluate("window.airshipGs.replay.rows.length")
+        assert held <= (125 + 30) * 50 + 2, f"{held} samples held at t {t}: more than the window around it"
+    page.evaluate("""() => { const r = document.getElementById('replay-time');
+        r.value = '600'; r.dispatchEvent(new Event('input')); }""")
+    page.select_option("#replay-speed", "20")
+    page.click("#btn-replay-play")
+    wait_js(page, "window.airshipGs.replay.t > 640", "40 s of the hour replayed at 20x")
+    held = page.evaluate("window.airshipGs.replay.rows.length")
+    assert held <= (125 + 90) * 50 + 2, f"{held} samples held while playing at 20x"
+    page.click("#btn-replay-exit")
     assert operator.errors == []
