@@ -12,6 +12,8 @@ from pathlib import Path
 
 import pytest
 
+from telemetry.mavlink.params import PARAMS
+
 from .conftest import free_udp_port
 
 REPO = Path(__file__).resolve().parents[2]
@@ -75,7 +77,7 @@ def test_pymavlink_tools_read_the_sitl(tmp_path):
     assert client.returncode == 0, client.stderr
     out = json.loads(client.stdout.splitlines()[-1])
     assert out["type"] == 7 and out["system"] == 1  # MAV_TYPE_AIRSHIP
-    assert len(out["params"]) == 38
+    assert sorted(out["params"]) == sorted(PARAMS)  # every LLC_*, FLT_* and HLC_* parameter
     assert out["params"]["LLC_HGT_P"] == pytest.approx(0.7) and out["params"]["HLC_SWITCH_R"] == 4.0
     assert out["upload_ack"] == 0  # MAV_MISSION_ACCEPTED
     expected = [[0, 16, 45.5049, -73.5772, 3.0], [1, 16, 45.5052, -73.5772, 4.0]]
