@@ -51,6 +51,7 @@ bench: $(TSTAMP) $(NATIVE)
 	$(BIN)/python -m bench.csv_export
 	$(BIN)/python -m bench.gui_frame_time
 	$(BIN)/python -m bench.identify_speed
+	$(BIN)/python -m bench.import_speed
 
 validate: $(STAMP)
 	$(BIN)/airship-gs validate --out out/validation
