@@ -2,8 +2,8 @@
 
 Prints, for a 600 s flight at the default rates (50 Hz controller tick, 10 ms RK4 physics step):
   - the model core for one airship (hover trim commands, no controller);
-  - `airship-gs simulate` end to end with its CSV written: the LLC step scenario (closed loop)
-    and a manual-mode hover (open loop);
+  - `airship-gs simulate` end to end with its CSV written (median of 5 whole processes): the LLC
+    step scenario (closed loop) and a manual-mode hover (open loop);
   - JSBSim c172x stepped at 100 Hz for the same simulated time, and the ratios;
   - the batch API: airship-seconds per wall-clock second for N = 1,000 (steady winds drawn per
     airship, then the same with Dryden gusts).
@@ -82,16 +82,20 @@ def manual_scenario(flight_s: float) -> dict:
     }
 
 
-def end_to_end_speed(scenario: dict) -> float:
-    """`airship-gs simulate SCENARIO --csv` as a whole process, in x real time (its second run)."""
+def end_to_end_speed(scenario: dict, runs: int = 5) -> float:
+    """`airship-gs simulate SCENARIO --csv` as a whole process, in x real time: the median of
+    `runs` runs after a first that warms the caches."""
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "s.json"
         path.write_text(json.dumps(scenario))
         cmd = [sys.executable, "-m", "cli.main", "simulate", str(path), "--csv", str(Path(tmp) / "o.csv"), "--quiet"]
         subprocess.run(cmd, check=True)  # warm the compile cache
-        start = time.perf_counter()
-        subprocess.run(cmd, check=True)
-        return scenario["duration_s"] / (time.perf_counter() - start)
+        walls = []
+        for _ in range(runs):
+            start = time.perf_counter()
+            subprocess.run(cmd, check=True)
+            walls.append(time.perf_counter() - start)
+        return scenario["duration_s"] / float(np.median(walls))
 
 
 def batch_speed(n: int, flight_s: float, gust_sigma_mps: float, chunk_s: float = 5.0) -> float:
