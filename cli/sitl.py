@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import gc
+import re
 import signal
 import sys
 import threading
@@ -15,6 +16,9 @@ from telemetry.mavlink.link import signing_key
 from telemetry.mavlink.mission import DEFAULT_ORIGIN
 
 DEFAULT_URL = "udpout:127.0.0.1:14550"
+# argparse takes a word starting with "-" for an option unless it is a plain negative number: here one
+# starting with "-" and a digit is a value too, e.g. a southern latitude in `--origin -35.36,149.16,584`
+NEGATIVE_VALUE = re.compile(r"^-\.?\d")
 
 
 def _origin(text: str) -> tuple[float, float, float]:
@@ -30,6 +34,7 @@ def _origin(text: str) -> tuple[float, float, float]:
 def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser("sitl", help="run the simulated airship as a MAVLink vehicle",
                               description=__doc__)
+    p._negative_number_matcher = NEGATIVE_VALUE  # noqa: SLF001 - see NEGATIVE_VALUE
     p.add_argument("--mavlink", default=DEFAULT_URL, metavar="URL",
                    help=f"pymavlink URL: udpout:HOST:PORT, udpin:HOST:PORT, tcp:HOST:PORT or a serial "
                         f"device (default {DEFAULT_URL}, where a ground station listens)")
