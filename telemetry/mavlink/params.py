@@ -83,6 +83,22 @@ def gains_update(name: str, value: Any) -> dict[str, dict[str, float]]:
     return {section: {key: float(value)}}
 
 
+def refusal_text(name: str, value: float, exc: ValueError) -> str:
+    """Why a PARAM_SET of `name` to `value` was refused, naming the parameter and its limit, for a
+    STATUSTEXT: "LLC_ROLL_P: 999 is out of range [0, 2] N/deg" (the controller's own message, with the
+    parameter's name for the setting's)."""
+    errors = getattr(exc, "errors", None)
+    if callable(errors):  # pydantic's ValidationError (a guidance setting): its first complaint
+        first = errors()[0]["msg"]
+        return f"{name}: {value:g} {first.replace('Input should be', 'must be')}"
+    text = str(exc).splitlines()[0] if str(exc) else "refused"
+    section, key = PARAMS.get(name, ("", ""))
+    for prefix in (f"{section}.{key}:", f"{key}:"):
+        if text.startswith(prefix):
+            return f"{name}:{text[len(prefix):]}"
+    return text if text.startswith(name) else f"{name}: {text}"
+
+
 def updates_as_params(update: Mapping[str, Mapping[str, float]]) -> dict[str, float]:
     """A partial gain update ({"height": {"P": 0.5}}) as parameter name -> value;
     ValueError naming a field that has no parameter."""

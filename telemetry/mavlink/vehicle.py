@@ -2,7 +2,8 @@
 
 `VehicleEndpoint` streams telemetry (encoder.TelemetryStreamer, HEARTBEAT with MAV_TYPE_AIRSHIP
 included) and answers the ground station: parameters (PARAM_REQUEST_LIST / _READ / PARAM_SET,
-every answer a PARAM_VALUE), missions (mission.MissionServer), modes (MAV_CMD_DO_SET_MODE and
+every answer a PARAM_VALUE; a refused PARAM_SET also a STATUSTEXT naming the limit), missions
+(mission.MissionServer), modes (MAV_CMD_DO_SET_MODE and
 SET_MODE), MAV_CMD_SET_MESSAGE_INTERVAL, MANUAL_CONTROL (joystick setpoints, see manual.py) and
 SET_POSITION_TARGET_LOCAL_NED / SET_ATTITUDE_TARGET (setpoints from a ground station's guidance).
 With `missions=False` (a vehicle without guidance) mission uploads are refused
@@ -32,6 +33,7 @@ from telemetry.mavlink.dialect import (
 from telemetry.mavlink.encoder import TelemetryStreamer
 from telemetry.mavlink.manual import setpoints_from_manual_control
 from telemetry.mavlink.mission import MissionItem, MissionServer
+from telemetry.mavlink.params import refusal_text
 
 M = mavlink
 DEG = 180.0 / math.pi
@@ -160,8 +162,10 @@ class VehicleEndpoint:
         self.counts["param_set"] += 1
         try:
             self.handlers.set_param(msg.param_id, msg.param_value)
-        except ValueError:
+        except ValueError as exc:
             self.counts["param_refused"] += 1
+            self.send(M.MAVLink_statustext_message(
+                M.MAV_SEVERITY_WARNING, refusal_text(msg.param_id, msg.param_value, exc)[:50].encode()))
         params = self.handlers.params()
         names = list(params)
         self.send(self._param_value(msg.param_id, params[msg.param_id],

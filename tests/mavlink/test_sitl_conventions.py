@@ -1,15 +1,19 @@
 """`airship-gs sitl` speaking the conventions real ground stations use, over real UDP on 127.0.0.1
 with pymavlink frames: a southern/western origin on the command line (a negative number after
-`--origin`, with or without `=`) is the one the SITL reports."""
+`--origin`, with or without `=`) is the one the SITL reports; a refused PARAM_SET is answered by a
+STATUSTEXT naming the limit besides the PARAM_VALUE of the value in force."""
 
 from __future__ import annotations
 
 import os
 import subprocess
 import sys
+import threading
 from pathlib import Path
 
 import pytest
+
+from telemetry.mavlink.dialect import mavlink
 
 from .conftest import free_udp_port
 
@@ -40,3 +44,46 @@ def test_sitl_with_a_negative_origin_reports_it(origin_args):
     assert position is not None, err
     assert position.lat / 1e7 == pytest.approx(-35.36, abs=1e-4)
     assert position.lon / 1e7 == pytest.approx(149.16, abs=1e-4)
+
+
+@pytest.fixture
+def sitl_and_gcs():
+    """The real SitlVehicle on its own thread in real time, and a pymavlink ground station listening."""
+    from flight.sitl import SitlVehicle
+
+    port = free_udp_port()
+    gcs = _connection(f"udpin:127.0.0.1:{port}")
+    vehicle = SitlVehicle(f"udpout:127.0.0.1:{port}", origin=(-35.36, 149.16, 584.0))
+    stop = threading.Event()
+    thread = threading.Thread(target=vehicle.run, args=(stop,), daemon=True)
+    thread.start()
+    try:
+        assert gcs.wait_heartbeat(timeout=30) is not None
+        yield vehicle, gcs
+    finally:
+        stop.set()
+        thread.join(timeout=10)
+        vehicle.close()
+        gcs.close()
+
+
+def test_a_refused_param_set_says_why_and_echoes_the_value_in_force(sitl_and_gcs):
+    vehicle, gcs = sitl_and_gcs
+    before = vehicle._params()["LLC_ROLL_P"]
+    gcs.mav.param_set_send(1, 1, b"LLC_ROLL_P", 999.0, mavlink.MAV_PARAM_TYPE_REAL32)
+    text = gcs.recv_match(type="STATUSTEXT", blocking=True, timeout=20,
+                          condition="'LLC_ROLL_P' in STATUSTEXT.text")
+    assert text is not None and text.severity == mavlink.MAV_SEVERITY_WARNING
+    assert text.text.startswith("LLC_ROLL_P: 999 is out of range [0, ")
+    value = gcs.recv_match(type="PARAM_VALUE", blocking=True, timeout=20)  # sent after the STATUSTEXT
+    assert value.param_id == "LLC_ROLL_P" and value.param_value == pytest.approx(before)
+    gcs.mav.param_set_send(1, 1, b"HLC_SWITCH_R", -5.0, mavlink.MAV_PARAM_TYPE_REAL32)
+    text = gcs.recv_match(type="STATUSTEXT", blocking=True, timeout=20,
+                          condition="'HLC_SWITCH_R' in STATUSTEXT.text")
+    assert text is not None and text.text == "HLC_SWITCH_R: -5 must be greater than 0"
+    value = gcs.recv_match(type="PARAM_VALUE", blocking=True, timeout=20)
+    assert value.param_id == "HLC_SWITCH_R" and value.param_value == 4.0
+    gcs.mav.param_set_send(1, 1, b"LLC_ROLL_P", 0.5, mavlink.MAV_PARAM_TYPE_REAL32)  # accepted: no STATUSTEXT
+    value = gcs.recv_match(type="PARAM_VALUE", blocking=True, timeout=20)
+    assert value.param_id == "LLC_ROLL_P" and value.param_value == pytest.approx(0.5)
+    assert vehicle.endpoint.status()["param_refused"] == 2
