@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 from contextlib import asynccontextmanager
 
-from fastapi import FastAPI
+from fastapi import Depends, FastAPI
 from fastapi.exceptions import RequestValidationError
 from fastapi.middleware.cors import CORSMiddleware
 from fastapi.staticfiles import StaticFiles
@@ -13,7 +13,7 @@ from fastapi.staticfiles import StaticFiles
 from server.api import calibrate, flights, health, imports, missions, session, tlog, ws
 from server.api.errors import validation_error
 from server.api.limits import BodySizeLimit
-from server.auth import load_or_create_token
+from server.auth import load_or_create_token, require_operator
 from server.db.engine import make_engine, make_sessionmaker
 from server.db.migrate import mark_interrupted, upgrade
 from server.db.writer import SampleWriter
@@ -71,8 +71,10 @@ def create_app(settings: Settings | None = None, *, sources: dict[str, SourceSpe
                        allow_methods=["*"], allow_headers=["*"])
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_upload_bytes)
     app.add_exception_handler(RequestValidationError, validation_error)
-    for module in (health, session, missions, imports, flights, calibrate, tlog, ws):
-        app.include_router(module.router)
+    for module in (health, session, missions, imports, flights, calibrate, tlog):
+        # the token is checked here, before any route's own dependencies read state
+        app.include_router(module.router, dependencies=[Depends(require_operator)])
+    app.include_router(ws.router)  # /ws/control checks its token first thing (close 4401)
     if settings.web_dir.is_dir():
         app.mount("/", StaticFiles(directory=settings.web_dir, html=True), name="web")
     return app

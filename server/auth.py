@@ -41,8 +41,16 @@ def operator_name(request: Request | WebSocket) -> str:
     return (request.headers.get("x-operator") or "operator").strip()[:64] or "operator"
 
 
+MUTATING_METHODS = frozenset({"POST", "PUT", "PATCH", "DELETE"})
+
+
 async def require_operator(request: Request) -> str:
-    """FastAPI dependency for mutating endpoints: a valid `Authorization: Bearer TOKEN`; returns the operator."""
+    """The routers' dependency (given to `include_router`, so it runs before any of a route's own): a mutating
+    request needs a valid `Authorization: Bearer TOKEN` (401 otherwise); returns who is acting.
+
+    Handlers that name the operator depend on it too; FastAPI caches it per request, so it runs once."""
+    if request.method not in MUTATING_METHODS:
+        return operator_name(request)
     creds: HTTPAuthorizationCredentials | None = await _bearer(request)
     if creds is None or not token_matches(request.app.state.token, creds.credentials):
         raise HTTPException(401, "operator token required: Authorization: Bearer TOKEN",
