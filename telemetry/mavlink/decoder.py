@@ -28,6 +28,8 @@ Message -> sample fields (units as in the flight-log spec):
   unit suffix (roll_d, pitch_d, yaw_d, u_d, height_d, yaw_rate_d, fx_thrust, fz_thrust,
   mx_thrust, my_thrust, mz_thrust, airspeed, xtrack, vtrack, wp_index); NaN means blank.
 - STATUSTEXT: an event.
+- HOME_POSITION, MISSION_CURRENT, MISSION_ITEM_REACHED: `mission` (home [lat, lon, alt], the seq
+  flown to, the last seq reached and how many were), shown in the link's status.
 
 Sequence numbers are tracked for every frame of the vehicle's system, whatever its message id: a
 frame of an id outside the dialect (ArduPilot's 150, 152, ...) is counted as `unknown` but fills
@@ -182,6 +184,7 @@ class SampleDecoder:
         self.counters = LinkCounters()
         self.sample: dict[str, Any] = dict.fromkeys(SAMPLE_FIELDS)
         self.events: list[dict[str, Any]] = []
+        self.mission: dict[str, Any] = {"home": None, "current_seq": None, "reached_seq": None, "reached": 0}
         self._last_seq: dict[int, int] = {}
         self._unknown_seqs: dict[int, set[int]] = {}  # component -> seqs of unknown ids since its last
         self._have_local_position = False
@@ -203,6 +206,8 @@ class SampleDecoder:
             mavlink.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT: self._named_value,
             mavlink.MAVLINK_MSG_ID_STATUSTEXT: self._statustext,
             mavlink.MAVLINK_MSG_ID_HOME_POSITION: self._home_position,
+            mavlink.MAVLINK_MSG_ID_MISSION_CURRENT: self._mission_current,
+            mavlink.MAVLINK_MSG_ID_MISSION_ITEM_REACHED: self._mission_item_reached,
         }
 
     @property
@@ -347,6 +352,14 @@ class SampleDecoder:
 
     def _home_position(self, msg: Any) -> None:
         self._set_origin(msg.latitude, msg.longitude, msg.altitude, "home")
+        self.mission["home"] = [msg.latitude * 1e-7, msg.longitude * 1e-7, msg.altitude * 1e-3]
+
+    def _mission_current(self, msg: Any) -> None:
+        self.mission["current_seq"] = msg.seq
+
+    def _mission_item_reached(self, msg: Any) -> None:
+        self.mission["reached_seq"] = msg.seq
+        self.mission["reached"] += 1
 
     def _gps_raw(self, msg: Any) -> None:
         if self.origin is None and msg.fix_type >= GPS_FIX_2D:

@@ -26,6 +26,8 @@ DEFAULT_RATES_HZ: dict[int, float] = {
     M.MAVLINK_MSG_ID_HEARTBEAT: 1.0,
     M.MAVLINK_MSG_ID_SYS_STATUS: 1.0,
     M.MAVLINK_MSG_ID_BATTERY_STATUS: 1.0,
+    M.MAVLINK_MSG_ID_HOME_POSITION: 1.0,
+    M.MAVLINK_MSG_ID_MISSION_CURRENT: 1.0,  # in the waypoint mode only
     M.MAVLINK_MSG_ID_GPS_RAW_INT: 5.0,
     M.MAVLINK_MSG_ID_WIND_COV: 5.0,
     M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 10.0,
@@ -55,6 +57,7 @@ class TelemetryStreamer:
         self.origin = origin
         self.tick_hz = tick_hz
         self.gps_sats = gps_sats
+        self.mission_seq_offset = 0  # MISSION_CURRENT's seq = wp_index + this (1 after a seq-0 home item)
         self._periods: dict[int, int] = {}
         for msg_id, rate in DEFAULT_RATES_HZ.items():
             self._periods[msg_id] = self._ticks(rate)
@@ -62,6 +65,8 @@ class TelemetryStreamer:
             M.MAVLINK_MSG_ID_HEARTBEAT: self._heartbeat,
             M.MAVLINK_MSG_ID_SYS_STATUS: self._sys_status,
             M.MAVLINK_MSG_ID_BATTERY_STATUS: self._battery_status,
+            M.MAVLINK_MSG_ID_HOME_POSITION: lambda sample, time_ms: iter((self.home_position(time_ms),)),
+            M.MAVLINK_MSG_ID_MISSION_CURRENT: self._mission_current,
             M.MAVLINK_MSG_ID_GPS_RAW_INT: self._gps_raw,
             M.MAVLINK_MSG_ID_WIND_COV: self._wind_cov,
             M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: self._global_position,
@@ -112,6 +117,18 @@ class TelemetryStreamer:
         yield M.MAVLink_heartbeat_message(
             M.MAV_TYPE_AIRSHIP, M.MAV_AUTOPILOT_GENERIC, base, mode_number(mode),
             M.MAV_STATE_ACTIVE if mode != "idle" else M.MAV_STATE_STANDBY, 3)
+
+    def home_position(self, time_ms: int = 0) -> Any:
+        """HOME_POSITION: the origin (the local frame's 0, 0, 0)."""
+        lat, lon, alt = self.origin
+        return M.MAVLink_home_position_message(int(round(lat * 1e7)), int(round(lon * 1e7)),
+                                               int(round(alt * 1e3)), 0.0, 0.0, 0.0, [1.0, 0.0, 0.0, 0.0],
+                                               0.0, 0.0, 0.0, time_ms * 1000)
+
+    def _mission_current(self, sample: dict[str, Any], time_ms: int) -> Iterator[Any]:
+        index = sample.get("wp_index")
+        if index is not None:  # the waypoint flown to, in the waypoint mode
+            yield M.MAVLink_mission_current_message(int(index) + self.mission_seq_offset)
 
     def _sys_status(self, sample: dict[str, Any], time_ms: int) -> Iterator[Any]:
         motor = sample.get("battery_motor_v")

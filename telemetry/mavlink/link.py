@@ -229,6 +229,7 @@ class MavlinkLink:
             "heartbeat_age_s": None if self.last_heartbeat is None else now - self.last_heartbeat,
             "link_losses": self.link_losses,
             "signing": self.secret_key is not None,
+            "mission": dict(self.decoder.mission),  # HOME_POSITION, MISSION_CURRENT, MISSION_ITEM_REACHED
             "counters": {**self.decoder.counters.as_dict(), "read_errors": self.read_errors,
                          "manual_control_sent": self.manual_sent,
                          "guidance_setpoints_sent": self.guidance_sent,

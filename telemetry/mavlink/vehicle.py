@@ -4,7 +4,9 @@
 included) and answers the ground station: parameters (PARAM_REQUEST_LIST / _READ / PARAM_SET,
 every answer a PARAM_VALUE; a refused PARAM_SET also a STATUSTEXT naming the limit), missions
 (mission.MissionServer), modes (MAV_CMD_DO_SET_MODE and
-SET_MODE), MAV_CMD_SET_MESSAGE_INTERVAL, MANUAL_CONTROL (joystick setpoints, see manual.py) and
+SET_MODE), MAV_CMD_SET_MESSAGE_INTERVAL, HOME_POSITION (at 1 Hz and on MAV_CMD_REQUEST_MESSAGE or
+MAV_CMD_GET_HOME_POSITION; MISSION_CURRENT at 1 Hz in the waypoint mode, MISSION_ITEM_REACHED per
+waypoint reached), MANUAL_CONTROL (joystick setpoints, see manual.py) and
 SET_POSITION_TARGET_LOCAL_NED / SET_ATTITUDE_TARGET (setpoints from a ground station's guidance).
 With `missions=False` (a vehicle without guidance) mission uploads are refused
 (MISSION_ACK MAV_MISSION_UNSUPPORTED) and AUTOPILOT_VERSION does not claim MISSION_INT.
@@ -99,11 +101,14 @@ class VehicleEndpoint:
             self.send(msg)
 
     def send_event(self, event: dict[str, Any]) -> None:
-        """A controller event as STATUSTEXT ("failsafe" and the like as warnings)."""
+        """A controller event as STATUSTEXT ("failsafe" and the like as warnings); "waypoint_reached"
+        also as MISSION_ITEM_REACHED."""
         kind = event.get("type", "event")
         details = " ".join(f"{k}={v}" for k, v in event.items() if k not in ("type", "t", "changes"))
         severity = M.MAV_SEVERITY_WARNING if kind.startswith("failsafe") else M.MAV_SEVERITY_INFO
         self.send(M.MAVLink_statustext_message(severity, f"{kind} {details}".strip()[:50].encode()))
+        if kind == "waypoint_reached":
+            self.send(M.MAVLink_mission_item_reached_message(int(event["index"]) + self.streamer.mission_seq_offset))
 
     # -- incoming -------------------------------------------------------------------------
     def poll(self, now: float) -> None:
@@ -180,6 +185,10 @@ class VehicleEndpoint:
             result = M.MAV_RESULT_ACCEPTED if ok else M.MAV_RESULT_DENIED
         elif msg.command == M.MAV_CMD_REQUEST_MESSAGE and int(msg.param1) == M.MAVLINK_MSG_ID_AUTOPILOT_VERSION:
             self._autopilot_version()
+            result = M.MAV_RESULT_ACCEPTED
+        elif msg.command == M.MAV_CMD_GET_HOME_POSITION or (
+                msg.command == M.MAV_CMD_REQUEST_MESSAGE and int(msg.param1) == M.MAVLINK_MSG_ID_HOME_POSITION):
+            self.send(self.streamer.home_position())
             result = M.MAV_RESULT_ACCEPTED
         else:
             result = M.MAV_RESULT_UNSUPPORTED

@@ -1,7 +1,8 @@
 """`airship-gs sitl` speaking the conventions real ground stations use, over real UDP on 127.0.0.1
 with pymavlink frames: a southern/western origin on the command line (a negative number after
 `--origin`, with or without `=`) is the one the SITL reports; a refused PARAM_SET is answered by a
-STATUSTEXT naming the limit besides the PARAM_VALUE of the value in force."""
+STATUSTEXT naming the limit besides the PARAM_VALUE of the value in force; HOME_POSITION (at 1 Hz
+and on request), MISSION_CURRENT and MISSION_ITEM_REACHED, shown in the ground station's link status."""
 
 from __future__ import annotations
 
@@ -14,6 +15,7 @@ from pathlib import Path
 import pytest
 
 from telemetry.mavlink.dialect import mavlink
+from tests.waiting import wait_until
 
 from .conftest import free_udp_port
 
@@ -87,3 +89,44 @@ def test_a_refused_param_set_says_why_and_echoes_the_value_in_force(sitl_and_gcs
     value = gcs.recv_match(type="PARAM_VALUE", blocking=True, timeout=20)
     assert value.param_id == "LLC_ROLL_P" and value.param_value == pytest.approx(0.5)
     assert vehicle.endpoint.status()["param_refused"] == 2
+
+
+def test_home_position_on_request_and_at_1_hz(sitl_and_gcs):
+    _, gcs = sitl_and_gcs
+    home = gcs.recv_match(type="HOME_POSITION", blocking=True, timeout=20)  # the 1 Hz stream
+    assert (home.latitude, home.longitude, home.altitude) == (-353600000, 1491600000, 584000)
+    gcs.mav.command_long_send(1, 1, mavlink.MAV_CMD_REQUEST_MESSAGE, 0, mavlink.MAVLINK_MSG_ID_HOME_POSITION,
+                              0, 0, 0, 0, 0, 0)
+    ack = gcs.recv_match(type="COMMAND_ACK", blocking=True, timeout=20)
+    assert ack.command == mavlink.MAV_CMD_REQUEST_MESSAGE and ack.result == mavlink.MAV_RESULT_ACCEPTED
+    gcs.mav.command_long_send(1, 1, mavlink.MAV_CMD_GET_HOME_POSITION, 0, 0, 0, 0, 0, 0, 0, 0)
+    ack = gcs.recv_match(type="COMMAND_ACK", blocking=True, timeout=20)
+    assert ack.command == mavlink.MAV_CMD_GET_HOME_POSITION and ack.result == mavlink.MAV_RESULT_ACCEPTED
+
+
+def test_the_link_shows_home_the_waypoint_flown_to_and_those_reached():
+    from flight.sitl import SitlVehicle
+    from telemetry.mavlink.link import MavlinkLink
+    from telemetry.mavlink.mission import waypoint_items
+
+    port = free_udp_port()
+    origin = (-35.36, 149.16, 584.0)
+    link = MavlinkLink(f"udpin:127.0.0.1:{port}", origin=origin).start()
+    vehicle = SitlVehicle(f"udpout:127.0.0.1:{port}", origin=origin)
+    stop = threading.Event()
+    thread = threading.Thread(target=vehicle.run, args=(stop,), daemon=True)
+    thread.start()
+    try:
+        wait_until(lambda: link.link_ok, 30, "the link up")
+        link.upload_mission(waypoint_items([[3.0, 0.0, -2.0], [30.0, 0.0, -2.0], [60.0, 0.0, -2.0]], origin))
+        link.set_mode("waypoint")
+        mission = wait_until(lambda: (m := link.status()["mission"])["reached"] >= 1 and m, 120,
+                             "a MISSION_ITEM_REACHED in the link's status")
+        assert mission["home"] == pytest.approx(list(origin), abs=1e-6)
+        assert mission["reached_seq"] == 1  # the guidance flies waylines: seq 0 starts the first one
+        wait_until(lambda: link.status()["mission"]["current_seq"] == 2, 10, "MISSION_CURRENT 2: flying to seq 2")
+    finally:
+        stop.set()
+        thread.join(timeout=10)
+        vehicle.close()
+        link.close()
