@@ -26,6 +26,7 @@ COMMANDS = {
     "validate": "cli.validate",
     "identify": "cli.identify",
     "import": "cli.import_log",
+    "token": "cli.token",
 }
 
 # Short-lived batch commands run without Python's cyclic garbage collector: they make little

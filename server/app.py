@@ -13,7 +13,7 @@ from fastapi.staticfiles import StaticFiles
 from server.api import calibrate, flights, health, imports, missions, session, tlog, ws
 from server.api.errors import validation_error
 from server.api.limits import BodySizeLimit
-from server.auth import load_or_create_token, require_operator
+from server.auth import authenticate, load_or_create_token
 from server.db.engine import make_engine, make_sessionmaker
 from server.db.migrate import mark_interrupted, upgrade
 from server.db.writer import SampleWriter
@@ -73,8 +73,8 @@ def create_app(settings: Settings | None = None, *, sources: dict[str, SourceSpe
     app.add_exception_handler(RequestValidationError, validation_error)
     for module in (health, session, missions, imports, flights, calibrate, tlog):
         # the token is checked here, before any route's own dependencies read state
-        app.include_router(module.router, dependencies=[Depends(require_operator)])
-    app.include_router(ws.router)  # /ws/control checks its token first thing (close 4401)
+        app.include_router(module.router, dependencies=[Depends(authenticate)])
+    app.include_router(ws.router)  # /ws/control checks its token first thing (close 4401, 4403)
     if settings.web_dir.is_dir():
         app.mount("/", StaticFiles(directory=settings.web_dir, html=True), name="web")
     return app

@@ -1,4 +1,6 @@
-"""The operator token: from AIRSHIP_GS_TOKEN, or generated once and kept (mode 0600) in the data folder."""
+"""Tokens and roles: the configured token (AIRSHIP_GS_TOKEN, or generated once and kept, mode 0600,
+in the data folder) is the admin's; named tokens with a role live hashed in the database
+(server/tokens.py). `authenticate` is the routers' dependency (see server/app.py)."""
 
 from __future__ import annotations
 
@@ -7,11 +9,12 @@ import os
 import secrets
 from pathlib import Path
 
-from fastapi import HTTPException, Request, WebSocket
-from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
+from fastapi import Depends, HTTPException, Request, WebSocket
+
+from server.tokens import Identity, identify
 
 TOKEN_FILE = "operator-token"
-_bearer = HTTPBearer(auto_error=False, description="operator token (printed by `airship-gs serve`)")
+MUTATING_METHODS = frozenset({"POST", "PUT", "PATCH", "DELETE"})
 
 
 def load_or_create_token(data_dir: Path, configured: str | None) -> tuple[str, bool]:
@@ -36,31 +39,53 @@ def token_matches(expected: str, given: str | None) -> bool:
     return bool(expected and given) and hmac.compare_digest(expected.encode(), given.encode())
 
 
-def operator_name(request: Request | WebSocket) -> str:
-    """Who did it, for the event log: the optional X-Operator header (default "operator")."""
-    return (request.headers.get("x-operator") or "operator").strip()[:64] or "operator"
+def bearer_token(conn: Request | WebSocket) -> str | None:
+    """The token of `Authorization: Bearer TOKEN`, or None."""
+    scheme, _, token = conn.headers.get("authorization", "").partition(" ")
+    return token.strip() or None if scheme.lower() == "bearer" else None
 
 
-MUTATING_METHODS = frozenset({"POST", "PUT", "PATCH", "DELETE"})
+def identity_of(conn: Request | WebSocket, token: str | None) -> Identity | None:
+    """Whose token this is (the configured admin token, or a stored one), or None."""
+    if not token:
+        return None
+    with conn.app.state.sessionmaker() as db:
+        return identify(db, conn.app.state.token, token)
 
 
-async def require_operator(request: Request) -> str:
-    """The routers' dependency (given to `include_router`, so it runs before any of a route's own): a mutating
-    request needs a valid `Authorization: Bearer TOKEN` (401 otherwise); returns who is acting.
+def _refuse(status: int, detail: str) -> HTTPException:
+    return HTTPException(status, detail, headers={"WWW-Authenticate": "Bearer"} if status == 401 else None)
 
-    Handlers that name the operator depend on it too; FastAPI caches it per request, so it runs once."""
+
+def authenticate(request: Request) -> Identity | None:
+    """The routers' dependency (given to `include_router`, so it runs before any of a route's own,
+    and before any state is read): a mutating request needs a valid `Authorization: Bearer TOKEN`
+    (401) of the operator role or above (403). Reads are open (None without a token)."""
+    token = bearer_token(request)
     if request.method not in MUTATING_METHODS:
-        return operator_name(request)
-    creds: HTTPAuthorizationCredentials | None = await _bearer(request)
-    if creds is None or not token_matches(request.app.state.token, creds.credentials):
-        raise HTTPException(401, "operator token required: Authorization: Bearer TOKEN",
-                            headers={"WWW-Authenticate": "Bearer"})
-    return operator_name(request)
+        return identity_of(request, token) if token else None
+    identity = identity_of(request, token)
+    if identity is None:
+        raise _refuse(401, "operator token required: Authorization: Bearer TOKEN")
+    if not identity.may("operator"):
+        raise _refuse(403, f"{identity.name} has the {identity.role} role: this needs the operator role")
+    return identity
+
+
+def require_admin(identity: Identity | None = Depends(authenticate)) -> Identity:
+    """A route's extra dependency: the admin role (403 otherwise)."""
+    if identity is None:
+        raise _refuse(401, "admin token required: Authorization: Bearer TOKEN")
+    if not identity.may("admin"):
+        raise _refuse(403, f"{identity.name} has the {identity.role} role: this needs the admin role")
+    return identity
+
+
+def require_operator(identity: Identity | None = Depends(authenticate)) -> str:
+    """Who is acting, for the event log: the token's name (authenticate, run once per request)."""
+    return identity.name if identity is not None else "anonymous"
 
 
 def websocket_token(ws: WebSocket) -> str | None:
     """The token a WebSocket client offered: `Authorization: Bearer` header or `?token=` (browsers)."""
-    header = ws.headers.get("authorization", "")
-    if header.lower().startswith("bearer "):
-        return header[7:].strip()
-    return ws.query_params.get("token")
+    return bearer_token(ws) or ws.query_params.get("token")

@@ -13,7 +13,7 @@ from sqlalchemy.orm import Session as DBSession, selectinload
 from server.api import deps
 from server.api.schemas import FlightDetail, FlightOut, RowId
 from server.api.tlog import tlog_file
-from server.auth import require_operator
+from server.auth import require_admin, require_operator
 from server.csv_export import iter_flight_csv, parse_columns
 from server.db.engine import reclaim_space
 from server.db.models import Flight
@@ -96,7 +96,8 @@ def get_flight_metrics(flight_id: RowId, request: Request, db: DB) -> dict:
     return flight_metrics(request.app.state.engine, flight_id)
 
 
-@router.delete("/{flight_id}", status_code=204, summary="Delete a flight, its samples and events")
+@router.delete("/{flight_id}", status_code=204, summary="Delete a flight, its samples and events (admin)",
+                dependencies=[Depends(require_admin)])
 def delete_flight(flight_id: RowId, db: DB, request: Request,
                   operator: Annotated[str, Depends(require_operator)]) -> Response:
     flight = _flight(db, flight_id)

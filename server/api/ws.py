@@ -19,13 +19,14 @@ from fastapi import APIRouter, WebSocket, WebSocketDisconnect
 from pydantic import ValidationError
 
 from server.api.schemas import Setpoints
-from server.auth import operator_name, token_matches, websocket_token
+from server.auth import identity_of, websocket_token
 from server.runtime.hub import CLOSE_TOO_SLOW
 from server.sources.base import error_line, one_line
 from telemetry.columns import COLUMNS
 
 router = APIRouter()
 CLOSE_UNAUTHORIZED = 4401
+CLOSE_FORBIDDEN = 4403  # a valid token without the operator role
 CLOSE_TIMEOUT_S = 5.0  # a kicked client gets this long to take the close frame after its backlog
 
 
@@ -64,10 +65,14 @@ async def telemetry(ws: WebSocket) -> None:
 @router.websocket("/ws/control")
 async def control(ws: WebSocket) -> None:
     await ws.accept()
-    if not token_matches(ws.app.state.token, websocket_token(ws)):
+    identity = identity_of(ws, websocket_token(ws))
+    if identity is None:
         await ws.close(CLOSE_UNAUTHORIZED, "operator token required (Authorization: Bearer or ?token=)")
         return
-    operator = operator_name(ws)
+    if not identity.may("operator"):
+        await ws.close(CLOSE_FORBIDDEN, f"{identity.name} has the {identity.role} role: control needs the operator role")
+        return
+    operator = identity.name
     await ws.send_text(_hello(ws))
     with contextlib.suppress(WebSocketDisconnect):
         while (message := await ws.receive())["type"] != "websocket.disconnect":

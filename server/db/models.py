@@ -88,6 +88,17 @@ class Event(Base):
     flight: Mapped[Flight] = relationship(back_populates="events")
 
 
+class AccessToken(Base):
+    """A named token with a role (viewer, operator, admin); only its SHA-256 hash is kept."""
+
+    __tablename__ = "tokens"
+    id: Mapped[int] = mapped_column(primary_key=True)
+    name: Mapped[str] = mapped_column(sa.String(64), unique=True)
+    role: Mapped[str] = mapped_column(sa.String(16))
+    token_hash: Mapped[str] = mapped_column(sa.String(64), unique=True)
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+
+
 def _sample_column(name: str) -> sa.Column:
     kind = sa.String(32) if name in TEXT_COLUMNS else sa.Integer() if name in INTEGER_COLUMNS else sa.Float()
     return sa.Column(name, kind, nullable=True)

@@ -39,7 +39,7 @@ def test_start_status_stop_gives_a_completed_flight_with_its_samples(api, sim):
 
 def test_closed_loop_climbs_to_the_height_setpoint_and_mode_changes_are_events(api, sim, server):
     r = api.put("/api/session/mode", json={"mode": "closed_loop", "setpoints": {"height_m": 2.0}},
-                headers={"X-Operator": "alice"})
+                headers={"X-Operator": "alice"})  # ignored: the event names the token
     assert r.status_code == 200, r.text
     api.put("/api/session/sim", json={"time_warp": 10})
     wait_until(lambda: api.get("/api/session").json()["t_s"] > 25, 20, "25 s of flight at 10x")
@@ -50,7 +50,7 @@ def test_closed_loop_climbs_to_the_height_setpoint_and_mode_changes_are_events(a
     assert abs(float(last["height_m"]) - 2.0) < 0.5
     mode = _events(api, sim["flight_id"], "mode")[-1]
     assert mode["data"]["from"] == "idle" and mode["data"]["to"] == "closed_loop"
-    assert mode["operator"] == "alice"
+    assert mode["operator"] == "admin"
 
 
 def test_setpoints_apply_in_closed_loop_and_are_refused_elsewhere(api, sim):
@@ -79,7 +79,7 @@ def test_gains_round_trip_are_atomic_and_logged_with_old_and_new(api, sim):
     assert r.json()["gains"]["height"]["P"] == 0.5 and r.json()["gains"]["hlc"]["kp_chi"] == 0.2
     change = wait_until(lambda: _events(api, sim["flight_id"], "gains"), 10, "the gains event")[-1]
     assert {"loop": "height", "term": "P", "old": 0.7, "new": 0.5} in change["data"]["changes"]
-    assert change["operator"] == "operator"
+    assert change["operator"] == "admin"
     # one bad value anywhere: nothing of the update applies
     bad = api.put("/api/session/gains", json={"roll": {"P": 0.03}, "hlc": {"kp_chi": 99}})
     assert bad.status_code == 422 and "hlc.kp_chi" in bad.json()["detail"]

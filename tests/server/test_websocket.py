@@ -47,7 +47,7 @@ def test_events_arrive_as_typed_messages(server, api, sim):
         api.put("/api/session/mode", json={"mode": "closed_loop"})
         event = _messages(ws, 1, kind="event")[0]
     assert event["kind"] == "mode" and event["data"]["to"] == "closed_loop"
-    assert event["operator"] == "operator" and event["flight_id"] == sim["flight_id"]
+    assert event["operator"] == "admin" and event["flight_id"] == sim["flight_id"]
 
 
 def test_control_needs_the_token(server, sim):
