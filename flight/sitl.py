@@ -8,7 +8,8 @@ station's requests onto the flight controller:
   frozen (average of the last FROZEN_AVERAGE_S s of commands); waypoint (flies the uploaded
   mission; refused without one of at least two waypoints);
 - parameters: gains, filter cut-offs and guidance settings (telemetry.mavlink.params);
-- missions: MAV_CMD_NAV_WAYPOINT items; a new mission restarts the waypoint mode on it;
+- missions: MAV_CMD_NAV_WAYPOINT items (seq 0 in MAV_FRAME_GLOBAL is the home position, kept but
+  not flown); a new mission restarts the waypoint mode on it;
 - MANUAL_CONTROL and SET_POSITION_TARGET_LOCAL_NED / SET_ATTITUDE_TARGET: streamed setpoints
   in closed_loop (the controller's failsafe holds when they stop), ignored in other modes
   (counted: `setpoint_counts`, printed by `airship-gs sitl` when it stops).
@@ -29,7 +30,7 @@ from flight.flight import Flight
 from flight.modes import setpoints_si
 from flight.pacing import TickSchedule
 from telemetry.columns import THRUSTERS
-from telemetry.mavlink.mission import DEFAULT_ORIGIN, MissionItem, item_waypoint
+from telemetry.mavlink.mission import DEFAULT_ORIGIN, MissionItem, flown_items, item_waypoint
 from telemetry.mavlink.params import gains_update, params_from_gains
 from telemetry.mavlink.vehicle import VehicleEndpoint, VehicleHandlers
 
@@ -138,6 +139,8 @@ class SitlVehicle:
         self.accepted_setpoints += 1
 
     def _mission(self, items: list[MissionItem]) -> None:
-        self.waypoints = [item_waypoint(item, self.origin) for item in items]
+        flown = flown_items(items)  # without a seq-0 home item (kept for downloads, not flown)
+        self.waypoints = [item_waypoint(item, self.origin) for item in flown]
+        self.endpoint.streamer.mission_seq_offset = len(items) - len(flown)  # MISSION_CURRENT's seq
         if self.controller.mode == "waypoint" and len(self.waypoints) >= 2:
             self.controller.waypoint(self.waypoints, t=self.flight.t)

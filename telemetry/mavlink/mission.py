@@ -11,6 +11,10 @@ replaces the active mission only when complete and valid; download (MISSION_REQU
 MISSION_COUNT -> MISSION_REQUEST_INT -> MISSION_ITEM_INT -> MISSION_ACK); MISSION_CLEAR_ALL.
 A missing item is re-requested after `timeout_s`, up to `retries` times, then the upload is
 cancelled and the old mission stays. The ground station's end is in link.py.
+
+Seq 0 in MAV_FRAME_GLOBAL (or _INT) is the home position, ArduPilot's convention (MAVProxy's
+`wp load` of a WPL file, Mission Planner, QGC with ArduPilot send it): accepted and kept as the
+mission's item 0 (a download returns it as it came), not a waypoint to fly (`flown_items`).
 """
 
 from __future__ import annotations
@@ -26,6 +30,7 @@ M = mavlink
 GLOBAL_FRAMES = (M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, M.MAV_FRAME_GLOBAL_RELATIVE_ALT)
 LOCAL_FRAMES = (M.MAV_FRAME_LOCAL_NED,)
 FLYABLE_COMMANDS = (M.MAV_CMD_NAV_WAYPOINT,)
+HOME_FRAMES = (M.MAV_FRAME_GLOBAL, M.MAV_FRAME_GLOBAL_INT)  # seq 0 in these: the home position
 DEFAULT_ORIGIN = (45.5048, -73.5772, 30.0)  # lat, lon [deg], alt [m]: both ends' origin when none is set
 TIMEOUT_S = 1.5  # the protocol's default item timeout
 RETRIES = 5
@@ -91,6 +96,16 @@ def item_problem(item: MissionItem) -> int:
     if item.frame not in GLOBAL_FRAMES + LOCAL_FRAMES:
         return M.MAV_MISSION_UNSUPPORTED_FRAME
     return M.MAV_MISSION_ACCEPTED
+
+
+def is_home_item(item: MissionItem) -> bool:
+    """Seq 0 in an absolute global frame: the home position (ArduPilot's convention), not flown."""
+    return item.seq == 0 and item.frame in HOME_FRAMES and item.command == M.MAV_CMD_NAV_WAYPOINT
+
+
+def flown_items(items: list[MissionItem]) -> list[MissionItem]:
+    """A mission's items to fly: without a seq-0 home item."""
+    return items[1:] if items and is_home_item(items[0]) else items
 
 
 def item_waypoint(item: MissionItem, origin: tuple[float, float, float]) -> tuple[float, float, float]:
@@ -201,7 +216,7 @@ class MissionServer:
             if item.seq > len(self._staging):
                 self._fail(peer, M.MAV_MISSION_INVALID_SEQUENCE)
             return  # a repeat of an item we already have: ignore it
-        problem = item_problem(item)
+        problem = M.MAV_MISSION_ACCEPTED if is_home_item(item) else item_problem(item)
         if problem != M.MAV_MISSION_ACCEPTED:
             self._fail(peer, problem)
             return

@@ -2,7 +2,8 @@
 with pymavlink frames: a southern/western origin on the command line (a negative number after
 `--origin`, with or without `=`) is the one the SITL reports; a refused PARAM_SET is answered by a
 STATUSTEXT naming the limit besides the PARAM_VALUE of the value in force; HOME_POSITION (at 1 Hz
-and on request), MISSION_CURRENT and MISSION_ITEM_REACHED, shown in the ground station's link status."""
+and on request), MISSION_CURRENT and MISSION_ITEM_REACHED, shown in the ground station's link status; a seq-0 home row in
+MAV_FRAME_GLOBAL (ArduPilot's convention) accepted on upload, returned on download, not flown."""
 
 from __future__ import annotations
 
@@ -130,3 +131,35 @@ def test_the_link_shows_home_the_waypoint_flown_to_and_those_reached():
         thread.join(timeout=10)
         vehicle.close()
         link.close()
+
+
+def test_a_seq_0_home_item_in_frame_0_is_accepted_kept_and_not_flown(sitl_and_gcs):
+    vehicle, gcs = sitl_and_gcs
+    rows = [(0, mavlink.MAV_FRAME_GLOBAL, -35.36, 149.16, 584.0),  # a WPL file's home row
+            (1, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT, -35.3597, 149.16, 3.0),
+            (2, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT, -35.3597, 149.1604, 4.0)]
+    gcs.mav.mission_count_send(1, 1, len(rows), mavlink.MAV_MISSION_TYPE_MISSION)
+    for _ in rows:
+        request = gcs.recv_match(type=["MISSION_REQUEST_INT", "MISSION_REQUEST"], blocking=True, timeout=20)
+        seq, frame, lat, lon, alt = rows[request.seq]
+        gcs.mav.mission_item_int_send(1, 1, seq, frame, mavlink.MAV_CMD_NAV_WAYPOINT, int(seq == 0), 1,
+                                      0, 0, 0, 0, int(round(lat * 1e7)), int(round(lon * 1e7)), alt,
+                                      mavlink.MAV_MISSION_TYPE_MISSION)
+    ack = gcs.recv_match(type="MISSION_ACK", blocking=True, timeout=20)
+    assert ack.type == mavlink.MAV_MISSION_ACCEPTED
+    wait_until(lambda: len(vehicle.waypoints) == 2, 10, "the two waypoints flown (not the home row)")
+    assert vehicle.waypoints[0] == pytest.approx((33.3, 0.0, -3.0), abs=0.5)
+    assert vehicle.endpoint.streamer.mission_seq_offset == 1  # MISSION_CURRENT counts the home row
+    gcs.mav.mission_request_list_send(1, 1, mavlink.MAV_MISSION_TYPE_MISSION)  # `wp list`
+    count = gcs.recv_match(type="MISSION_COUNT", blocking=True, timeout=20)
+    assert count.count == 3
+    back = []
+    for seq in range(3):
+        gcs.mav.mission_request_int_send(1, 1, seq, mavlink.MAV_MISSION_TYPE_MISSION)
+        item = gcs.recv_match(type="MISSION_ITEM_INT", blocking=True, timeout=20)
+        back.append((item.seq, item.frame, item.x * 1e-7, item.y * 1e-7, item.z))
+    assert back == [pytest.approx(row, abs=1e-6) for row in rows]
+    gcs.mav.mission_request_send(1, 1, 0, mavlink.MAV_MISSION_TYPE_MISSION)  # the legacy MISSION_ITEM
+    home = gcs.recv_match(type="MISSION_ITEM", blocking=True, timeout=20)
+    assert (home.seq, home.frame) == (0, mavlink.MAV_FRAME_GLOBAL)
+    assert (home.x, home.y, home.z) == pytest.approx((-35.36, 149.16, 584.0), abs=1e-5)
