@@ -1,7 +1,8 @@
 """WebSocket endpoints: /ws/telemetry (every sample and event) and /ws/control (joystick setpoints).
 
 Messages are JSON objects with a `type`:
-- `hello` (first, on both): the flight-log columns and whether a session is running;
+- `hello` (first, on both): the flight-log columns and whether a session is running; on control
+  also the token's `name` and `role`;
 - `sample`: the flight-log fields of one tick plus `flight_id`, `seq` (1, 2, ... per flight) and
   `t_wall` (Unix time the server produced it);
 - `event`: `kind` (mode, gains, failsafe, session_start, ...), `t_s`, `operator`, `data`;
@@ -30,10 +31,10 @@ CLOSE_FORBIDDEN = 4403  # a valid token without the operator role
 CLOSE_TIMEOUT_S = 5.0  # a kicked client gets this long to take the close frame after its backlog
 
 
-def _hello(ws: WebSocket) -> str:
+def _hello(ws: WebSocket, **extra: str) -> str:
     session = ws.app.state.runtime.current()
     return json.dumps({"type": "hello", "columns": COLUMNS,
-                       "flight_id": None if session is None else session.flight_id})
+                       "flight_id": None if session is None else session.flight_id, **extra})
 
 
 async def _drain_client(ws: WebSocket) -> None:
@@ -73,7 +74,7 @@ async def control(ws: WebSocket) -> None:
         await ws.close(CLOSE_FORBIDDEN, f"{identity.name} has the {identity.role} role: control needs the operator role")
         return
     operator = identity.name
-    await ws.send_text(_hello(ws))
+    await ws.send_text(_hello(ws, name=identity.name, role=identity.role))  # the GUI shows the role
     with contextlib.suppress(WebSocketDisconnect):
         while (message := await ws.receive())["type"] != "websocket.disconnect":
             text = message.get("text")

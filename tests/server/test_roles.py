@@ -88,9 +88,11 @@ def test_control_socket_needs_the_operator_role(server, tokens):
             pytest.raises(ConnectionClosed) as closed:
         ws.recv(timeout=5)
     assert closed.value.rcvd.code == 4403 and "operator role" in closed.value.rcvd.reason
-    for token in (tokens["operator"], TOKEN):
-        with connect(f"{server.ws_url}/ws/control", additional_headers={"Authorization": f"Bearer {token}"}) as ws:
-            assert json.loads(ws.recv(timeout=5))["type"] == "hello"
+    for role, name in (("operator", "operator-1"), ("admin", "admin")):
+        headers = {"Authorization": f"Bearer {tokens[role]}"}
+        with connect(f"{server.ws_url}/ws/control", additional_headers=headers) as ws:
+            hello = json.loads(ws.recv(timeout=5))
+        assert hello["type"] == "hello" and (hello["role"], hello["name"]) == (role, name)
 
 
 def test_cli_creates_lists_and_revokes_tokens(tmp_path, capsys):

@@ -277,7 +277,7 @@ def test_a_token_entered_once_is_kept(viewer, server):
     page.locator("#token-dialog").wait_for()
     page.fill("#token-input", server.token)
     page.click("#btn-token-save")
-    is_operator = "document.getElementById('auth-status').textContent === 'operator'"
+    is_operator = "document.getElementById('auth-status').textContent === 'admin'"  # the configured token
     page.wait_for_function(is_operator)  # the dialog's close event comes after the click returns
     page.reload()
     page.wait_for_function(is_operator)

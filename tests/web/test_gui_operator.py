@@ -3,6 +3,9 @@ session, the joystick keys, refused setpoints, a paused simulator, a deleted mis
 
 from __future__ import annotations
 
+import contextlib
+import io
+
 import pytest
 from conftest import Page
 from playwright.sync_api import expect
@@ -271,9 +274,29 @@ def test_a_wrong_token_is_refused_before_any_command(browser, server):
         page.context.close()
 
 
-def test_the_right_token_is_shown_as_verified(operator):
-    operator.page.wait_for_function("document.getElementById('auth-status').textContent === 'operator'")
+def test_the_right_token_is_shown_as_verified_with_its_role(operator):
+    operator.page.wait_for_function("document.getElementById('auth-status').textContent === 'admin'")
     assert "ok" in operator.page.get_attribute("#auth-status", "class")
+    assert "admin role" in operator.page.get_attribute("#auth-status", "title")
+
+
+def test_a_viewers_token_leaves_the_gui_read_only_and_says_why(browser, server):
+    from cli.main import main
+
+    with contextlib.redirect_stdout(io.StringIO()) as out:
+        assert main(["token", "create", "--role", "viewer", "--name", "eve",
+                     "--db", f"sqlite:///{server.data_dir / 'airship-gs.sqlite3'}"]) == 0
+    page = Page(browser, server, out.getvalue().strip())
+    try:
+        page.page.wait_for_function("document.getElementById('auth-status').textContent === 'viewer'")
+        for selector in ("#btn-connect", "#btn-stop", "[data-mode=closed_loop]", "#btn-gains-apply"):
+            assert page.page.is_disabled(selector), selector
+            assert "viewer role" in page.page.get_attribute(selector, "title"), selector
+        assert "operator role" in page.page.get_attribute("#auth-status", "title")
+        assert page.page.locator("#token-dialog").get_attribute("open") is None  # the token is kept
+        assert page.errors == []
+    finally:
+        page.context.close()
 
 
 def test_a_double_click_after_zooming_returns_the_plots_to_live(operator):

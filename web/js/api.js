@@ -40,7 +40,7 @@ async function request(method, path, { json, form, raw = false } = {}) {
     let parsed = text;
     try { parsed = JSON.parse(text); } catch { /* plain text body */ }
     const { message, fields } = describeError(res.status, parsed);
-    if ((res.status === 401 || res.status === 403) && method !== "GET") tokenRejected(message);
+    if (res.status === 401 && method !== "GET") tokenRejected(message);   // a 403 is the role's: the token stays
     throw new ApiError(res.status, message, fields);
   }
   if (method !== "GET" && token) tokenAccepted();

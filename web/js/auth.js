@@ -1,5 +1,6 @@
 // The operator token: asked for once, kept in localStorage; without it the GUI is read-only and says so.
 // A token is "unverified" until the server accepts it (the /ws/control greeting, or a command that succeeds).
+// The greeting names the token's role: a viewer's token (control closes with 4403) leaves the GUI read-only.
 import { emit, on, state } from "./bus.js";
 import { toast } from "./format.js";
 import { wsUrl } from "./telemetry.js";
@@ -8,8 +9,11 @@ import { setClientWarning } from "./warnings.js";
 const TOKEN_KEY = "airship-gs.token";
 const ASKED_KEY = "airship-gs.token-asked";
 const CLOSE_UNAUTHORIZED = 4401;   // /ws/control closes with it on a wrong token
+const CLOSE_FORBIDDEN = 4403;      // ... and with this on a valid token without the operator role
 
 let verdict = "unverified";   // of the stored token: "unverified", "accepted"; "refused" once dropped
+let role = "";                // the stored token's role once the server has said it: viewer, operator, admin
+let holder = "";              // ... and its name
 
 export function getToken() {
   return localStorage.getItem(TOKEN_KEY) || "";
@@ -20,25 +24,36 @@ function setToken(token) {
   else localStorage.removeItem(TOKEN_KEY);
   localStorage.setItem(ASKED_KEY, "1");
   verdict = "unverified";
+  role = holder = "";
   applyAccess();
   if (token) verifyToken();
 }
 
 /** Enable or disable every control that changes something, and show who the user is. */
 export function applyAccess() {
-  state.canWrite = Boolean(getToken());
+  const viewer = role === "viewer";
+  state.canWrite = Boolean(getToken()) && !viewer;
+  state.role = role;
+  const reason = state.canWrite ? null
+    : viewer ? `read-only: ${holder}'s token has the viewer role, commands need the operator role`
+      : "read-only: no operator token, commands are disabled (Token... to enter it)";
   document.body.classList.toggle("readonly", !state.canWrite);
-  for (const el of document.querySelectorAll(".mutating")) el.disabled = !state.canWrite;
+  for (const el of document.querySelectorAll(".mutating")) {
+    if (el.dataset.ownTitle === undefined) el.dataset.ownTitle = el.title;
+    el.disabled = !state.canWrite;
+    el.title = reason ?? el.dataset.ownTitle;   // a disabled control says why
+  }
   const badge = document.getElementById("auth-status");
-  const [text, cls, title] = state.canWrite
-    ? verdict === "accepted" ? ["operator", "ok", "commands are sent with the operator token"]
-      : ["operator (token not verified yet)", "warn", "the server has not confirmed the token yet"]
-    : verdict === "refused" ? ["token refused", "bad", "the server refused the token: enter the right one (Token...)"]
-      : ["read-only: no operator token", "warn", "viewing only; enter the operator token to send commands"];
+  const [text, cls, title] = viewer ? ["viewer", "warn", reason]
+    : state.canWrite
+      ? verdict === "accepted" ? [role || "operator", "ok", `commands are sent with ${holder || "the operator"}'s token (${role || "operator"} role)`]
+        : ["operator (token not verified yet)", "warn", "the server has not confirmed the token yet"]
+      : verdict === "refused" ? ["token refused", "bad", "the server refused the token: enter the right one (Token...)"]
+        : ["read-only: no operator token", "warn", "viewing only; enter the operator token to send commands"];
   badge.textContent = text;
   badge.className = `badge ${cls}`;
   badge.title = title;
-  setClientWarning("access", state.canWrite ? null : "read-only: no operator token, commands are disabled (Token... to enter it)", true);
+  setClientWarning("access", reason, true);
   emit("access", state.canWrite);
 }
 
@@ -62,9 +77,24 @@ export function tokenRejected(message) {
 function verifyToken() {
   const token = getToken();
   const socket = new WebSocket(`${wsUrl("/ws/control")}?token=${encodeURIComponent(token)}`);
-  socket.addEventListener("message", () => { socket.close(); if (getToken() === token) tokenAccepted(); });
+  socket.addEventListener("message", (e) => {
+    socket.close();
+    if (getToken() !== token) return;
+    const hello = JSON.parse(e.data);
+    role = hello.role || "operator";
+    holder = hello.name || "";
+    verdict = "accepted";
+    applyAccess();
+  });
   socket.addEventListener("close", (e) => {
-    if (e.code === CLOSE_UNAUTHORIZED && getToken() === token) tokenRejected(e.reason || "token refused");
+    if (getToken() !== token) return;
+    if (e.code === CLOSE_UNAUTHORIZED) tokenRejected(e.reason || "token refused");
+    else if (e.code === CLOSE_FORBIDDEN) {
+      role = "viewer";
+      holder = (e.reason || "").split(" ")[0];
+      verdict = "accepted";
+      applyAccess();
+    }
   });
 }
 
