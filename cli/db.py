@@ -18,19 +18,18 @@ def run_upgrade(args: argparse.Namespace) -> int:
 
     import sqlalchemy as sa
 
-    from server.db.engine import make_engine, url_problem, without_password
+    from server.db.engine import make_engine, without_password
     from server.db.migrate import upgrade
-    from server.settings import Settings
+    from server.settings import command_settings
 
     def fail(problem: str) -> int:
         sys.stderr.write(f"airship-gs db upgrade: error: {problem}\n")
         return 2
 
-    if args.db is not None and not args.db.strip():
-        return fail("--db: must not be empty (leave it out for the data folder's SQLite file)")
-    url = Settings(**({"db": args.db} if args.db else {})).database_url()
-    if problem := url_problem(url):
-        return fail(problem)
+    try:
+        _, url = command_settings(args.db)
+    except ValueError as exc:
+        return fail(str(exc))
     shown = without_password(url)
     try:
         engine = make_engine(url)

@@ -14,10 +14,10 @@ from pathlib import Path
 def command(args: argparse.Namespace) -> int:
     import sqlalchemy as sa
 
-    from server.db.engine import make_engine, url_problem, without_password
+    from server.db.engine import make_engine, without_password
     from server.db.migrate import upgrade
     from server.imports import ImportRefused, import_log, parse_origin
-    from server.settings import Settings
+    from server.settings import command_settings
 
     def fail(problem: str) -> int:
         sys.stderr.write(f"airship-gs import: error: {problem}\n")
@@ -26,16 +26,14 @@ def command(args: argparse.Namespace) -> int:
     path = Path(args.log)
     if not path.is_file():
         return fail(f"LOG: {args.log}: {'no such file' if not path.exists() else 'not a file'}")
-    if args.db is not None and not args.db.strip():
-        return fail("--db: must not be empty (leave it out for the data folder's SQLite file)")
+    try:
+        settings, url = command_settings(args.db)
+    except ValueError as exc:
+        return fail(str(exc))
     try:
         origin = parse_origin(args.origin) if args.origin is not None else None
     except ValueError as exc:
         return fail(f"--{exc}")
-    settings = Settings(**({"db": args.db} if args.db else {}))
-    url = settings.database_url()
-    if problem := url_problem(url):
-        return fail(problem)
     origin = origin or settings.origin()
     try:
         engine = make_engine(url)

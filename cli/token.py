@@ -30,20 +30,19 @@ def _with_db(args: argparse.Namespace, what, verb: str) -> int:
 
     import sqlalchemy as sa
 
-    from server.db.engine import make_engine, make_sessionmaker, url_problem, without_password
+    from server.db.engine import make_engine, make_sessionmaker, without_password
     from server.db.migrate import upgrade
-    from server.settings import Settings
+    from server.settings import command_settings
     from server.tokens import TokenError
 
     def fail(problem: str) -> int:
         sys.stderr.write(f"airship-gs token {verb}: error: {problem}\n")
         return 2
 
-    if args.db is not None and not args.db.strip():
-        return fail("--db: must not be empty (leave it out for the data folder's SQLite file)")
-    url = Settings(**({"db": args.db} if args.db else {})).database_url()
-    if problem := url_problem(url):
-        return fail(problem)
+    try:
+        _, url = command_settings(args.db)
+    except ValueError as exc:
+        return fail(str(exc))
     try:
         engine = make_engine(url)
         try:

@@ -48,3 +48,17 @@ class Settings(BaseSettings):
         if self.origin_lat_deg is None or self.origin_lon_deg is None:
             return None
         return (self.origin_lat_deg, self.origin_lon_deg, self.origin_alt_m)
+
+
+def command_settings(db: str | None) -> tuple[Settings, str]:
+    """The settings of a command line tool with `--db` (None: the settings' own database) and its
+    database URL, checked; ValueError naming what is wrong."""
+    from server.db.engine import url_problem
+
+    if db is not None and not db.strip():
+        raise ValueError("--db: must not be empty (leave it out for the data folder's SQLite file)")
+    settings = Settings(**({"db": db} if db else {}))
+    url = settings.database_url()
+    if problem := url_problem(url):
+        raise ValueError(problem)
+    return settings, url

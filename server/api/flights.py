@@ -52,6 +52,17 @@ def get_flight(flight_id: RowId, db: DB) -> FlightDetail:
     return FlightDetail.model_validate(_flight(db, flight_id), from_attributes=True)
 
 
+def _window(columns: str | None, t_from: float | None, t_to: float | None) -> list[str]:
+    """The columns asked for (all when none are), with the time window checked; 422 naming what is wrong."""
+    try:
+        names = parse_columns(columns)
+    except ValueError as exc:
+        raise HTTPException(422, str(exc)) from None
+    if t_from is not None and t_to is not None and t_from > t_to:
+        raise HTTPException(422, f"t_from: {t_from:g} is after t_to {t_to:g}")
+    return names
+
+
 @router.get("/{flight_id}/log.csv", summary="The flight log as CSV (flight-log columns), streamed",
             response_class=StreamingResponse, responses={200: {"content": {"text/csv": {}}}})
 def flight_csv(flight_id: RowId, request: Request, db: DB,
@@ -59,12 +70,7 @@ def flight_csv(flight_id: RowId, request: Request, db: DB,
                t_from: Annotated[float | None, Query(allow_inf_nan=False, description="from t_s >= this")] = None,
                t_to: Annotated[float | None, Query(allow_inf_nan=False, description="to t_s <= this")] = None,
                ) -> StreamingResponse:
-    try:
-        names = parse_columns(columns)
-    except ValueError as exc:
-        raise HTTPException(422, str(exc)) from None
-    if t_from is not None and t_to is not None and t_from > t_to:
-        raise HTTPException(422, f"t_from: {t_from:g} is after t_to {t_to:g}")
+    names = _window(columns, t_from, t_to)
     _flight(db, flight_id)
     return StreamingResponse(iter_flight_csv(request.app.state.engine, flight_id, names, t_from, t_to),
                              media_type="text/csv",
@@ -80,12 +86,7 @@ def flight_samples(flight_id: RowId, request: Request, db: DB,
                                                     description="at most this many rows: beyond, the "
                                                                 "minimum and maximum of each time bucket")] = 2000,
                    ) -> dict:
-    try:
-        names = parse_columns(columns)
-    except ValueError as exc:
-        raise HTTPException(422, str(exc)) from None
-    if t_from is not None and t_to is not None and t_from > t_to:
-        raise HTTPException(422, f"t_from: {t_from:g} is after t_to {t_to:g}")
+    names = _window(columns, t_from, t_to)
     _flight(db, flight_id)
     return samples_window(request.app.state.engine, flight_id, names, t_from, t_to, max_points)
 
