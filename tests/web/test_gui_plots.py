@@ -52,6 +52,8 @@ def test_chosen_columns_are_plotted_on_the_flights_page_and_the_layout_is_kept(o
     xy = root.locator(".cp-plot[data-kind=xy]")
     expect(xy).to_have_count(1)
     expect(xy.locator(".cp-head span")).to_have_text("north_m against east_m")
+    wait_js(page, "Number(document.querySelector('#flight-custom-plots .cp-plot[data-kind=xy]')?.dataset.points) > 0",
+            "the x-y plot's data")  # adding a plot rebuilds them all, and each reads its data again
     assert page.evaluate("window.airshipGs.flights.custom.plots[1].plot.x") == stored_east(server, stored_flight)
     page.locator("#flight-custom-plots").scroll_into_view_if_needed()
     page.screenshot(path="/tmp/plots.png", full_page=False)
