@@ -17,29 +17,13 @@ import tempfile
 import time
 from pathlib import Path
 
+from tests.flight.test_identify import excited_scenario
+
 REPEATS = 3
 FIT = "C_d,m22,k_omega,r_cg.z"
 
 
-def closed_loop(at_s: float, **setpoints: float) -> dict:
-    return {"at_s": at_s, "mode": "closed_loop", "setpoints": setpoints}
-
-
-SCENARIO = {
-    "name": "identification manoeuvres, 200 s", "duration_s": 200, "sensors": "dgps", "seed": 3,
-    "params": {"C_d": 0.67 * 1.3, "m22": 4.672 * 0.8, "k_omega": 4.42 * 0.7, "r_cg": [0.027, 0.0, 0.04]},
-    "initial": {"height_m": 8},
-    "phases": [closed_loop(0, roll_deg=0, pitch_deg=0, yaw_deg=0, u_mps=0, height_m=8),
-               closed_loop(10, pitch_deg=10), closed_loop(20, pitch_deg=-5),
-               closed_loop(30, pitch_deg=0, u_mps=1.0), closed_loop(45, u_mps=0.3),
-               closed_loop(55, yaw_rate_dps=40), closed_loop(75, yaw_rate_dps=80),
-               closed_loop(90, yaw_rate_dps=0), closed_loop(100, u_mps=1.0),
-               {"at_s": 115, "mode": "frozen", "average_s": 5.0},
-               closed_loop(127, roll_deg=0, pitch_deg=0, u_mps=0, height_m=12, yaw_rate_dps=0),
-               closed_loop(150, pitch_deg=8), closed_loop(160, pitch_deg=0, u_mps=0.6),
-               closed_loop(170, u_mps=0),
-               {"at_s": 185, "mode": "manual", "thrust_n": [0] * 4, "servo_deg": [0] * 4}],
-}
+SCENARIO = excited_scenario("dgps", seed=3)  # the identification tests' 200 s of manoeuvres
 
 
 def main() -> None:
