@@ -5,7 +5,7 @@ BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 TSTAMP  := $(VENV)/.installed-test
 
-.PHONY: run test test-fast bench validate clean clean-cache browser lint
+.PHONY: run test test-fast bench validate clean clean-cache browser postgres lint
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV)
@@ -17,6 +17,7 @@ $(STAMP): pyproject.toml | $(BIN)/python
 
 $(TSTAMP): pyproject.toml $(STAMP)
 	$(BIN)/pip install -q -e '.[test,bench]'
+	$(BIN)/pip install -q --no-deps 'MAVProxy>=1.8'
 	touch $@
 
 # What a short command spends starting: the kernels `simulate` calls from Python, compiled ahead
@@ -66,10 +67,14 @@ $(WEBSTAMP): package.json package-lock.json
 browser:
 	@command -v chromium >/dev/null || { apt-get update -qq && apt-get install -y -qq chromium; }
 
+# Debian's PostgreSQL server: the database tests start a throwaway cluster of their own with it.
+postgres:
+	@ls /usr/lib/postgresql/*/bin/initdb >/dev/null 2>&1 || { apt-get update -qq && apt-get install -y -qq postgresql; }
+
 run: $(WEBSTAMP)
-test: $(WEBSTAMP) browser
-test-fast: $(WEBSTAMP) browser
-bench: $(WEBSTAMP) browser
+test: $(WEBSTAMP) browser postgres
+test-fast: $(WEBSTAMP) browser postgres
+bench: $(WEBSTAMP) browser postgres
 
 # ruff over the Python (pyproject.toml's [tool.ruff]), ESLint over the GUI's modules (eslint.config.js).
 lint: $(TSTAMP) $(WEBSTAMP)
