@@ -20,6 +20,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 COMMANDS = {
     "simulate": "cli.simulate",
     "montecarlo": "cli.montecarlo",
+    "study": "cli.study",
     "serve": "cli.serve",
     "db": "cli.db",
     "sitl": "cli.sitl",

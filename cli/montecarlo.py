@@ -31,7 +31,8 @@ def value_range(text: str) -> tuple[float, float]:
 
 
 def command(args: argparse.Namespace) -> int:
-    from flight.montecarlo import montecarlo
+    from flight.cluster import check_cluster
+    from flight.montecarlo import montecarlo, wind_draws
 
     try:
         scenario = read_scenario(args.scenario)
@@ -41,12 +42,35 @@ def command(args: argparse.Namespace) -> int:
             raise UsageError(f"--runs: must be at least 1, got {args.runs}")
         if not 0 <= args.seed <= SEED_MAX:
             raise UsageError(f"--seed: must be 0 to 2**63 - 1, got {args.seed}")
-        montecarlo(scenario, args.runs, args.seed, args.wind_speed, args.wind_from, args.gust,
-                   args.csv, args.quiet)
+        if args.chunk_runs < 1:
+            raise UsageError(f"--chunk-runs: must be at least 1, got {args.chunk_runs}")
+        if args.cluster is not None:
+            check_cluster(args.cluster)
+        if not args.gains and (args.summary or args.figure):
+            raise UsageError("--summary and --figure are outputs of a gain study: give --gains")
+        if args.gains:
+            from flight.study import load_gain_sets, study
+            flights = load_gain_sets(args.gains, scenario)
+        draws = wind_draws(scenario, args.runs, args.seed, args.wind_speed, args.wind_from, args.gust)
+        if args.gains:
+            study(flights, draws, args.csv, args.summary, args.figure, args.quiet, args.cluster, args.chunk_runs)
+        else:
+            montecarlo(scenario, draws, args.csv, args.quiet, args.cluster, args.chunk_runs)
     except (UsageError, ValueError) as exc:
         sys.stderr.write(f"airship-gs montecarlo: {exc}\n")
         return 2
     return 0
+
+
+def add_cluster_options(parser: argparse.ArgumentParser) -> None:
+    """--cluster and --chunk-runs, of `montecarlo` and `study`."""
+    from flight.montecarlo import CHUNK_RUNS
+    parser.add_argument("--cluster", metavar="local[:WORKERS]|tcp://HOST:PORT",
+                        help="fly on dask.distributed: a LocalCluster of worker processes here (one per "
+                             "core, or WORKERS), or the workers of a running scheduler (default: threads "
+                             "in this process)")
+    parser.add_argument("--chunk-runs", type=int, default=CHUNK_RUNS, metavar="N",
+                        help=f"runs per cluster task (default {CHUNK_RUNS})")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -62,6 +86,11 @@ def register(sub: argparse._SubParsersAction) -> None:
                         help="wind from-direction range, deg, e.g. -90:90 (default: as for --wind-speed)")
     parser.add_argument("--gust", type=value_range, metavar="LO:HI",
                         help="Dryden gust intensity range, m/s (default: as for --wind-speed)")
-    parser.add_argument("--csv", type=Path, help="write the per-run metrics here")
+    parser.add_argument("--gains", type=Path, nargs="+", metavar="GAINS.json",
+                        help="a gain study: fly each gain set (docs/studies.md) over the same winds")
+    parser.add_argument("--csv", type=Path, help="write the per-run metrics here (per gain set and run with --gains)")
+    parser.add_argument("--summary", type=Path, help="with --gains: write the summary per gain set here (CSV)")
+    parser.add_argument("--figure", type=Path, help="with --gains: box plots per metric here (.png, .svg, .pdf)")
+    add_cluster_options(parser)
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     parser.set_defaults(func=command)

@@ -19,6 +19,7 @@ from typing import Callable
 
 import numpy as np
 
+from accel.jit import native_kernels
 from control.controller import ControllerState, FlightController
 from control.gains import GainSet
 from flight.compiled import (
@@ -79,6 +80,13 @@ class WindDraws:
         low, high = (np.array(bound, dtype=float) for bound in zip(speed, from_deg, gust))
         uniform_draws(seed, low, high, draws)
         return cls(*draws.T.copy())
+
+    def __len__(self) -> int:
+        return len(self.speed_mps)
+
+    def runs(self, lo: int, hi: int) -> WindDraws:
+        """The draws of runs lo .. hi - 1."""
+        return WindDraws(self.speed_mps[lo:hi].copy(), self.from_deg[lo:hi].copy(), self.gust_sigma_mps[lo:hi].copy())
 
 
 def _metrics(acc: np.ndarray) -> np.ndarray:
@@ -162,26 +170,35 @@ def _enter_mode(controllers: list[FlightController], phase: Phase, t: float, mea
     return engage
 
 
-def fly_montecarlo(scenario: Scenario, draws: WindDraws,
-                   progress: Callable[[float], None] = lambda seconds: None) -> np.ndarray:
-    """Fly `scenario` once per draw; the per-run metrics (runs x METRICS).
+def scenario_gains(scenario: Scenario) -> GainSet:
+    """The gains a scenario flies: Table 3-1's re-tuned set with the scenario's overrides."""
+    return GainSet.preset().updated(scenario.gain_updates())
 
-    Supports the idle, manual, closed_loop and waypoint phases, and every sensor model: the
-    airships' sensor noise, like their gusts, is their own (run i of the scenario's seed).
+
+def fly_montecarlo(scenario: Scenario, draws: WindDraws,
+                   progress: Callable[[float], None] = lambda seconds: None, *,
+                   gains: GainSet | None = None, first: int = 0, threads: int | None = None) -> np.ndarray:
+    """Fly runs first .. first + len(draws) - 1 of `scenario`, one per draw, with `gains` (None:
+    the scenario's); the per-run metrics (runs x METRICS).
+
+    This is the one Monte Carlo flight: the threaded command flies all runs in one call, each
+    task of a cluster (`flight.cluster`) a chunk of them. Run i's flight is its own whatever
+    the chunk it flies in: its wind draw, gusts and sensor noise are run i of the scenario's
+    seed. Supports the idle, manual, closed_loop and waypoint phases, and every sensor model.
     `progress` is called with the simulated seconds that every airship has flown.
-    The airships fly in independent groups of columns, one thread each (`AirshipBatch.threads`,
-    one per core), each from phase to phase at its own pace: one group's mode entries (Python)
+    The airships fly in independent groups of columns, one thread each (`threads`, default one
+    per core), each from phase to phase at its own pace: one group's mode entries (Python)
     overlap the other's flight (compiled, without the GIL), and no group waits for the other
     at the chunks' ends.
     """
     if any(p.mode == "frozen" for p in scenario.phases):
         raise ValueError("montecarlo flies idle, manual, closed_loop and waypoint phases, not frozen")
-    runs, dt = len(draws.speed_mps), scenario.dt_s
+    runs, dt = len(draws), scenario.dt_s
     params = load_params(scenario.preset, scenario.params)
-    gains = GainSet.preset().updated(scenario.gain_updates())
+    gains = gains or scenario_gains(scenario)
     wind = Wind(draws.speed_mps, draws.from_deg, draws.gust_sigma_mps, n=runs, seed=scenario.seed,
-                step_s=dt / substeps(dt, MONTECARLO_STEP_S))
-    batch = AirshipBatch(params, wind, scenario.initial.given(), order=MONTECARLO_ORDER)
+                first=first, step_s=dt / substeps(dt, MONTECARLO_STEP_S))
+    batch = AirshipBatch(params, wind, scenario.initial.given(), threads=threads, order=MONTECARLO_ORDER)
     # no frozen phases, so no command history to keep (a 60 s one per airship costs 0.1 s per 1,000)
     controllers = [FlightController(gains, thrust_max_n=params.thrust_max, dt_s=dt, history_s=dt)
                    for _ in range(runs)]
@@ -200,7 +217,7 @@ def fly_montecarlo(scenario: Scenario, draws: WindDraws,
     def fly(g: int, lo: int, hi: int, blocks: _Blocks) -> None:
         cols, fcs, j = slice(lo, hi), controllers[lo:hi], 0
         log = FlightLog(acc[cols], NO_LOG_ROWS)
-        sensors = Sensors(scenario.sensors, scenario.seed, lo, hi - lo)
+        sensors = Sensors(scenario.sensors, scenario.seed, first + lo, hi - lo)
         for phase, start, end, chunks in plan:
             engage = _enter_mode(fcs, phase, start * dt, _measure(sensors, batch.X[:, cols], start * dt))
             states = [fc.kernel_state() for fc in fcs]
@@ -235,36 +252,111 @@ def fly_montecarlo(scenario: Scenario, draws: WindDraws,
     return _metrics(acc)
 
 
-def montecarlo(scenario: Scenario, runs: int, seed: int, speed: tuple[float, float] | None,
-               from_deg: tuple[float, float] | None, gust: tuple[float, float] | None,
-               csv: Path | None, quiet: bool) -> None:
-    """`airship-gs montecarlo`: fly `scenario` `runs` times in winds drawn from the given ranges
-    (None: the scenario's montecarlo range, else its wind), write the per-run metrics as CSV
-    (all or none) and print a summary. A path that cannot be written raises UsageError, a
-    scenario Monte Carlo cannot fly ValueError, before anything is written."""
+@dataclass(frozen=True)
+class GainSetFlight:
+    """A scenario flown with a gain set (LLC gains and filters; guidance settings in the scenario)."""
+
+    name: str
+    scenario: Scenario
+    gains: GainSet
+
+
+CHUNK_RUNS = 250  # runs per cluster task: one compiled batch each, seconds of work
+
+
+def chunk_bounds(runs: int, size: int) -> list[tuple[int, int]]:
+    """Runs 0 .. runs - 1 cut into chunks (lo, hi) of `size` runs (the last may be shorter)."""
+    return [(lo, min(lo + size, runs)) for lo in range(0, runs, size)]
+
+
+def wind_draws(scenario: Scenario, runs: int, seed: int, speed: tuple[float, float] | None,
+               from_deg: tuple[float, float] | None, gust: tuple[float, float] | None) -> WindDraws:
+    """Each run's wind from the given ranges (None: the scenario's montecarlo range, else its wind)."""
+    wind, ranges = scenario.wind, scenario.montecarlo
+    sigma = wind.gust.sigma_mps if wind.gust else 0.0
+    return WindDraws.uniform(runs, seed, speed or ranges.wind_speed_mps or (wind.speed_mps, wind.speed_mps),
+                             from_deg or ranges.wind_from_deg or (wind.from_deg, wind.from_deg),
+                             gust or ranges.gust_sigma_mps or (sigma, sigma))
+
+
+class Progress:
+    """A progress bar on stderr (tqdm), shown from the first update, none when `quiet`; cleared
+    at the end of the `with` block, on an interrupt too."""
+
+    def __init__(self, total: int, unit: str, quiet: bool) -> None:
+        self.total, self.unit, self.quiet, self._bar = total, unit, quiet, None
+
+    def to(self, n: float) -> None:
+        """Show `n` of the total done."""
+        if self._bar is None and not self.quiet:
+            from tqdm import tqdm
+            self._bar = tqdm(total=self.total, unit=self.unit, file=sys.stderr, leave=False)
+        if self._bar is not None:
+            self._bar.update(round(n) - self._bar.n)
+
+    def __enter__(self) -> Progress:
+        return self
+
+    def __exit__(self, *_) -> None:
+        if self._bar is not None:
+            self._bar.close()
+
+
+def fly_sets(sets: list[GainSetFlight], draws: WindDraws, cluster: str | None = None,
+             chunk_runs: int = CHUNK_RUNS, quiet: bool = True) -> list[np.ndarray]:
+    """Fly each gain set over the same draws; its per-run metrics (runs x METRICS) each.
+
+    Without `cluster`, here: one set after the other, each in one `fly_montecarlo` call (one
+    thread per core), the bar in simulated seconds. With one (`flight.cluster.connect`), in
+    chunks of `chunk_runs` runs, each a `fly_montecarlo` call of one thread on a worker, the bar
+    in runs: run i's metrics are those of the call here, bit for bit."""
+    runs = len(draws)
+    if cluster is None:
+        duration = round(sets[0].scenario.duration_s)
+        with Progress(duration * len(sets), "sim-s", quiet) as bar:
+            return [fly_montecarlo(s.scenario, draws, lambda seconds, k=k: bar.to(k * duration + seconds),
+                                   gains=s.gains) for k, s in enumerate(sets)]
+    from flight.cluster import connect, run_chunks
+
+    if not native_kernels():  # numba's cache written once, here, before the workers read it
+        fly_montecarlo(sets[0].scenario, draws.runs(0, 1), gains=sets[0].gains, threads=1)
+    out = [np.full((runs, len(METRICS)), np.nan) for _ in sets]
+    chunks = [((k, lo, hi), (s.scenario, draws.runs(lo, hi)), {"gains": s.gains, "first": lo, "threads": 1})
+              for k, s in enumerate(sets) for lo, hi in chunk_bounds(runs, chunk_runs)]
+    with Progress(runs * len(sets), "runs", quiet) as bar, connect(cluster) as client:
+        flown = 0
+
+        def done(key: tuple[int, int, int], metrics: np.ndarray) -> None:
+            nonlocal flown
+            k, lo, hi = key
+            out[k][lo:hi] = metrics
+            flown += hi - lo
+            bar.to(flown)
+
+        run_chunks(client, fly_montecarlo, chunks, done)
+    return out
+
+
+def print_summary(metrics: np.ndarray) -> None:
+    """The completed runs and each metric's mean, 95th percentile and maximum."""
+    print(f"mission completed: {int((metrics[:, 0] == 1).sum())} of {len(metrics)}")
+    for j, name in enumerate(METRICS[1:], start=1):
+        col = metrics[:, j][~np.isnan(metrics[:, j])]
+        if col.size:
+            print(f"  {name:22s} mean {col.mean():9.3f}   p95 {np.percentile(col, 95):9.3f}   max {col.max():9.3f}")
+
+
+def montecarlo(scenario: Scenario, draws: WindDraws, csv: Path | None, quiet: bool,
+               cluster: str | None = None, chunk_runs: int = CHUNK_RUNS) -> None:
+    """`airship-gs montecarlo`: fly `scenario` once per draw, here or on `cluster` (`fly_sets`),
+    write the per-run metrics as CSV (all or none) and print a summary. A path that cannot be
+    written or a cluster that cannot be reached raises UsageError, a scenario Monte Carlo cannot
+    fly ValueError, before anything is written."""
+    runs = len(draws)
     with Outputs(csv) as outputs:
-        wind, ranges = scenario.wind, scenario.montecarlo
-        sigma = wind.gust.sigma_mps if wind.gust else 0.0
-        speed = speed or ranges.wind_speed_mps or (wind.speed_mps, wind.speed_mps)
-        from_deg = from_deg or ranges.wind_from_deg or (wind.from_deg, wind.from_deg)
-        gust = gust or ranges.gust_sigma_mps or (sigma, sigma)
-        draws = WindDraws.uniform(runs, seed, speed, from_deg, gust)
-        bar = None
-
-        def progress(seconds: float) -> None:  # the bar shows once the airships fly
-            nonlocal bar
-            if bar is None and not quiet:
-                from tqdm import tqdm
-                bar = tqdm(total=round(scenario.duration_s), unit="sim-s", file=sys.stderr, leave=False)
-            if bar is not None:
-                bar.update(round(seconds) - bar.n)
-
         start = time.perf_counter()
-        try:
-            metrics = fly_montecarlo(scenario, draws, progress)
-        finally:
-            if bar is not None:
-                bar.close()  # the bar's line cleared, on an interrupt too
+        metrics, = fly_sets([GainSetFlight("", scenario, scenario_gains(scenario))], draws, cluster,
+                            chunk_runs, quiet)
         wall = time.perf_counter() - start
         table = np.column_stack([np.arange(runs), draws.speed_mps, draws.from_deg, draws.gust_sigma_mps,
                                  metrics])
@@ -272,11 +364,6 @@ def montecarlo(scenario: Scenario, runs: int, seed: int, speed: tuple[float, flo
         if csv is not None:
             np.savetxt(outputs[csv], table, delimiter=",", header=",".join(header), comments="", fmt="%.10g")
         outputs.commit()
-    done = metrics[:, 0] == 1
     print(f"{runs} runs of {scenario.duration_s:g} s in {wall:.2f} s "
           f"({runs * scenario.duration_s / wall:,.0f} airship-seconds per second)")
-    print(f"mission completed: {done.sum()} of {runs}")
-    for j, name in enumerate(METRICS[1:], start=1):
-        col = metrics[:, j][~np.isnan(metrics[:, j])]
-        if col.size:
-            print(f"  {name:22s} mean {col.mean():9.3f}   p95 {np.percentile(col, 95):9.3f}   max {col.max():9.3f}")
+    print_summary(metrics)

@@ -34,7 +34,7 @@ def exports() -> dict[Kernel, str]:
         euler_to_quaternion: "UniTuple(f8, 4)(f8, f8, f8)",
         llc_reset: f"void({A1}, {A1})",
         guidance_reset: f"void({A1})",
-        gust_samples: f"void({A2}, i8, i8, {A2}, {A2}, f8[:,:,::1], f8[:,:,::1])",
+        gust_samples: f"void({A2}, i8, i8, i8, {A2}, {A2}, f8[:,:,::1], f8[:,:,::1])",
         uniform_draws: f"void(i8, {A1}, {A1}, {A2})",
         wind_at: f"void({A2}, f8[:,:,::1], i8, i8, i8, {A2})",
         format_block: f"i8({A2}, i8[::1], i8[:, ::1], u1[::1], i8[::1], u1[::1])",

@@ -35,9 +35,9 @@ def dryden_scales(height_m: float) -> tuple[float, float, float]:
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def gust_samples(state, seed, drawn, a, gains, axes, out):
+def gust_samples(state, seed, first, drawn, a, gains, axes, out):
     """Step each airship's three shaping filters once per sample of `out` (m x 3 x N) and write
-    the gust samples, turned from the gust axes into NED, there. Airship i is run i of `seed`;
+    the gust samples, turned from the gust axes into NED, there. Airship i is run first + i of `seed`;
     its white noise for sample number drawn + k is the pairs 2 (drawn + k) and 2 (drawn + k) + 1
     of its gust stream (`sim.noise`).
 
@@ -46,7 +46,7 @@ def gust_samples(state, seed, drawn, a, gains, axes, out):
     """
     root3 = math.sqrt(3.0)
     for i in range(out.shape[2]):
-        key = stream_key(seed, i, GUST_STREAM)
+        key = stream_key(seed, first + i, GUST_STREAM)
         for k in range(out.shape[0]):
             n0, n1 = normal_pair(key, 2 * (drawn + k))
             noise = (n0, n1, normal_pair(key, 2 * (drawn + k) + 1)[0])
@@ -109,12 +109,13 @@ class Wind:
     physics steps at a time (`block`: the mean and the gust samples, interpolated at each step
     boundary by `wind_at`, so no per-step wind array is made).
 
-    `speed_mps`, `from_deg` and `sigma_mps` are numbers or length-N arrays.
+    `speed_mps`, `from_deg` and `sigma_mps` are numbers or length-N arrays. The airships are
+    runs first .. first + n - 1 of `seed`: a Monte Carlo chunk of runs gets each run's own gusts.
     """
 
     def __init__(self, speed_mps=0.0, from_deg=0.0, sigma_mps=0.0, *, n: int = 1, seed: int = 0,
-                 height_m: float = 5.0, step_s: float = 0.01) -> None:
-        self.n, self.step_s, self.height_m, self.seed = n, step_s, height_m, seed
+                 first: int = 0, height_m: float = 5.0, step_s: float = 0.01) -> None:
+        self.n, self.step_s, self.height_m, self.seed, self.first = n, step_s, height_m, seed, first
         self.every = max(1, round(GUST_STEP_S / step_s))  # physics steps per filter step
         self.drawn = 0  # gust samples drawn so far, per airship
         self.state = np.zeros((n, 5))
@@ -148,7 +149,7 @@ class Wind:
         """The next len(out) gust samples of the shaping filters into `out` (m x 3 x N). Each
         airship's white noise is counter-based, its own, so its gusts do not depend on how
         many airships fly beside it or on how the flight is cut into blocks."""
-        gust_samples(self.state, self.seed, self.drawn, self.a, self.gains, self.axes, out)
+        gust_samples(self.state, self.seed, self.first, self.drawn, self.a, self.gains, self.axes, out)
         self.drawn += out.shape[0]
 
     def block(self, n_steps: int) -> WindBlock:

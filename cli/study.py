@@ -1,0 +1,38 @@
+"""`airship-gs study STUDY.json`: gain sets compared over the same drawn winds (docs/studies.md)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from cli.montecarlo import add_cluster_options
+from flight.outputs import UsageError
+
+
+def command(args: argparse.Namespace) -> int:
+    from flight.cluster import check_cluster
+    from flight.study import load_study, study
+
+    try:
+        if args.chunk_runs < 1:
+            raise UsageError(f"--chunk-runs: must be at least 1, got {args.chunk_runs}")
+        if args.cluster is not None:
+            check_cluster(args.cluster)
+        flights, draws = load_study(args.study)
+        study(flights, draws, args.csv, args.summary, args.figure, args.quiet, args.cluster, args.chunk_runs)
+    except (UsageError, ValueError) as exc:
+        sys.stderr.write(f"airship-gs study: {exc}\n")
+        return 2
+    return 0
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    parser = sub.add_parser("study", help="compare gain sets over the same drawn winds")
+    parser.add_argument("study", type=Path, help="study JSON file (docs/studies.md)")
+    parser.add_argument("--csv", type=Path, help="write the metrics per gain set and run here")
+    parser.add_argument("--summary", type=Path, help="write the summary per gain set here (CSV)")
+    parser.add_argument("--figure", type=Path, help="box plots per metric, one box per gain set (.png, .svg, .pdf)")
+    add_cluster_options(parser)
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.set_defaults(func=command)
