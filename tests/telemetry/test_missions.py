@@ -259,55 +259,67 @@ def test_wpl_saved_by_pymavlink_is_read_here(tmp_path):
     assert -8.01 < mission.waypoints[2][2] < -7.99
 
 
-def test_items_the_airship_cannot_fly_are_all_reported():
-    loiter = dict(_qgc_items()[1], command=19)
-    terrain = dict(_qgc_items()[2], frame=10)
-    hold = dict(_qgc_items()[3], params=[5, 0, 0, None, 47.3977, 8.5475, 500])
-    roi = dict(_qgc_items()[0], command=201)
-    items = [TAKEOFF, _qgc_items()[0], SURVEY, loiter, terrain, hold, roi,
-             dict(_qgc_items()[0], command=21), dict(_qgc_items()[1], autoContinue=False)]
+def test_items_the_airship_cannot_fly_are_all_reported_at_once_with_the_fence():
+    vtol = dict(_qgc_items()[1], command=84)  # MAV_CMD_NAV_VTOL_TAKEOFF
+    unknown = dict(_qgc_items()[1], command=31999)
+    local = dict(_qgc_items()[2], frame=1)  # MAV_FRAME_LOCAL_NED
+    jump_nowhere = dict(_qgc_items()[0], command=177, frame=2, params=[42, 1, 0, 0, 0, 0, 0])
+    jump_forwards = dict(_qgc_items()[0], command=177, frame=2, params=[4, 1, 0, 0, 0, 0, 0])
+    plan = json.loads(_plan_with([TAKEOFF, vtol, unknown, local, jump_nowhere, jump_forwards,
+                                  SURVEY, _qgc_items()[3]]))
+    plan["geoFence"]["polygons"] = [{"inclusion": True, "polygon": [[47.39, 8.54]] * 3, "version": 1}]
     with pytest.raises(MissionError) as info:
-        plan_to_mission(_plan_with(items))
+        plan_to_mission(json.dumps(plan))
     message = str(info.value)
-    assert message.startswith("mission.items: 8 item(s) the airship cannot fly: ")
-    for part in ["mission.items[0]: MAV_CMD_NAV_TAKEOFF (22)",
-                 "mission.items[2]: ComplexItem 'survey'",
-                 "mission.items[3]: MAV_CMD_NAV_LOITER_TIME (19)",
-                 "mission.items[4]: waypoint in frame MAV_FRAME_GLOBAL_TERRAIN_ALT (10)",
-                 "mission.items[5]: waypoint with a hold time of 5 s",
-                 "mission.items[6]: MAV_CMD_DO_SET_ROI (201)",
-                 "mission.items[7]: MAV_CMD_NAV_LAND (21)",
-                 "mission.items[8]: waypoint without autoContinue"]:
+    assert message.startswith("mission.items: 7 item(s) the airship cannot fly: ")
+    for part in ["mission.items[1]: MAV_CMD_NAV_VTOL_TAKEOFF (84): a navigation command",
+                 "mission.items[2]: unknown command 31999",
+                 "mission.items[3]: MAV_CMD_NAV_WAYPOINT in frame MAV_FRAME_LOCAL_NED (1)",
+                 "mission.items[4]: DO_JUMP to item 42, which the mission does not have",
+                 "mission.items[5]: DO_JUMP forwards (to mission.items[7])",
+                 "mission.items[6]: ComplexItem 'survey' without inner Items",
+                 "geoFence.polygons[0]"]:
         assert part in message
-    assert "mission.items[1]" not in message and "\n" not in message
+    assert "mission.items[0]" not in message and "\n" not in message
 
 
 def test_unflyable_wpl_items_are_reported_with_their_lines():
     text = mission_to_wpl(Mission(name="sq", waypoints=SQUARE, origin=BASE))
     lines = text.splitlines()
-    lines[2] = lines[2].replace("\t3\t16\t", "\t3\t22\t")  # takeoff
-    lines[4] = lines[4].replace("\t3\t16\t", "\t3\t178\t")  # DO_CHANGE_SPEED
+    lines[2] = lines[2].replace("\t3\t16\t", "\t3\t85\t")  # VTOL land
+    lines[4] = lines[4].replace("\t3\t16\t", "\t2\t16\t")  # a waypoint in the mission frame
     with pytest.raises(MissionError, match=r"^items: 2 item\(s\) the airship cannot fly: "
-                       r"line 3 \(item 1\): MAV_CMD_NAV_TAKEOFF \(22\); "
-                       r"line 5 \(item 3\): MAV_CMD_DO_CHANGE_SPEED \(178\)"):
+                       r"line 3 \(item 1\): MAV_CMD_NAV_VTOL_LAND \(85\): .*; "
+                       r"line 5 \(item 3\): MAV_CMD_NAV_WAYPOINT in frame MAV_FRAME_MISSION \(2\)"):
         wpl_to_mission("\n".join(lines))
 
 
 def test_long_lists_of_unflyable_items_are_counted():
-    with pytest.raises(MissionError, match=r"25 item\(s\).*; and 15 more \(it flies"):
-        plan_to_mission(_plan_with([TAKEOFF] * 25))
+    vtol = dict(_qgc_items()[1], command=84)
+    with pytest.raises(MissionError, match=r"25 item\(s\).*; and 15 more$"):
+        plan_to_mission(_plan_with([vtol] * 25))
 
 
-def test_fences_and_rally_points_are_not_dropped_silently():
+def test_a_fence_is_kept_and_rally_points_are_ignored_in_the_report():
     plan = json.loads(QGC_PLAN)
-    plan["geoFence"]["polygons"] = [{"inclusion": True, "polygon": [[47.39, 8.54]] * 3,
-                                     "version": 1}]
-    with pytest.raises(MissionError, match="^geoFence: geofences are not supported"):
-        plan_to_mission(json.dumps(plan))
-    plan = json.loads(QGC_PLAN)
-    plan["rallyPoints"]["points"] = [[47.39, 8.54, 20]]
-    with pytest.raises(MissionError, match="^rallyPoints: rally points are not supported"):
-        plan_to_mission(json.dumps(plan))
+    square = [[47.3970, 8.5450], [47.3990, 8.5450], [47.3990, 8.5490], [47.3970, 8.5490]]
+    plan["geoFence"]["polygons"] = [{"inclusion": True, "polygon": square, "version": 1}]
+    plan["rallyPoints"]["points"] = [[47.398, 8.546, 20]]
+    mission = plan_to_mission(json.dumps(plan))
+    assert len(mission.geofence.polygons) == 1 and mission.geofence.polygons[0].inclusion
+    report = {r.label: r for r in mission.items}
+    assert report["geoFence"].flown and "1 polygon(s)" in report["geoFence"].became
+    assert not report["rallyPoints"].flown and report["rallyPoints"].became.startswith("ignored")
+    again = plan_to_mission(mission_to_plan(mission))
+    assert again.geofence == mission.geofence or _max_error(
+        again.geofence.polygons[0].vertices, mission.geofence.polygons[0].vertices) < 0.01
+
+
+def test_differing_acceptance_radii_switch_at_the_smallest_noted():
+    mission = plan_to_mission(_plan_with([dict(i, params=[0, r, *i["params"][2:]])
+                                          for i, r in zip(_qgc_items(), (2, 3, 2, 0))]))
+    assert mission.switch_radius_m == 2
+    assert "switches at the smallest, 2 m" in " ".join(mission.items[1].notes)
 
 
 def _item_with_params(params):
@@ -345,9 +357,8 @@ def _item_with_params(params):
      "mission.plannedHomePosition: expected [lat, lon, alt], got a list of 2"),
     (_plan_with(plannedHomePosition=None), "origin: the file has no home position"),
     (_plan_with(_item_with_params([0, 0, 0, None, 47.3977419, 8.5467794, -3])),
-     "mission.items[0]: the waypoint is 3.00 m below the origin (D > 0)"),
-    (_plan_with([dict(i, params=[0, r, *i["params"][2:]]) for i, r in zip(_qgc_items(), (2, 3, 2, 0))]),
-     "acceptance radius (param 2) differs between waypoints (2 m, 3 m)"),
+     "mission.items: 1 item(s) the airship cannot fly: mission.items[0]: the waypoint is 3.00 m "
+     "below the origin (D > 0)"),
     (_plan_with(top={"geoFence": [1]}), "geoFence: must be an object, got a list of 1"),
     (_plan_with(top={"rallyPoints": 5}), "rallyPoints: must be an object, got 5"),
     (_plan_with(top={"version": True}), "version: unsupported plan version true"),
@@ -390,8 +401,8 @@ GOOD_ROWS = ("1\t0\t3\t16\t0\t0\t0\t0\t51.0799\t-114.1283\t6\t1",
      "line 4: index 5, expected 2"),
     (_wpl(GOOD_ROWS[0], "2\t0\t3\t16\t0\t0\t0\t0\t-95\t-114.1280\t6\t1"),
      "line 4 (item 2): latitude must be within [-90, 90] degrees, got -95.0"),
-    (_wpl(GOOD_ROWS[0], "2\t0\t3\t16\t0\t0\t0\t0\t51.0799\t-114.1280\tnan\t1"),
-     "line 4 (item 2): altitude must be a finite number, got NaN"),
+    (_wpl(GOOD_ROWS[0], "2\t0\t3\t16\t0\t0\t0\t0\t51.0799\t-114.1280\tinf\t1"),
+     "line 4 (item 2): altitude must be a finite number, got Infinity"),
     (_wpl(*GOOD_ROWS).replace("0\t1\t0\t16", "0\t1\t3\t16"),
      "line 2 (item 0): the home position must be in frame MAV_FRAME_GLOBAL (0), got frame 3"),
     (b"QGC WPL 110\n\xff\xfe", "not UTF-8 text"),
@@ -508,12 +519,12 @@ def _huge_file(fmt: str, n: int = 100_000) -> str:
 @pytest.mark.parametrize("fmt", ["json", "plan", "wpl"])
 def test_100000_waypoints_are_rejected_before_any_per_waypoint_work(fmt):
     with pytest.raises(MissionError, match=r"^(waypoints|mission.items|items): 100000 "
-                       r"(waypoints|items)\b.*, at most 1000 "):
+                       r"(waypoints|items)\b.*, at most 1000 ?0? "):
         import_mission(_huge_file(fmt))
 
 
 def test_the_size_guard_is_configurable():
     text = export_mission(Mission(name="sq", waypoints=SQUARE, origin=BASE), "plan")
-    with pytest.raises(MissionError, match="4 items, at most 3 waypoints allowed"):
+    with pytest.raises(MissionError, match=r"^waypoints: more than 3 \(DO_JUMP repeats unrolled\), at most 3 allowed"):
         import_mission(text, max_waypoints=3)
     assert len(import_mission(text, max_waypoints=4).waypoints) == 4
