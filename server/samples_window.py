@@ -2,7 +2,7 @@
 and a flight's mission metrics (GET /api/flights/{id}/metrics).
 
 Up to `max_points` samples in the window are returned as stored. Beyond, the window is cut into
-`max_points // 2` equal time buckets and each bucket gives two rows, computed by SQLite (the samples
+`max_points // 2` equal time buckets and each bucket gives two rows, computed by the database (the samples
 never come to Python): at the bucket's first time, every numeric column's minimum in the bucket, and at
 its last time, every maximum. A peak of one tick anywhere in an hour at 50 Hz is in the answer, so a
 plot of it draws the same envelope as the full log. Text columns (mode) carry the bucket's first
@@ -31,6 +31,14 @@ def _in_window(query: sa.Select, flight_id: int, t_from: float | None, t_to: flo
     return query
 
 
+def _bucket(dialect: str, x: sa.ColumnElement, last: int) -> sa.ColumnElement:
+    """min(floor(x), last) for x >= 0: SQLite's CAST truncates and its min() takes two values;
+    PostgreSQL's CAST rounds and that min() is least()."""
+    if dialect == "postgresql":
+        return sa.func.least(sa.cast(sa.func.trunc(x), sa.Integer), last)
+    return sa.func.min(sa.cast(x, sa.Integer), last)
+
+
 def samples_window(engine: sa.Engine, flight_id: int, columns: Sequence[str], t_from: float | None = None,
                    t_to: float | None = None, max_points: int = 2000) -> dict:
     """{columns, count (samples in the window), decimated, bucket_s, data: {column: [values]}}."""
@@ -47,7 +55,7 @@ def samples_window(engine: sa.Engine, flight_id: int, columns: Sequence[str], t_
             return doc
         buckets = max_points // 2
         width = (t_hi - t_lo) / buckets
-        key = sa.func.min(sa.cast((samples.c.t_s - t_lo) / width, sa.Integer), buckets - 1).label("k")
+        key = _bucket(engine.dialect.name, (samples.c.t_s - t_lo) / width, buckets - 1).label("k")
         numeric = [c for c in names if c not in TEXT_COLUMNS and c != "t_s"]
         grouped = _in_window(sa.select(
             key, sa.func.min(samples.c.seq).label("first_seq"),

@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Annotated, Any, Union
 
-from fastapi import APIRouter, Body, Depends, HTTPException
+from fastapi import APIRouter, Body, Depends, HTTPException, Request
 from pydantic import Field, StrictFloat
 from sqlalchemy.orm import Session as DBSession
 
@@ -52,10 +52,10 @@ def status_of(session: Session | None) -> dict[str, Any]:
 
 @router.post("", status_code=201, summary="Start a session (a new flight)")
 async def start_session(request: Annotated[SessionRequest, Body()], operator: Operator,
-                        runtime: Annotated[Runtime, Depends(deps.runtime)]) -> dict[str, Any]:
-    try:
-        session = await runtime.start(request, operator)
-    except SessionConflict as exc:
+                        runtime: Annotated[Runtime, Depends(deps.runtime)], http: Request) -> dict[str, Any]:
+    try:  # our address goes with the vehicle's lock: another station's 409 names it
+        session = await runtime.start(request, operator, str(http.base_url).rstrip("/"))
+    except SessionConflict as exc:  # this station's session, or another one's on the same vehicle
         raise HTTPException(409, str(exc)) from None
     except LookupError as exc:
         raise HTTPException(404, str(exc).strip("'\"")) from None

@@ -11,6 +11,7 @@ from alembic import command
 from alembic.config import Config
 
 from server.db.engine import is_sqlite
+from server.db.locks import VehicleLocks, migration_lock
 from server.db.models import Flight, samples
 from server.settings import REPO_ROOT
 
@@ -26,9 +27,9 @@ def alembic_config() -> Config:
 
 
 def upgrade(engine: sa.Engine) -> None:
-    """Bring the database to the newest revision."""
+    """Bring the database to the newest revision (one process at a time)."""
     cfg = alembic_config()
-    with engine.connect() as conn:  # migrations/env.py begins the transaction (foreign keys off first)
+    with engine.connect() as conn, migration_lock(conn):  # env.py begins the transaction (foreign keys off first)
         cfg.attributes["connection"] = conn
         command.upgrade(cfg, "head")
     enable_space_reclaim(engine)
@@ -55,9 +56,11 @@ def enable_space_reclaim(engine: sa.Engine) -> None:
 
 def mark_interrupted(engine: sa.Engine) -> list[int]:
     """Flights left `active` by a crash become `interrupted`, ended at their last stored sample
-    (at the log's last write; a flight from before that was recorded: its start plus its duration)."""
+    (at the log's last write; a flight from before that was recorded: its start plus its duration).
+    A flight another live process is flying (its vehicle locked, server/db/locks.py) stays active."""
+    flying = VehicleLocks(engine).live_flights()
     with engine.begin() as conn:
-        ids = list(conn.scalars(sa.select(Flight.id).where(Flight.status == "active")))
+        ids = [i for i in conn.scalars(sa.select(Flight.id).where(Flight.status == "active")) if i not in flying]
         for flight_id in ids:
             count, last_t = conn.execute(
                 sa.select(sa.func.count(), sa.func.max(samples.c.t_s)).where(samples.c.flight_id == flight_id)

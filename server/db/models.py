@@ -46,6 +46,7 @@ class Mission(Base):
     waypoints: Mapped[list[Any]]  # [[north_m, east_m, down_m], ...]
     guidance: Mapped[dict[str, Any]]
     origin: Mapped[dict[str, Any] | None]  # {lat_deg, lon_deg, alt_m} the NED frame is about
+    extras: Mapped[dict[str, Any] | None]  # timeline, geofence, the file's home and items (telemetry.missions)
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
     updated_at: Mapped[datetime] = mapped_column(default=utcnow, onupdate=utcnow)
 
@@ -110,3 +111,18 @@ samples = sa.Table(
     sa.Column("seq", sa.Integer, primary_key=True, autoincrement=False),
     *(_sample_column(name) for name in COLUMNS),
 )
+
+
+class VehicleLock(Base):
+    """Who runs the session of a vehicle now (server/db/locks.py): the holder a second ground station
+    names in its 409. A row outlives a crashed holder; the lock itself (PostgreSQL's advisory lock,
+    SQLite's file lock) does not, and the next holder overwrites the row."""
+
+    __tablename__ = "vehicle_locks"
+    vehicle: Mapped[str] = mapped_column(sa.String(300), primary_key=True)  # "sim", "mavlink udpin:..."
+    flight_id: Mapped[int | None] = mapped_column(sa.ForeignKey("flights.id", ondelete="SET NULL"))
+    host: Mapped[str] = mapped_column(sa.String(255))
+    pid: Mapped[int]
+    url: Mapped[str | None] = mapped_column(sa.String(300))  # the holder's own address, when known
+    operator: Mapped[str | None] = mapped_column(sa.String(64))  # the token that started it
+    started_at: Mapped[datetime] = mapped_column(default=utcnow)

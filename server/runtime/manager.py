@@ -9,6 +9,7 @@ from typing import Any
 
 from sqlalchemy.orm import Session as DBSession, sessionmaker
 
+from server.db.locks import HeldLock, VehicleBusy, VehicleLocks
 from server.db.models import Flight, Mission
 from server.db.writer import SampleWriter
 from server.runtime.hub import Hub
@@ -18,6 +19,15 @@ from server.sources.base import SourceSpec
 
 class SessionConflict(Exception):
     """Starting or stopping is not possible now (409)."""
+
+
+def vehicle_of(request: Any) -> str:
+    """What one process at a time may fly (server/db/locks.py): the simulator is one vehicle, "sim",
+    for every station on the database; a live vehicle is its MAVLink URL (and system id, if given)."""
+    if request.source != "mavlink":
+        return request.source
+    system = f" system {request.vehicle_system}" if request.vehicle_system is not None else ""
+    return f"mavlink {request.url}{system}"
 
 
 class Runtime:
@@ -30,6 +40,8 @@ class Runtime:
         self.commit_interval_s = commit_interval_s
         self.max_sessions = max_sessions
         self.sessions: dict[int, Session] = {}
+        self.vehicle_locks = VehicleLocks(sessions_db.kw["bind"])
+        self._held: dict[int, HeldLock] = {}  # by flight: the vehicle each running session holds
         self._lock = asyncio.Lock()
         self._warm: dict[str, asyncio.Future] = {}
         self._frozen: asyncio.Task | None = None
@@ -55,12 +67,16 @@ class Runtime:
         return all(f.done() for f in self._warm.values())
 
     def current(self) -> Session | None:
-        """The running session (the newest, when several are allowed)."""
+        """The running session (the newest, when several are allowed); an ended one's vehicle is released."""
         self.sessions = {k: s for k, s in self.sessions.items() if s.running}
+        for flight_id in self._held.keys() - self.sessions.keys():
+            self._held.pop(flight_id).release()
         return next(reversed(self.sessions.values()), None)
 
-    async def start(self, request: Any, operator: str | None) -> Session:
-        """Build the source, create the flight row and start the loop. ValueError: bad request (422)."""
+    async def start(self, request: Any, operator: str | None, url: str | None = None) -> Session:
+        """Take the vehicle, build the source, create the flight row and start the loop. ValueError:
+        bad request (422); SessionConflict: this or another process (`url`: this one's address)
+        runs it (409)."""
         spec = self.sources[request.source]
         async with self._lock:
             self.current()
@@ -69,16 +85,27 @@ class Runtime:
             if spec.name in self._warm:
                 await self._warm[spec.name]
             mission = await asyncio.to_thread(self._mission, getattr(request, "mission_id", None))
-            source = await asyncio.to_thread(spec.create, request)
+            try:
+                held = await asyncio.to_thread(self.vehicle_locks.acquire, vehicle_of(request), operator, url)
+            except VehicleBusy as exc:
+                raise SessionConflict(str(exc)) from None
+            try:
+                source = await asyncio.to_thread(spec.create, request)
+            except BaseException:
+                await asyncio.to_thread(held.release)
+                raise
             try:
                 if mission is not None:  # a live vehicle's upload is awaited: refused, nothing starts
                     upload = source.load_mission(mission.waypoints, mission.guidance)
                     if isinstance(upload, Future):
                         await asyncio.wrap_future(upload)
                 flight_id = await asyncio.to_thread(self._create_flight, spec, request, source, mission)
+                await asyncio.to_thread(held.set_flight, flight_id)
             except BaseException:
                 source.close()
+                await asyncio.to_thread(held.release)
                 raise
+            self._held[flight_id] = held
             session = Session(flight_id, source, self.hub, self.writer, self.commit_interval_s)
             session.gains_recorded = bool(source.gains())  # a vehicle heard later: at its first write
             if mission is not None:
@@ -97,6 +124,7 @@ class Runtime:
             raise SessionConflict("no active session")
         await session.stop(status, operator, reason)
         self.sessions.pop(session.flight_id, None)
+        self.current()  # its vehicle released
         return session.flight_id
 
     async def shutdown(self) -> None:
@@ -105,6 +133,7 @@ class Runtime:
             if session.running:
                 await session.stop("interrupted", None, "server shut down")
         self.sessions.clear()
+        self.current()  # every vehicle released
 
     # ----- database helpers (run in a thread) ---------------------------------------------------
     def _mission(self, mission_id: int | None) -> Mission | None:
@@ -128,5 +157,6 @@ class Runtime:
             return flight.id
 
     def flight_ids(self) -> set[int]:
-        return {k for k, s in self.sessions.items() if s.running}
+        """The flights flying now: this process's, and those of other processes on the database."""
+        return {k for k, s in self.sessions.items() if s.running} | self.vehicle_locks.live_flights()
 

@@ -1,4 +1,9 @@
-"""Real servers for the server tests: uvicorn on 127.0.0.1 (a free port), an SQLite file in tmp_path."""
+"""Real servers for the server tests: uvicorn on 127.0.0.1 (a free port), an SQLite file in tmp_path
+or a database on a throwaway PostgreSQL cluster (tests/postgres.py).
+
+A module (or test) marked `@pytest.mark.backends("sqlite", "postgresql")` runs its tests that use
+`backend` (through `server` or `database_url`) once per backend named: a test parameter.
+"""
 
 from __future__ import annotations
 
@@ -14,11 +19,50 @@ import uvicorn
 from cli.serve import uvicorn_config
 from server.app import create_app
 from server.settings import Settings
+from tests.postgres import Cluster, running_cluster
 from tests.waiting import wait_until
 
 TOKEN = "test-operator-token"
 AUTH = {"Authorization": f"Bearer {TOKEN}"}
 WARM_UP_S = 300.0
+BACKENDS = ("sqlite", "postgresql")
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    config.addinivalue_line("markers", "backends(*names): run the tests that use `backend` on each database "
+                                       "named (default both: sqlite, postgresql)")
+
+
+def pytest_generate_tests(metafunc: pytest.Metafunc) -> None:
+    marker = metafunc.definition.get_closest_marker("backends")
+    if marker is not None and "backend" in metafunc.fixturenames:
+        metafunc.parametrize("backend", marker.args or BACKENDS, indirect=True, scope="module")
+
+
+@pytest.fixture(scope="session")
+def postgres() -> Iterator[Cluster]:
+    """One throwaway PostgreSQL cluster for the whole run, stopped at its end."""
+    with running_cluster() as cluster:
+        yield cluster
+
+
+@pytest.fixture(scope="module")
+def backend(request: pytest.FixtureRequest) -> str:
+    """The database of the module's server: "sqlite" unless marked `backends`."""
+    return getattr(request, "param", "sqlite")
+
+
+def fresh_database(request: pytest.FixtureRequest, backend: str) -> str | None:
+    """A new empty database's URL on `backend`: None for SQLite (the data folder's file)."""
+    if backend == "sqlite":
+        return None
+    return request.getfixturevalue("postgres").new_database()
+
+
+@pytest.fixture
+def database_url(request: pytest.FixtureRequest, backend: str, tmp_path: Path) -> str:
+    """A new empty database for one test: an SQLite file in tmp_path or a PostgreSQL database."""
+    return fresh_database(request, backend) or f"sqlite:///{tmp_path}/gs.sqlite3"
 
 
 class LiveServer:
@@ -55,8 +99,9 @@ class LiveServer:
 
 
 @pytest.fixture(scope="module")
-def server(tmp_path_factory) -> Iterator[LiveServer]:
-    with LiveServer(tmp_path_factory.mktemp("gs")) as live:
+def server(request: pytest.FixtureRequest, backend: str, tmp_path_factory) -> Iterator[LiveServer]:
+    folder = tmp_path_factory.mktemp("gs")
+    with LiveServer(folder, db=fresh_database(request, backend)) as live:
         yield live
 
 

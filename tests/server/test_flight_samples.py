@@ -7,10 +7,13 @@ import io
 import math
 import time
 
+import pytest
 import sqlalchemy as sa
 
 from server.db.models import Flight, samples
 from tests.waiting import wait_until
+
+pytestmark = pytest.mark.backends("sqlite", "postgresql")
 
 HOUR_TICKS = 3600 * 50
 

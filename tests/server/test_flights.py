@@ -7,12 +7,15 @@ from datetime import datetime, timedelta, timezone
 from pathlib import Path
 
 import numpy as np
+import pytest
 import sqlalchemy as sa
 
 from server.db.engine import make_engine
 from server.db.migrate import upgrade
 from server.db.models import Event, Flight, samples
 from tests.waiting import wait_until
+
+pytestmark = pytest.mark.backends("sqlite", "postgresql")
 
 
 def test_list_filters_and_delete(server, api):
@@ -43,6 +46,7 @@ def test_list_filters_and_delete(server, api):
         assert conn.scalar(sa.select(sa.func.count()).where(samples.c.flight_id == ids[1])) > 0
 
 
+@pytest.mark.backends("sqlite")  # PostgreSQL's lock waits: test_postgres_flights.py
 def test_a_locked_database_delays_the_log_and_loses_nothing(server, api):
     """Another connection holding the write lock past the 5 s busy timeout (a long delete, a
     backup): the writer writes its batch again once it can, and every sample reaches the file."""
@@ -68,6 +72,7 @@ def test_a_locked_database_delays_the_log_and_loses_nothing(server, api):
     assert np.allclose(np.diff([float(t) for t in rows]), 0.02, rtol=0, atol=1e-9)  # every tick, none lost
 
 
+@pytest.mark.backends("sqlite")  # PostgreSQL's (auto)vacuum reuses the space: its own business
 def test_deleting_a_flight_gives_its_disk_space_back(server, api):
     engine = server.app.state.engine
     path = Path(engine.url.database)

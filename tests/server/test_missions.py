@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import time
+from pathlib import Path
 
 import pymap3d
 import pytest
@@ -12,9 +13,12 @@ import sqlalchemy as sa
 from server.db.models import Mission as MissionRow
 from tests.waiting import wait_until
 
+pytestmark = pytest.mark.backends("sqlite", "postgresql")
+
 HOME = (43.7735, -79.5019, 200.0)  # lat, lon, alt AMSL of the GPS base antenna
 ORIGIN = {"origin_lat_deg": HOME[0], "origin_lon_deg": HOME[1], "origin_alt_m": HOME[2]}
 SQUARE = [[0.0, 0.0, -4.0], [30.0, 0.0, -4.0], [30.0, 30.0, -5.0], [0.0, 30.0, -4.0]]
+FIXTURES = Path(__file__).parents[1] / "fixtures" / "missions"
 
 
 def _plan(items: list[dict]) -> str:
@@ -82,15 +86,42 @@ def test_export_without_any_origin_names_the_origin(api):
     assert r.status_code == 422 and r.json()["detail"].startswith("origin")
 
 
-def test_a_plan_with_items_the_airship_cannot_fly_is_reported_and_nothing_is_stored(api):
+def test_a_plan_with_items_the_airship_cannot_fly_is_refused_naming_each_with_the_fence(api):
     before = _count(api)
-    items = [_waypoint(0, 0, 0, 4), _waypoint(1, 10, 0, 4, command=22), _waypoint(2, 20, 0, 4),
-             _waypoint(3, 20, 0, 0, command=21)]  # NAV_TAKEOFF and NAV_LAND
-    r = api.post("/api/missions", files={"file": ("bad.plan", _plan(items), "application/json")})
+    items = [_waypoint(0, 0, 0, 4), _waypoint(1, 10, 0, 4, command=84), _waypoint(2, 20, 0, 4),
+             _waypoint(3, 20, 0, 0, command=85)]  # NAV_VTOL_TAKEOFF and NAV_VTOL_LAND
+    plan = json.loads(_plan(items))
+    plan["geoFence"]["circles"] = [{"circle": {"center": list(HOME[:2]), "radius": -5}, "inclusion": True,
+                                    "version": 1}]
+    r = api.post("/api/missions", files={"file": ("bad.plan", json.dumps(plan), "application/json")})
     assert r.status_code == 422
     detail = r.json()["detail"]
-    assert "TAKEOFF" in detail and "LAND" in detail
+    assert detail.startswith("mission.items: 3 item(s) the airship cannot fly: ")
+    assert "mission.items[1]: MAV_CMD_NAV_VTOL_TAKEOFF" in detail and "mission.items[3]: MAV_CMD_NAV_VTOL_LAND" in detail
+    assert "geoFence.circles[0]" in detail
     assert _count(api) == before
+
+
+def test_an_upload_answers_its_conversion_report_and_the_stored_mission_keeps_it(api):
+    plan = (FIXTURES / "qgc-commands.plan").read_text()
+    r = api.post("/api/missions", files={"file": ("qgc-commands.plan", plan, "application/json")})
+    assert r.status_code == 201, r.text
+    report = r.json()["report"]
+    assert len(report) == 11 and r.json()["waypoints"] == 7
+    assert report[0] == {"label": "mission.items[0]", "command": "MAV_CMD_NAV_TAKEOFF", "became":
+                         "climb to 15.0 m: waypoint 0", "flown": True, "notes": [], "inner": False}
+    assert [e["flown"] for e in report].count(False) == 3  # the ROI and the camera's on and off
+    doc = api.get(f"/api/missions/{r.json()['id']}").json()
+    assert [i["became"] for i in doc["items"]] == [e["became"] for e in report]
+    assert doc["holds_s"][2] == 10 and doc["leg_speeds_mps"][1] == 1.5
+    exported = api.get(f"/api/missions/{r.json()['id']}", params={"format": "plan"}).json()
+    assert [i["command"] for i in exported["mission"]["items"]] == [i["command"] for i in json.loads(plan)["mission"]["items"]]
+    replaced = api.put(f"/api/missions/{r.json()['id']}", content=(FIXTURES / "ardupilot-circuit.waypoints").read_bytes(),
+                       headers={"Content-Type": "text/plain"})
+    assert replaced.status_code == 200 and replaced.json()["report"][4]["became"].startswith("loop back to waypoint 0")
+    assert api.get(f"/api/missions/{r.json()['id']}").json()["loop_to"] == 0
+    own = api.post("/api/missions", json={"name": "own", "waypoints": SQUARE})
+    assert own.json()["report"] == [] and "items" not in api.get(f"/api/missions/{own.json()['id']}").json()
 
 
 def test_100000_waypoints_are_refused_quickly_and_nothing_is_stored(api):
