@@ -70,6 +70,8 @@ MAX_LISTED = 10
 """Unflyable items named in one error message; the rest are counted."""
 MAX_FILE_ITEMS = 10 * MAX_WAYPOINTS
 """A file's items, at most (a survey's camera items outnumber its waypoints)."""
+GROUND_TOLERANCE_M = 0.001
+"""A point this little below the ground (a file's rounding) is on it."""
 SAME_POINT_M = 0.01
 """A navigation item this close to the waypoint before it merges into that waypoint."""
 MAX_SPEED_MPS = upper_bound(GuidanceConfig, "u_d_mps")
@@ -114,8 +116,8 @@ class MissionItemRecord(StrictModel):
     """One item of the file a mission came from, as it came, and what the import made of it."""
 
     label: str  # where it is in the file
-    command: int | None  # None: a plan's ComplexItem (its inner items follow it)
     name: str  # the command's name, or "ComplexItem <type>"
+    command: int | None = None  # None: a plan's ComplexItem (its inner items follow it)
     frame: int | None = None
     params: list[float | None] | None = None  # param1..4, x (lat), y (lon), z (alt); null as null
     auto_continue: bool = True
@@ -170,6 +172,17 @@ class Mission(GuidanceSettings):
                 raise rule_error("loop_to", f"waypoint {self.loop_to} is the last waypoint's "
                                  "point: the loop's wayline needs a length")
         return self
+
+
+EXTRA_FIELDS = ("leg_speeds_mps", "holds_s", "loop_to", "geofence", "home", "items")
+"""A Mission's fields beyond its waypoints, origin and guidance settings (all optional)."""
+
+
+def conversion_report(mission: Mission) -> list[dict[str, Any]]:
+    """What the import made of each item of the file: label, command, what it became, flown or
+    not, notes, and whether it sits inside the ComplexItem before it (empty: no file)."""
+    return [{"label": r.label, "command": r.name, "became": r.became, "flown": r.flown,
+             "notes": r.notes, "inner": r.inner} for r in mission.items or []]
 
 
 RECORD_KEYS = ("id", "created_at", "updated_at")
@@ -338,7 +351,9 @@ class _Conversion:
 
 
 def _below_ground(conv: _Conversion, k: int, point: list[float]) -> None:
-    if point[2] > 1e-9:
+    if point[2] <= GROUND_TOLERANCE_M:
+        point[2] = min(point[2], 0.0)
+    else:
         conv.reasons.append(f"{conv.items[k].label}: the waypoint is {point[2]:.2f} m below the "
                             "origin (D > 0); waypoints must be at or above the ground")
         point[2] = 0.0

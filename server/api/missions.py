@@ -1,5 +1,6 @@
 """Missions: create from the project's JSON or an uploaded .plan / QGC WPL file, list, get (json, plan,
-wpl), replace, delete. Latitude/longitude convert to local NED about the geodetic origin: the query's
+wpl), replace, delete. Creating or replacing one answers the conversion report of its file (what each item
+became); the stored mission keeps it with the file's items, which the exports write back. Latitude/longitude convert to local NED about the geodetic origin: the query's
 `origin_*`, else the server's configured origin (the GPS base antenna), else the file's home."""
 
 from __future__ import annotations
@@ -15,10 +16,19 @@ from sqlalchemy.orm import Session as DBSession
 from starlette.datastructures import UploadFile
 
 from server.api import deps
-from server.api.schemas import RowId
+from server.api.schemas import MissionSaved, RowId
 from server.auth import require_operator
 from server.db.models import Mission as MissionRow
-from telemetry.missions import ORIGIN_ALT_RANGE_M, GeodeticOrigin, Mission, MissionError, export_mission, import_mission
+from telemetry.missions import (
+    EXTRA_FIELDS,
+    ORIGIN_ALT_RANGE_M,
+    GeodeticOrigin,
+    Mission,
+    MissionError,
+    conversion_report,
+    export_mission,
+    import_mission,
+)
 
 router = APIRouter(prefix="/api/missions", tags=["missions"])
 DB = Annotated[DBSession, Depends(deps.db)]
@@ -98,9 +108,10 @@ async def _read_mission(request: Request, origin: GeodeticOrigin | None) -> Miss
 
 
 def _columns(mission: Mission) -> dict[str, Any]:
+    extras = mission.model_dump(include=set(EXTRA_FIELDS), exclude_none=True)
     return {"name": mission.name, "waypoints": mission.waypoints,
             "guidance": mission.model_dump(include={"guidance", "u_d_mps", "switch_radius_m"}, exclude_none=True),
-            "origin": None if mission.origin is None else mission.origin.model_dump()}
+            "origin": None if mission.origin is None else mission.origin.model_dump(), "extras": extras or None}
 
 
 def _row(db: DBSession, mission_id: int) -> MissionRow:
@@ -110,21 +121,26 @@ def _row(db: DBSession, mission_id: int) -> MissionRow:
     return row
 
 
-def _document(row: MissionRow) -> Mission:
+def stored_mission(row: MissionRow) -> Mission:
+    """A stored mission row as the Mission it was saved from (timeline, geofence and file items included)."""
     return Mission.model_validate({"name": row.name, "waypoints": row.waypoints, **row.guidance,
-                                   "origin": row.origin}, context={"max_waypoints": len(row.waypoints)},
-                                  strict=False)
+                                   "origin": row.origin, **(row.extras or {})},
+                                  context={"max_waypoints": len(row.waypoints)}, strict=False)
+
+
+def _saved(row: MissionRow, mission: Mission) -> MissionSaved:
+    return MissionSaved(id=row.id, name=row.name, waypoints=len(row.waypoints), report=conversion_report(mission))
 
 
 @router.post("", status_code=201, summary="Create a mission (own JSON, or a .plan / QGC WPL 110 upload)",
              openapi_extra=_UPLOAD_BODY)
 async def create_mission(request: Request, db: DB, operator: Operator,
-                         origin_q: Annotated[OriginQuery, Query()]) -> dict[str, Any]:
+                         origin_q: Annotated[OriginQuery, Query()]) -> MissionSaved:
     mission = await _read_mission(request, _origin(request, origin_q))
     row = MissionRow(**_columns(mission))
     db.add(row)
     db.commit()
-    return {"id": row.id, "name": row.name, "waypoints": len(row.waypoints)}
+    return _saved(row, mission)
 
 
 @router.get("", summary="Stored missions, newest first")
@@ -139,7 +155,7 @@ def list_missions(db: DB) -> list[MissionSummary]:
 def get_mission(mission_id: RowId, request: Request, db: DB, origin_q: Annotated[OriginQuery, Query()],
                 format: Literal["json", "plan", "wpl"] = "json") -> Response:
     row = _row(db, mission_id)
-    mission = _document(row)
+    mission = stored_mission(row)
     if format == "json":
         doc = {"id": row.id, **mission.model_dump(exclude_none=True),
                "created_at": row.created_at.isoformat(), "updated_at": row.updated_at.isoformat()}
@@ -156,13 +172,13 @@ def get_mission(mission_id: RowId, request: Request, db: DB, origin_q: Annotated
 @router.put("/{mission_id}", summary="Replace a mission (own JSON, or a .plan / WPL upload)",
             openapi_extra=_UPLOAD_BODY)
 async def replace_mission(mission_id: RowId, request: Request, db: DB, operator: Operator,
-                          origin_q: Annotated[OriginQuery, Query()]) -> dict[str, Any]:
+                          origin_q: Annotated[OriginQuery, Query()]) -> MissionSaved:
     row = _row(db, mission_id)
     mission = await _read_mission(request, _origin(request, origin_q))
     for key, value in _columns(mission).items():
         setattr(row, key, value)
     db.commit()
-    return {"id": row.id, "name": row.name, "waypoints": len(row.waypoints)}
+    return _saved(row, mission)
 
 
 @router.delete("/{mission_id}", status_code=204, summary="Delete a mission (flights keep its name)")

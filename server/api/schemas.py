@@ -111,3 +111,24 @@ class FlightDetail(FlightOut):
     config: dict[str, Any]
     gains: dict[str, Any]
     events: list[EventOut]
+
+
+class ReportEntry(BaseModel):
+    """One item of an imported file and what it became (telemetry.missions.conversion_report)."""
+
+    label: str
+    command: str
+    became: str
+    flown: bool
+    notes: list[str]
+    inner: bool
+
+
+class MissionSaved(BaseModel):
+    """A created or replaced mission: its id, name, waypoint count and the conversion report of
+    its file (empty for the project's own JSON without items)."""
+
+    id: int
+    name: str
+    waypoints: int
+    report: list[ReportEntry]
