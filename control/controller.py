@@ -30,14 +30,16 @@ import numpy as np
 
 from control.frozen import CommandHistory, frozen_command
 from control.gains import HOVER_TRIM_N, LOOP_INDEX, THRUST_MAX_N, GainSet
+from control.geofence import NO_FENCE, checked_fence
 from control.guidance import (
     GuidanceConfig,
     checked_waypoints,
+    guidance_array,
     guidance_initial_state,
     guidance_reset,
     guidance_step,
 )
-from control.guidance_runner import progress_events
+from control.guidance_runner import Progress, progress, progress_events
 from control.kinematics import body_forward_speed, wrap_angle
 from control.layout import (
     C_SERVO,
@@ -144,6 +146,7 @@ class FlightController:
         self._gcfg = self._guidance.to_array()
         self._gstate = guidance_initial_state()
         self._waypoints = np.zeros((0, 3))
+        self._fence = NO_FENCE
         self._dt_s = dt_s
         self._failsafe_timeout_s = failsafe_timeout_s
         self._history = CommandHistory(history_s, dt_s)
@@ -255,13 +258,20 @@ class FlightController:
 
     def waypoint(self, waypoints: Iterable[Iterable[float]],
                  config: GuidanceConfig | Mapping[str, Any] | None = None,
-                 t: float | None = None) -> None:
+                 t: float | None = None, *, leg_speeds_mps: Iterable[float | None] | None = None,
+                 holds_s: Iterable[float] | None = None, loop_to: int | None = None,
+                 fence: np.ndarray | None = None) -> None:
         """Fly the waylines through `waypoints` ([N, E, D] m; the first wayline starts at
-        waypoint 0) with the guidance; `config` replaces or updates the guidance settings."""
-        arr = checked_waypoints(waypoints)
+        waypoint 0) with the guidance; `config` replaces or updates the guidance settings. The
+        timeline (`leg_speeds_mps`, `holds_s`, `loop_to`: control.guidance.checked_waypoints)
+        and the geofence (`fence`, control.geofence's array; None: none) are this mission's."""
+        arr = checked_waypoints(waypoints, leg_speeds_mps, holds_s, loop_to)
+        fence_rows = NO_FENCE if fence is None or len(fence) == 0 else checked_fence(fence)
         if config is not None:
             self.set_guidance(config, t)
         self._enter_closed("waypoint", t)
+        self._fence = fence_rows
+        self._gcfg = guidance_array(self._guidance, self._fence)
         self._waypoints = arr
         guidance_reset(self._gstate)
 
@@ -307,7 +317,7 @@ class FlightController:
             old = self._guidance.model_dump()
             changes = [{"name": k, "old": old[k], "new": v} for k, v in new.model_dump().items()
                        if old[k] != v]
-            self._guidance, self._gcfg = new, new.to_array()
+            self._guidance, self._gcfg = new, guidance_array(new, self._fence)
             self._emit("guidance", t, changes=changes)
         return self._guidance
 
@@ -344,9 +354,9 @@ class FlightController:
         # the guidance writes them, so capturing first keeps the tick's order of effects.
         self._capture_setpoints(meas)
         if self._mode == "waypoint":
-            target, done = int(self._gstate[GS_TARGET]), self._gstate[GS_DONE] != 0.0
+            before = progress(self._gstate)
             guidance_step(self._gcfg, self._gstate, self._waypoints, meas, dt, self._setp)
-            self._waypoint_events(target, done, meas, t)
+            self._waypoint_events(before, meas, t)
         if self._engage:
             llc_engage(self._params, self._llc, meas, self._setp, self._cmd)
             self._engage = False
@@ -478,7 +488,6 @@ class FlightController:
                             f"{self._failsafe_timeout_s:g} s): holding height {height:.2f} m and "
                             f"heading {math.degrees(yaw):.1f} deg at zero forward speed"))
 
-    def _waypoint_events(self, target_before: int, done_before: bool, meas: np.ndarray,
-                         t: float) -> None:
-        for kind, fields in progress_events(self._waypoints, target_before, done_before, self._gstate, meas):
+    def _waypoint_events(self, before: Progress, meas: np.ndarray, t: float) -> None:
+        for kind, fields in progress_events(self._waypoints, before, self._gstate, meas, self._fence):
             self._emit(kind, t, **fields)

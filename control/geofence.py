@@ -27,6 +27,7 @@ from accel.kernels import kernel
 F_KIND, F_SHAPE, F_NORTH, F_EAST, F_RADIUS = range(5)
 FENCE_COLS = 5
 KIND_POLYGON_IN, KIND_POLYGON_OUT, KIND_CIRCLE_IN, KIND_CIRCLE_OUT = 0.0, 1.0, 2.0, 3.0
+KINDS = (KIND_POLYGON_IN, KIND_POLYGON_OUT, KIND_CIRCLE_IN, KIND_CIRCLE_OUT)
 FENCE_LOOKAHEAD_S = 3.0
 """The breach margin: a position the ground velocity reaches within this time counts too [s]."""
 
@@ -48,6 +49,34 @@ def fence_rows(polygons: Iterable[tuple[bool, Sequence[Sequence[float]]]],
         rows.append([kind, shape, float(center[0]), float(center[1]), float(radius)])
         shape += 1
     return np.ascontiguousarray(np.array(rows, dtype=np.float64).reshape(len(rows), FENCE_COLS))
+
+
+def checked_fence(fence) -> np.ndarray:
+    """A fence array as the kernel reads it (C-contiguous float64 (m, FENCE_COLS), finite, known
+    kinds, circles of positive radius); ValueError naming `fence` when not."""
+    arr = np.ascontiguousarray(fence, dtype=np.float64)
+    if arr.ndim != 2 or arr.shape[1] != FENCE_COLS:
+        raise ValueError(f"fence: need rows of {FENCE_COLS} numbers (control.geofence), got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)) or not np.all(np.isin(arr[:, F_KIND], KINDS)):
+        raise ValueError("fence: every number must be finite and every kind one of control.geofence's")
+    circle = np.isin(arr[:, F_KIND], (KIND_CIRCLE_IN, KIND_CIRCLE_OUT))
+    if np.any(arr[circle, F_RADIUS] <= 0.0):
+        raise ValueError("fence: a circle's radius must be > 0")
+    return arr
+
+
+def shape_names(fence: np.ndarray) -> list[str]:
+    """How each shape of a fence array (by its F_SHAPE index) is named to the operator, e.g.
+    "inclusion polygon 0", "exclusion circle 1" (counted per polygons and per circles)."""
+    names: list[str] = []
+    counts = {"polygon": 0, "circle": 0}
+    for shape in np.unique(fence[:, F_SHAPE]):
+        kind = fence[np.flatnonzero(fence[:, F_SHAPE] == shape)[0], F_KIND]
+        form = "circle" if kind in (KIND_CIRCLE_IN, KIND_CIRCLE_OUT) else "polygon"
+        side = "inclusion" if kind in (KIND_POLYGON_IN, KIND_CIRCLE_IN) else "exclusion"
+        names.append(f"{side} {form} {counts[form]}")
+        counts[form] += 1
+    return names
 
 
 @kernel

@@ -35,6 +35,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from accel.kernels import column, kernel, lane_kernel
 from accel.lanemath import atan2, sincos
+from control.geofence import FENCE_COLS, checked_fence, fence_breached
 from control.guidance_laws import (
     SPEED_CUT_RATE,
     course_angles,
@@ -54,6 +55,7 @@ from control.layout import (
     G_B,
     G_CHI_MAX,
     G_ETA_MAX,
+    G_FENCE,
     G_KP_CHI,
     G_KP_ETA,
     G_KP_H,
@@ -68,16 +70,23 @@ from control.layout import (
     G_TURN_ANTICIPATION,
     G_U_D,
     GCFG_SIZE,
+    GS_BREACH,
     GS_CHI_T,
     GS_DIR,
     GS_DONE,
     GS_ETA_T,
     GS_FRESH,
+    GS_FROM,
     GS_H_D,
+    GS_HOLD_LEFT,
+    GS_HOVER,
+    GS_HOVER_AT,
+    GS_LEG_U,
     GS_LENGTH,
     GS_LINE,
     GS_PSI_D,
     GS_ROT,
+    GS_SAFE,
     GS_SPEED_CUT,
     GS_TARGET,
     GS_THETA_D,
@@ -97,13 +106,20 @@ from control.layout import (
     M_VE,
     M_VN,
     M_YAW,
+    ROUTE_COLS,
     S_HEIGHT,
     S_PITCH,
     S_ROLL,
     S_U,
     S_YAW,
     S_YAW_RATE,
+    W_HOLD,
+    W_NEXT,
+    W_SPEED,
 )
+
+MAX_HOLD_S = 86_400.0  # a hold at a waypoint, at most [s]
+U_D_MAX_MPS = 5.0  # the forward-speed setting, and a leg's, at most
 
 
 class GuidanceConfig(BaseModel):
@@ -122,7 +138,7 @@ class GuidanceConfig(BaseModel):
     psi_rate_max_dps: float = Field(15.0, gt=0.0, le=180.0, description="psi_d rate limit")
     theta_rate_max_dps: float = Field(5.0, gt=0.0, le=180.0, description="theta_d rate limit")
     theta_max_deg: float = Field(20.0, gt=0.0, le=45.0, description="|theta_d| limit [deg]")
-    u_d_mps: float = Field(1.0, ge=0.0, le=5.0, description="desired forward speed [m/s]")
+    u_d_mps: float = Field(1.0, ge=0.0, le=U_D_MAX_MPS, description="desired forward speed [m/s]")
     phi_d_deg: float = Field(0.0, ge=-30.0, le=30.0, description="desired roll [deg]")
     switch_radius_m: float = Field(4.0, gt=0.0, le=100.0, description="wayline switch radius")
     lookahead_m: float = Field(4.0, gt=0.0, le=100.0, description="ghost look-ahead Delta [m]")
@@ -154,15 +170,82 @@ class GuidanceConfig(BaseModel):
         return cfg
 
 
-def checked_waypoints(waypoints) -> np.ndarray:
-    """Waypoints as a C-contiguous float64 (n, 3) array of [N, E, D] m; ValueError when not."""
+def _per_waypoint(field: str, values, n: int, lo: float, hi: float, default: float,
+                  above: bool) -> np.ndarray:
+    """One number per waypoint (None: `default`) within lo..hi (lo excluded when `above`)."""
+    out = np.full(n, default)
+    if values is None:
+        return out
+    values = list(values)
+    if len(values) != n:
+        raise ValueError(f"{field}: need one value per waypoint ({n}), got {len(values)}")
+    for i, v in enumerate(values):
+        if v is None:
+            continue
+        if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)) or not math.isfinite(v):
+            raise ValueError(f"{field}[{i}]: must be a finite number or null, got {v!r}")
+        if not (lo < v if above else lo <= v) or v > hi:
+            raise ValueError(f"{field}[{i}]: {v:g} is out of range {'(' if above else '['}{lo:g}, {hi:g}]")
+        out[i] = float(v)
+    return out
+
+
+def checked_waypoints(waypoints, leg_speeds_mps=None, holds_s=None, loop_to: int | None = None) -> np.ndarray:
+    """The route the kernel flies (control.layout W_*: C-contiguous float64 (n, ROUTE_COLS)) of
+    waypoints [[N, E, D] m, ...] and their timeline: `leg_speeds_mps`, one per waypoint, the u_d
+    of the wayline leaving it (None: the setting's u_d); `holds_s`, seconds to hover at each once
+    reached (the first waypoint's only when a loop comes back to it); `loop_to`: after the last
+    waypoint fly on to this one, for ever. A route (n, ROUTE_COLS) is checked the same way.
+    ValueError naming the field when not valid."""
     arr = np.ascontiguousarray(waypoints, dtype=np.float64)
+    if arr.ndim == 2 and arr.shape[1] == ROUTE_COLS and leg_speeds_mps is None and holds_s is None \
+            and loop_to is None:
+        return _checked_route(arr)
     if arr.ndim != 2 or arr.shape[1] != 3 or arr.shape[0] < 2:
         raise ValueError(f"waypoints: need a list of at least 2 [N, E, D] points, "
                          f"got shape {arr.shape}")
     if not np.all(np.isfinite(arr)):
         raise ValueError("waypoints: every coordinate must be a finite number")
-    return arr
+    n = arr.shape[0]
+    route = np.empty((n, ROUTE_COLS))
+    route[:, :3] = arr
+    route[:, W_SPEED] = _per_waypoint("leg_speeds_mps", leg_speeds_mps, n, 0.0,
+                                      U_D_MAX_MPS, math.nan, True)
+    route[:, W_HOLD] = _per_waypoint("holds_s", holds_s, n, 0.0, MAX_HOLD_S, 0.0, False)
+    route[:, W_NEXT] = np.arange(1, n + 1)
+    route[n - 1, W_NEXT] = -1.0
+    if loop_to is not None:
+        if isinstance(loop_to, bool) or not isinstance(loop_to, (int, np.integer)) or not 0 <= loop_to <= n - 2:
+            raise ValueError(f"loop_to: must be a waypoint index from 0 to {n - 2} (before the last), got {loop_to!r}")
+        route[n - 1, W_NEXT] = float(loop_to)
+    return route
+
+
+def _checked_route(route: np.ndarray) -> np.ndarray:
+    n = route.shape[0]
+    following = route[:-1, W_NEXT]
+    if n < 2 or not np.array_equal(following, np.arange(1, n)):
+        raise ValueError("waypoints: a route's W_NEXT must be the next waypoint but for the last")
+    last = route[-1, W_NEXT]
+    speeds = [None if math.isnan(v) else float(v) for v in route[:, W_SPEED]]
+    return checked_waypoints(route[:, :3], speeds, route[:, W_HOLD].tolist(),
+                             None if last == -1.0 else (int(last) if last == int(last) else float(last)))
+
+
+def guidance_array(config: GuidanceConfig, fence: np.ndarray | None = None) -> np.ndarray:
+    """The kernel's config array: the settings (`GuidanceConfig.to_array`) followed by the
+    geofence's rows (control.geofence; None or empty: no fence)."""
+    cfg = config.to_array()
+    if fence is None or len(fence) == 0:
+        return cfg
+    return np.concatenate([cfg, checked_fence(fence).ravel()])
+
+
+@lane_kernel
+def config_fence(cfg: np.ndarray) -> np.ndarray:
+    """The fence rows of a config array (a view; no rows: no fence). Inlined, as `column`: a
+    kernel without reference counting may return only an array it was given."""
+    return cfg[G_FENCE:].reshape(((cfg.shape[0] - G_FENCE) // FENCE_COLS, FENCE_COLS))
 
 
 @kernel
@@ -175,6 +258,9 @@ def guidance_reset(gstate: np.ndarray) -> None:
     gstate[GS_TARGET] = 1.0
     gstate[GS_DONE] = 0.0
     gstate[GS_SPEED_CUT] = 0.0
+    gstate[GS_HOVER] = 0.0
+    gstate[GS_FROM] = 0.0
+    gstate[GS_BREACH] = 0.0
 
 
 def guidance_initial_state() -> np.ndarray:
@@ -186,10 +272,16 @@ def guidance_initial_state() -> np.ndarray:
 
 @kernel
 def _wayline(gstates: np.ndarray, i: int, waypoints: np.ndarray, target: int) -> None:
-    """Cache the geometry of the wayline ending at `target` (Fig 3-14, eq 3.10) in gstate."""
-    dn = waypoints[target, 0] - waypoints[target - 1, 0]
-    de = waypoints[target, 1] - waypoints[target - 1, 1]
-    dd = waypoints[target, 2] - waypoints[target - 1, 2]
+    """Cache the geometry of the wayline ending at `target` (Fig 3-14, eq 3.10) in gstate: from
+    GS_FROM when the route goes from it to `target` (a loop back, the end of a hold), else from
+    the waypoint before."""
+    n = waypoints.shape[0]
+    start = int(gstates[GS_FROM, i])
+    if start < 0 or start >= n or int(waypoints[start, W_NEXT]) != target:
+        start = target - 1 if target > 0 else n - 1
+    dn = waypoints[target, 0] - waypoints[start, 0]
+    de = waypoints[target, 1] - waypoints[start, 1]
+    dd = waypoints[target, 2] - waypoints[start, 2]
     chi_t, eta_t, length = wayline_angles(dn, de, dd)
     gstates[GS_CHI_T, i], gstates[GS_ETA_T, i], gstates[GS_LENGTH, i] = chi_t, eta_t, length
     cc, sc, ce, se = track_rotation(chi_t, eta_t)
@@ -197,8 +289,10 @@ def _wayline(gstates: np.ndarray, i: int, waypoints: np.ndarray, target: int) ->
     gstates[GS_ROT + 2, i], gstates[GS_ROT + 3, i] = ce, se
     scale = 1.0 / length if length > 0.0 else 0.0
     for k in range(3):
-        gstates[GS_W0 + k, i] = waypoints[target - 1, k]
+        gstates[GS_W0 + k, i] = waypoints[start, k]
     gstates[GS_DIR, i], gstates[GS_DIR + 1, i], gstates[GS_DIR + 2, i] = dn * scale, de * scale, dd * scale
+    gstates[GS_FROM, i] = start
+    gstates[GS_LEG_U, i] = waypoints[start, W_SPEED]
     gstates[GS_LINE, i] = target
 
 
@@ -229,44 +323,117 @@ def _switch_due(cfg: np.ndarray, gstates: np.ndarray, i: int, meas: np.ndarray) 
 
 
 @kernel
+def _hover_at(gstates: np.ndarray, i: int, north: float, east: float, down: float) -> None:
+    """Hover from now on at (north, east, down) [m] (see `_hover`)."""
+    gstates[GS_HOVER, i] = 1.0
+    gstates[GS_HOVER_AT, i], gstates[GS_HOVER_AT + 1, i], gstates[GS_HOVER_AT + 2, i] = north, east, down
+
+
+@kernel
+def _reached(gstates: np.ndarray, i: int, waypoints: np.ndarray, target: int) -> bool:
+    """The target waypoint is reached: True when the airship hovers there now, for its hold
+    (GS_HOLD_LEFT) or, at the end of the route, for good (GS_DONE)."""
+    gstates[GS_TARGET, i] = target
+    hold, last = waypoints[target, W_HOLD] > 0.0, waypoints[target, W_NEXT] < 0.0
+    if hold:
+        gstates[GS_HOLD_LEFT, i] = waypoints[target, W_HOLD]
+    elif last:
+        gstates[GS_DONE, i] = 1.0
+    if hold or last:
+        _hover_at(gstates, i, waypoints[target, 0], waypoints[target, 1], waypoints[target, 2])
+    return hold or last
+
+
+@kernel
 def _advance(cfg: np.ndarray, gstates: np.ndarray, i: int, waypoints: np.ndarray,
              meas: np.ndarray) -> None:
-    """Move the target past reached (or passed, or zero-length) waylines; set GS_DONE at the end."""
+    """Move the target past reached (or passed, or zero-length) waylines, along the route's
+    W_NEXT, at most once round it per tick; stop at a waypoint with a hold, and at the end
+    (GS_DONE)."""
     n = waypoints.shape[0]
     target = int(gstates[GS_TARGET, i])
     if target >= n:
-        gstates[GS_DONE, i], gstates[GS_TARGET, i] = 1.0, n - 1
+        _reached(gstates, i, waypoints, n - 1)
         return
     if gstates[GS_LINE, i] != target:
         _wayline(gstates, i, waypoints, target)
-    while _switch_due(cfg, gstates, i, meas):
-        target += 1
-        if target >= n:
-            gstates[GS_DONE, i], gstates[GS_TARGET, i] = 1.0, n - 1
+    for _ in range(n):
+        if not _switch_due(cfg, gstates, i, meas):
+            break
+        if _reached(gstates, i, waypoints, target):
             return
+        gstates[GS_FROM, i] = target
+        target = int(waypoints[target, W_NEXT])
         _wayline(gstates, i, waypoints, target)
     gstates[GS_TARGET, i] = target
+
+
+@kernel
+def _hold_tick(gstates: np.ndarray, i: int, waypoints: np.ndarray, dt: float) -> None:
+    """Count a hold down; at its end fly on to the next waypoint (or, at the end of the route,
+    stay: GS_DONE)."""
+    left = gstates[GS_HOLD_LEFT, i] - dt
+    gstates[GS_HOLD_LEFT, i] = left
+    if left > 1e-9:
+        return
+    gstates[GS_HOLD_LEFT, i] = math.nan
+    target = int(gstates[GS_TARGET, i])
+    after = int(waypoints[target, W_NEXT])
+    if after < 0:
+        gstates[GS_DONE, i] = 1.0
+        return
+    gstates[GS_HOVER, i] = 0.0
+    gstates[GS_FROM, i] = target
+    gstates[GS_TARGET, i] = after
+
+
+@kernel
+def _capture(cfg: np.ndarray, gstates: np.ndarray, i: int, meas: np.ndarray) -> None:
+    """On the first tick the setpoints start from the measured yaw, pitch (limited) and height."""
+    if gstates[GS_FRESH, i] != 0.0:
+        gstates[GS_PSI_D, i] = meas[M_YAW, i]
+        gstates[GS_THETA_D, i] = min(max(meas[M_PITCH, i], -cfg[G_THETA_MAX]), cfg[G_THETA_MAX])
+        gstates[GS_H_D, i] = -meas[M_DOWN, i]
+        gstates[GS_FRESH, i] = 0.0
+
+
+@kernel
+def _fence_check(cfg: np.ndarray, gstates: np.ndarray, i: int, meas: np.ndarray) -> None:
+    """The guidance' geofence failsafe: on a breach (control.geofence.fence_breached: outside
+    now or within the look-ahead) hover at the last position measured inside (GS_SAFE; the
+    position now if none) for good (GS_BREACH); else remember the position as inside."""
+    if gstates[GS_BREACH, i] != 0.0:
+        return
+    north, east, down = meas[M_NORTH, i], meas[M_EAST, i], meas[M_DOWN, i]
+    if not fence_breached(config_fence(cfg), north, east, meas[M_VN, i], meas[M_VE, i]):
+        gstates[GS_SAFE, i], gstates[GS_SAFE + 1, i], gstates[GS_SAFE + 2, i] = north, east, down
+        return
+    if math.isnan(gstates[GS_SAFE, i]):
+        gstates[GS_SAFE, i], gstates[GS_SAFE + 1, i], gstates[GS_SAFE + 2, i] = north, east, down
+    _capture(cfg, gstates, i, meas)
+    gstates[GS_BREACH, i] = 1.0
+    gstates[GS_HOLD_LEFT, i] = math.nan
+    _hover_at(gstates, i, gstates[GS_SAFE, i], gstates[GS_SAFE + 1, i], gstates[GS_SAFE + 2, i])
 
 
 @lane_kernel
 def _hover(cfg: np.ndarray, gstates: np.ndarray, i: int, waypoints: np.ndarray, meas: np.ndarray,
            dt: float) -> None:
-    """After the last waypoint, hover there: pitch to level, h_d to its height, and within the
-    switch radius the heading held at zero speed; outside it (blown off by the wind), turn back
-    toward the waypoint at the yaw-rate limit and fly back at K_P_h per metre beyond the radius,
-    at most u_d, while heading toward it. Branch-free, for SIMD lanes: an airship still on its
-    waylines is left as it is."""
-    done = gstates[GS_DONE, i] != 0.0
-    last = waypoints.shape[0] - 1
+    """Hover at GS_HOVER_AT (after the last waypoint, in a hold, after a geofence breach): pitch
+    to level, h_d to its height, and within the switch radius the heading held at zero speed;
+    outside it (blown off by the wind), turn back toward the point at the yaw-rate limit and fly
+    back at K_P_h per metre beyond the radius, at most u_d, while heading toward it.
+    Branch-free, for SIMD lanes: an airship still on its waylines is left as it is."""
+    done = gstates[GS_HOVER, i] != 0.0
     theta_d, psi_d, h_d = gstates[GS_THETA_D, i], gstates[GS_PSI_D, i], gstates[GS_H_D, i]
-    dn, de = waypoints[last, 0] - meas[M_NORTH, i], waypoints[last, 1] - meas[M_EAST, i]
+    dn, de = gstates[GS_HOVER_AT, i] - meas[M_NORTH, i], gstates[GS_HOVER_AT + 1, i] - meas[M_EAST, i]
     beyond = math.sqrt(dn * dn + de * de) - cfg[G_SWITCH_RADIUS]
     error = wrap_angle(atan2(de, dn) - psi_d)
     back = done & (beyond > 0.0)
     u_back = min(cfg[G_U_D], cfg[G_KP_H] * beyond) * max(sincos(error)[1], 0.0)
     level = rate_limited(theta_d, -theta_d / dt, cfg[G_THETA_RATE_MAX], dt)
     gstates[GS_THETA_D, i] = level if done else theta_d
-    h_rate = height_setpoint_rate(-waypoints[last, 2], 0.0, h_d, cfg[G_KP_H])
+    h_rate = height_setpoint_rate(-gstates[GS_HOVER_AT + 2, i], 0.0, h_d, cfg[G_KP_H])
     gstates[GS_H_D, i] = h_d + h_rate * dt if done else h_d
     gstates[GS_PSI_D, i] = rate_limited(psi_d, error / dt, cfg[G_PSI_RATE_MAX], dt) if back else psi_d
     gstates[GS_U_D, i] = u_back if back else (0.0 if done else gstates[GS_U_D, i])
@@ -315,7 +482,7 @@ def _dynamic(cfg: np.ndarray, gstates: np.ndarray, i: int, meas: np.ndarray, dt:
     h_line_rate = sin_eta_t * dx_dt if on_segment else 0.0
     h_d = gstates[GS_H_D, i]
     h_d += height_setpoint_rate(h_line, h_line_rate, h_d, cfg[G_KP_H]) * dt
-    flying = gstates[GS_DONE, i] == 0.0
+    flying = gstates[GS_HOVER, i] == 0.0
     gstates[GS_PSI_D, i] = psi_d if flying else gstates[GS_PSI_D, i]
     gstates[GS_THETA_D, i] = (min(max(theta_d, -cfg[G_THETA_MAX]), cfg[G_THETA_MAX]) if flying
                               else gstates[GS_THETA_D, i])
@@ -326,15 +493,11 @@ def _dynamic(cfg: np.ndarray, gstates: np.ndarray, i: int, meas: np.ndarray, dt:
 def _begin(cfg: np.ndarray, gstates: np.ndarray, i: int, waypoints: np.ndarray, meas: np.ndarray,
            dt: float) -> None:
     """A tick's airship-by-airship work: setpoints from the measured state on the first tick,
-    the waypoint switches, then (unless that was the last waypoint: `_hover`) the track
-    position and the ghost law."""
-    if gstates[GS_FRESH, i] != 0.0:
-        gstates[GS_PSI_D, i] = meas[M_YAW, i]
-        gstates[GS_THETA_D, i] = min(max(meas[M_PITCH, i], -cfg[G_THETA_MAX]), cfg[G_THETA_MAX])
-        gstates[GS_H_D, i] = -meas[M_DOWN, i]
-        gstates[GS_FRESH, i] = 0.0
+    the waypoint switches, then (unless it hovers now: `_hover`) the track position and the
+    ghost law."""
+    _capture(cfg, gstates, i, meas)
     _advance(cfg, gstates, i, waypoints, meas)
-    if gstates[GS_DONE, i] == 0.0:
+    if gstates[GS_HOVER, i] == 0.0:
         gstates[GS_XT, i], gstates[GS_YT, i], gstates[GS_ZT, i] = track_position(gstates, i, meas)
         if cfg[G_LAW] == LAW_GHOST:
             _ghost(cfg, gstates, i, meas, dt)
@@ -346,7 +509,8 @@ def _speed(cfg: np.ndarray, gstates: np.ndarray, i: int, meas: np.ndarray, dt: f
     (`control.guidance_laws.speed_cut`) of the ground course's angle chi~ to the active wayline
     (none below the minimum ground speed), kept in GS_SPEED_CUT: it grows by at most
     SPEED_CUT_RATE per second and falls at once. Both laws fly it; turn_anticipation 0 leaves
-    u_d exactly as it is (the cut is always finite)."""
+    u_d exactly as it is (the cut is always finite). u_d is the wayline's own (GS_LEG_U) when
+    the route gives one, else the setting."""
     vn, ve = meas[M_VN, i], meas[M_VE, i]
     ground = math.sqrt(vn * vn + ve * ve)
     along = gstates[GS_ROT, i] * vn + gstates[GS_ROT + 1, i] * ve
@@ -354,7 +518,9 @@ def _speed(cfg: np.ndarray, gstates: np.ndarray, i: int, meas: np.ndarray, dt: f
     cut = gstates[GS_SPEED_CUT, i]
     cut = min(speed_cut(cos_error), cut + SPEED_CUT_RATE * dt)
     gstates[GS_SPEED_CUT, i] = cut
-    return cfg[G_U_D] * (1.0 - cfg[G_TURN_ANTICIPATION] * cut)
+    leg = gstates[GS_LEG_U, i]
+    u_d = cfg[G_U_D] if math.isnan(leg) else leg
+    return u_d * (1.0 - cfg[G_TURN_ANTICIPATION] * cut)
 
 
 @lane_kernel
@@ -365,7 +531,7 @@ def _setpoints(cfg: np.ndarray, gstates: np.ndarray, i: int, meas: np.ndarray, d
     setps[S_ROLL, i] = cfg[G_PHI_D]
     setps[S_PITCH, i] = gstates[GS_THETA_D, i]
     setps[S_YAW, i] = gstates[GS_PSI_D, i]
-    setps[S_U, i] = gstates[GS_U_D, i] if gstates[GS_DONE, i] != 0.0 else u_wayline
+    setps[S_U, i] = gstates[GS_U_D, i] if gstates[GS_HOVER, i] != 0.0 else u_wayline
     setps[S_HEIGHT, i] = gstates[GS_H_D, i]
     setps[S_YAW_RATE, i] = math.nan
 
@@ -382,20 +548,24 @@ def _routine(cfg: np.ndarray, gstates: np.ndarray, i: int) -> bool:
 def guidance_step_columns(cfg: np.ndarray, gstates: np.ndarray, waypoints: np.ndarray,
                           meas: np.ndarray, dt: float, setps: np.ndarray) -> None:
     """One guidance tick of every airship, one per column of `gstates`, `meas` and `setps` (the
-    setpoints out): each step for all airships in turn. The track positions, the dynamic law
-    and the hover run on SIMD lanes; the first tick, the switches and the ghost law airship by
-    airship."""
+    setpoints out), on the route `waypoints` (control.layout W_*): each step for all airships
+    in turn. The track positions, the dynamic law and the hover run on SIMD lanes; the fence
+    check, the holds, the first tick, the switches and the ghost law airship by airship."""
     n = gstates.shape[1]
     for i in range(n):
         gstates[GS_XT, i], gstates[GS_YT, i], gstates[GS_ZT, i] = track_position(gstates, i, meas)
-    ghost, hovering = cfg[G_LAW] == LAW_GHOST, False
+    ghost, hovering, fenced = cfg[G_LAW] == LAW_GHOST, False, cfg.shape[0] > G_FENCE
     for i in range(n):
-        if gstates[GS_DONE, i] == 0.0:
+        if fenced:
+            _fence_check(cfg, gstates, i, meas)
+        if not math.isnan(gstates[GS_HOLD_LEFT, i]):
+            _hold_tick(gstates, i, waypoints, dt)
+        if gstates[GS_HOVER, i] == 0.0:
             if not _routine(cfg, gstates, i):
                 _begin(cfg, gstates, i, waypoints, meas, dt)
             elif ghost:
                 _ghost(cfg, gstates, i, meas, dt)
-        hovering |= gstates[GS_DONE, i] != 0.0
+        hovering |= gstates[GS_HOVER, i] != 0.0
     if not ghost:
         for i in range(n):
             _dynamic(cfg, gstates, i, meas, dt)

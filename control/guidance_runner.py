@@ -9,28 +9,35 @@ each step's dt [s]. A step of less than MIN_STEP_S is not integrated: its time i
 the next step (live samples may arrive in bursts); one longer than MAX_DT_S is integrated as
 MAX_DT_S, as the FlightController does (no setpoint jumps after a gap).
 
-Events, as the FlightController's: {"type": "waypoint_reached", "index", "distance_m"} and
-{"type": "mission_complete", "hover_at"}, drained by the caller (who adds the time).
+Events, as the FlightController's (`progress_events`): "waypoint_reached" (index, distance_m),
+"hold_start" (index, hold_s), "hold_end" (index, held_s), "loop_back" (from, to),
+"mission_complete" (hover_at) and "geofence_breach" (fence, shape, hold_at, message), drained by
+the caller (who adds the time).
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Iterable
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
+from control.geofence import FENCE_LOOKAHEAD_S, NO_FENCE, breached_shape, checked_fence, shape_names
 from control.guidance import (
     GuidanceConfig,
     checked_waypoints,
+    guidance_array,
     guidance_initial_state,
     guidance_reset,
     guidance_step,
 )
 from control.layout import (
+    GS_BREACH,
     GS_DONE,
     GS_FRESH,
+    GS_HOLD_LEFT,
+    GS_SAFE,
     GS_TARGET,
     GS_XT,
     GS_YT,
@@ -38,12 +45,16 @@ from control.layout import (
     M_DOWN,
     M_EAST,
     M_NORTH,
+    M_VE,
+    M_VN,
     S_HEIGHT,
     S_PITCH,
     S_ROLL,
     S_U,
     S_YAW,
     SETP_SIZE,
+    W_HOLD,
+    W_NEXT,
 )
 
 MIN_STEP_S = 1e-3
@@ -52,29 +63,92 @@ SETPOINT_INDEX = {"roll_rad": S_ROLL, "pitch_rad": S_PITCH, "yaw_rad": S_YAW, "u
                   "height_m": S_HEIGHT}
 
 
-def progress_events(waypoints: np.ndarray, target_before: int, done_before: bool,
-                    gstate: np.ndarray, meas: np.ndarray) -> list[tuple[str, dict[str, Any]]]:
-    """The waypoint_reached / mission_complete events of one guidance step, as (type, fields):
-    every target passed since `target_before`, and the last one when the mission got done."""
-    target, done = int(gstate[GS_TARGET]), gstate[GS_DONE] != 0.0
-    reached = list(range(target_before, target))
-    if done and not done_before:
-        reached.append(target)
-    position = (meas[M_NORTH], meas[M_EAST], meas[M_DOWN])
-    events = [("waypoint_reached", {"index": index, "distance_m": math.dist(position, waypoints[index])})
-              for index in reached]
-    if done and not done_before:
-        events.append(("mission_complete", {"hover_at": waypoints[target].tolist()}))
+class Progress(NamedTuple):
+    """Where the guidance is on its route (`progress`), to compare before and after a step."""
+
+    target: int
+    done: bool
+    holding: bool
+    breach: bool
+
+
+def progress(gstate: np.ndarray) -> Progress:
+    """The guidance state's progress now."""
+    return Progress(int(gstate[GS_TARGET]), bool(gstate[GS_DONE] != 0.0), not math.isnan(gstate[GS_HOLD_LEFT]),
+                    bool(gstate[GS_BREACH] != 0.0))
+
+
+def progress_events(route: np.ndarray, before: Progress, gstate: np.ndarray, meas: np.ndarray,
+                    fence: np.ndarray = NO_FENCE) -> list[tuple[str, dict[str, Any]]]:
+    """The events of one guidance step on `route` (control.layout W_*), as (type, fields): a
+    hold's end ("hold_end"), every waypoint passed ("waypoint_reached"), the loop back after the
+    last one ("loop_back"), a hold's start ("hold_start"), the end of the route
+    ("mission_complete") and a geofence breach ("geofence_breach", naming the shape)."""
+    now = progress(gstate)
+    following = route[:, W_NEXT].astype(int)
+    last = route.shape[0] - 1
+    position = (float(meas[M_NORTH]), float(meas[M_EAST]), float(meas[M_DOWN]))
+    events: list[tuple[str, dict[str, Any]]] = []
+
+    def reached(index: int) -> None:
+        events.append(("waypoint_reached", {"index": index, "distance_m": math.dist(position, route[index, :3])}))
+
+    def left(index: int) -> None:
+        if index == last and following[index] >= 0:
+            events.append(("loop_back", {"from": index, "to": int(following[index])}))
+
+    k = before.target
+    new_hold = now.holding and (not before.holding or now.target != before.target)
+    if before.holding and (not now.holding or now.target != before.target) and not now.breach:
+        events.append(("hold_end", {"index": k, "held_s": float(route[k, W_HOLD])}))
+        left(k)
+        k = int(following[k]) if not now.done else k
+    if not (before.holding or before.done or before.breach) or k != before.target:
+        for _ in range(route.shape[0]):
+            if k == now.target or k < 0:
+                break
+            reached(k)
+            left(k)
+            k = int(following[k])
+    if new_hold:
+        reached(now.target)
+        events.append(("hold_start", {"index": now.target, "hold_s": float(route[now.target, W_HOLD])}))
+    if now.done and not before.done:
+        if not before.holding:
+            reached(now.target)
+        events.append(("mission_complete", {"hover_at": route[now.target, :3].tolist()}))
+    if now.breach and not before.breach:
+        events.append(("geofence_breach", breach_fields(fence, gstate, meas)))
     return events
 
 
-class GuidanceRunner:
-    """The guidance over `waypoints` ([N, E, D] m) with `config` (see the module docstring)."""
+def breach_fields(fence: np.ndarray, gstate: np.ndarray, meas: np.ndarray) -> dict[str, Any]:
+    """A geofence breach event's fields: the shape left or entered (where the airship is, or
+    where its ground velocity takes it within the look-ahead), where it holds, and a message."""
+    north, east = float(meas[M_NORTH]), float(meas[M_EAST])
+    shape = breached_shape(fence, north, east)
+    if shape < 0:
+        shape = breached_shape(fence, north + FENCE_LOOKAHEAD_S * float(meas[M_VN]),
+                               east + FENCE_LOOKAHEAD_S * float(meas[M_VE]))
+    name = shape_names(fence)[shape] if shape >= 0 else "geofence"
+    hold = [float(gstate[GS_SAFE + k]) for k in range(3)]
+    return {"fence": name, "shape": shape, "hold_at": hold,
+            "message": (f"geofence breach ({name}): holding at N {hold[0]:.1f} m, E {hold[1]:.1f} m, "
+                        f"height {-hold[2]:.1f} m until the mode changes")}
 
-    def __init__(self, waypoints: Iterable[Iterable[float]], config: GuidanceConfig | None = None) -> None:
-        self.waypoints = checked_waypoints(waypoints)
+
+class GuidanceRunner:
+    """The guidance over `waypoints` ([N, E, D] m) with `config` (see the module docstring), and
+    the route's timeline and geofence as `control.guidance.checked_waypoints` and
+    `guidance_array` take them."""
+
+    def __init__(self, waypoints: Iterable[Iterable[float]], config: GuidanceConfig | None = None, *,
+                 leg_speeds_mps: Iterable[float | None] | None = None, holds_s: Iterable[float] | None = None,
+                 loop_to: int | None = None, fence: np.ndarray | None = None) -> None:
+        self.waypoints = checked_waypoints(waypoints, leg_speeds_mps, holds_s, loop_to)
+        self.fence = NO_FENCE if fence is None or len(fence) == 0 else checked_fence(fence)
         self.config = config if config is not None else GuidanceConfig()
-        self._gcfg = self.config.to_array()
+        self._gcfg = guidance_array(self.config, self.fence)
         self._gstate = guidance_initial_state()
         self._setp = np.full(SETP_SIZE, math.nan)
         self._carry_s = 0.0
@@ -82,7 +156,7 @@ class GuidanceRunner:
 
     def set_config(self, config: GuidanceConfig) -> None:
         """New guidance settings from the next step on (the mission's progress is kept)."""
-        self.config, self._gcfg = config, config.to_array()
+        self.config, self._gcfg = config, guidance_array(config, self.fence)
 
     def restart(self) -> None:
         """Fly the mission again from wayline 0 -> 1, the setpoints starting from the measured state."""
@@ -105,9 +179,9 @@ class GuidanceRunner:
         if self._carry_s < MIN_STEP_S and self._gstate[GS_FRESH] == 0.0:
             return self.setpoints()
         step_s, self._carry_s = min(max(self._carry_s, MIN_STEP_S), MAX_DT_S), 0.0
-        target, done = self.target, self.done
+        before = progress(self._gstate)
         guidance_step(self._gcfg, self._gstate, self.waypoints, meas, step_s, self._setp)
-        for kind, fields in progress_events(self.waypoints, target, done, self._gstate, meas):
+        for kind, fields in progress_events(self.waypoints, before, self._gstate, meas, self.fence):
             self._events.append({"type": kind, **fields})
         return self.setpoints()
 
@@ -128,6 +202,11 @@ class GuidanceRunner:
     def done(self) -> bool:
         """Past the last waypoint: hovering there."""
         return bool(self._gstate[GS_DONE] != 0.0)
+
+    @property
+    def breach(self) -> bool:
+        """The geofence was breached: holding inside it for good."""
+        return bool(self._gstate[GS_BREACH] != 0.0)
 
     def track_errors(self) -> tuple[float, float, float]:
         """(along, cross, vertical) position in the active wayline's track frame [m]; NaN when done."""

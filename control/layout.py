@@ -43,9 +43,18 @@ LLC state  float64[LLC_STATE_SIZE]  (built by `control.llc.llc_initial_state`)
     X_YAW_RATE_ON                1 when the yaw-rate loop drove the x channel last tick
     X_LP_DT, X_LP_CUTOFF + f, X_LP_GAIN + f   cache of the filter blend factors for dt, cut-offs
 
-Guidance config  float64[GCFG_SIZE]  (built by `control.guidance.GuidanceConfig.to_array`)
+Guidance config  float64[GCFG_SIZE + FENCE_COLS * m]  (built by `control.guidance.GuidanceConfig.to_array`,
+                 with a fence by `control.guidance.guidance_array`)
     G_* entries, SI (rad, rad/s, 1/m, 1/s, m, m/s); G_LAW is LAW_DYNAMIC or LAW_GHOST;
     G_TURN_ANTICIPATION is the setting in [0, 1] (0: the law as printed).
+    G_FENCE onward: the geofence's m rows (control.geofence, FENCE_COLS each), flattened; none:
+    no fence.
+
+Route  float64[n, ROUTE_COLS]  (built by `control.guidance.checked_waypoints`): one row per waypoint
+    W_NORTH, W_EAST, W_DOWN   the waypoint, NED [m]
+    W_SPEED        u_d [m/s] of the wayline that leaves it (NaN: the setting G_U_D)
+    W_HOLD         seconds to hover at it once reached (0: none)
+    W_NEXT         the waypoint after it (-1: none, the mission is complete there)
 
 Guidance state  float64[GSTATE_SIZE]  (built by `control.guidance.guidance_initial_state`)
     GS_FRESH       1 until the first tick: setpoints start from the measured state
@@ -58,6 +67,13 @@ Guidance state  float64[GSTATE_SIZE]  (built by `control.guidance.guidance_initi
                    GS_W0 + 0..2 (its start, NED m) and GS_DIR + 0..2 (unit vector along it)
     GS_U_D         forward-speed setpoint of the hover after the last waypoint [m/s]
     GS_SPEED_CUT   turn anticipation's cut of u_d, rate-limited as it grows (a fraction)
+    GS_HOVER       1 while hovering: after the last waypoint (GS_DONE), in a hold, after a breach
+    GS_HOVER_AT + 0..2   where it hovers, NED [m]
+    GS_FROM        the waypoint the active wayline starts from
+    GS_HOLD_LEFT   seconds left of a hold at the target waypoint (NaN: not holding)
+    GS_LEG_U       u_d of the active wayline [m/s] (NaN: the setting G_U_D)
+    GS_BREACH      1 once the geofence was breached: hovering at GS_SAFE until the mode changes
+    GS_SAFE + 0..2 the last measured position inside the fence, NED [m] (NaN before)
 """
 
 # measurement
@@ -109,6 +125,11 @@ LLC_STATE_SIZE = X_LP_GAIN + N_FILTERS
  G_THETA_RATE_MAX, G_THETA_MAX, G_U_D, G_PHI_D, G_SWITCH_RADIUS, G_LOOKAHEAD,
  G_MIN_GROUND_SPEED, G_TURN_ANTICIPATION) = range(17)
 GCFG_SIZE = 17
+G_FENCE = GCFG_SIZE  # the fence rows follow the settings
+
+# route (the waypoints with their timeline)
+W_NORTH, W_EAST, W_DOWN, W_SPEED, W_HOLD, W_NEXT = range(6)
+ROUTE_COLS = 6
 LAW_DYNAMIC = 0.0
 LAW_GHOST = 1.0
 
@@ -120,4 +141,11 @@ GS_W0 = GS_ROT + 4
 GS_DIR = GS_W0 + 3
 GS_U_D = GS_DIR + 3  # forward-speed setpoint of the hover after the last waypoint
 GS_SPEED_CUT = GS_U_D + 1  # turn anticipation's speed cut, a fraction of u_d (0: none)
-GSTATE_SIZE = GS_SPEED_CUT + 1
+GS_HOVER = GS_SPEED_CUT + 1
+GS_HOVER_AT = GS_HOVER + 1
+GS_FROM = GS_HOVER_AT + 3
+GS_HOLD_LEFT = GS_FROM + 1
+GS_LEG_U = GS_HOLD_LEFT + 1
+GS_BREACH = GS_LEG_U + 1
+GS_SAFE = GS_BREACH + 1
+GSTATE_SIZE = GS_SAFE + 3

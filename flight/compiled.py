@@ -22,6 +22,7 @@ from control.guidance import guidance_step_columns, track_position
 from control.kinematics import wrap_angle
 from control.layout import (
     GS_DONE,
+    GS_HOVER,
     GS_TARGET,
     GS_YT,
     GS_ZT,
@@ -141,7 +142,7 @@ def _accumulate(accs, truth, sensing, setps, cmds, gstates, waypoint_mode, t, dt
         err = max(abs(truth[6, i] - setps[S_ROLL, i]), abs(truth[7, i] - setps[S_PITCH, i]),
                   abs(wrap_angle(truth[8, i] - setps[S_YAW, i])))
         accs[A_ATT_MAX, i] = max(accs[A_ATT_MAX, i], math.degrees(err))
-        flying = gstates[GS_DONE, i] == 0.0
+        flying = gstates[GS_HOVER, i] == 0.0  # not on a wayline in a hold or after a breach either
         first_done = (gstates[GS_DONE, i] != 0.0) & math.isnan(accs[A_DONE_T, i])
         accs[A_DONE_T, i] = t if first_done else accs[A_DONE_T, i]
         yt, zt = track_position(gstates, i, truth)[1:] if sensing else (gstates[GS_YT, i], gstates[GS_ZT, i])

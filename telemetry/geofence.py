@@ -27,7 +27,7 @@ import numpy as np
 import pymap3d
 from pydantic import AfterValidator, Field, ValidationError
 
-from control.geofence import fence_rows
+from control.geofence import fence_rows, shape_names
 from telemetry.documents import MAX_RANGE_M, StrictModel, describe_validation_error, fixed_list
 from telemetry.mavlink.dialect import mavlink
 from telemetry.mavlink.mission import MissionItem
@@ -99,8 +99,7 @@ class Geofence(StrictModel):
 
     def shape_names(self) -> list[str]:
         """How each shape of `to_array` (by its index) is named to the operator."""
-        return ([f"{'inclusion' if p.inclusion else 'exclusion'} polygon {i}" for i, p in enumerate(self.polygons)]
-                + [f"{'inclusion' if c.inclusion else 'exclusion'} circle {i}" for i, c in enumerate(self.circles)])
+        return shape_names(self.to_array())
 
 
 def parse_geofence(data: Any) -> Geofence:
