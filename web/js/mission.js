@@ -3,8 +3,14 @@ import { api, guarded } from "./api.js";
 import { emit, on, state } from "./bus.js";
 import { $, parseNum, requiredNum, toast } from "./format.js";
 
+/** A stored mission's fields beyond its waypoints and settings (telemetry.missions.EXTRA_FIELDS). */
+const EXTRA_KEYS = ["leg_speeds_mps", "holds_s", "loop_to", "geofence", "home", "items"];
+/** Those that go with each waypoint, or name one: kept by a save while the waypoint count is unchanged. */
+const PER_WAYPOINT_KEYS = ["leg_speeds_mps", "holds_s", "loop_to"];
+
 /** A mission as the GUI edits it, from GET /api/missions/{id} (the project's own JSON format). */
 export function fromServer(doc) {
+  const extras = Object.fromEntries(EXTRA_KEYS.filter((k) => doc[k] !== undefined && doc[k] !== null).map((k) => [k, doc[k]]));
   return {
     id: doc.id ?? null,
     name: doc.name,
@@ -13,7 +19,18 @@ export function fromServer(doc) {
     u_d_mps: doc.u_d_mps ?? 1,
     switch_radius_m: doc.switch_radius_m ?? 4,
     origin: doc.origin ?? null,
+    extras,
+    loaded: JSON.stringify(doc.waypoints),
   };
+}
+
+/** The extras a save sends back: all of them while the waypoints are as loaded; after an edit the file's
+ * items (and home) no longer describe it, and the per-waypoint timeline only while the count is unchanged. */
+function keptExtras(m) {
+  const extras = m.extras ?? {};
+  if (JSON.stringify(m.waypoints) === m.loaded) return extras;
+  const sameCount = m.loaded !== undefined && JSON.parse(m.loaded).length === m.waypoints.length;
+  return Object.fromEntries(Object.entries(extras).filter(([k]) => k === "geofence" || (sameCount && PER_WAYPOINT_KEYS.includes(k))));
 }
 
 /** The mission a session flies (GET /api/session "mission"), with the guidance settings in effect. */
@@ -32,7 +49,29 @@ export function toServer(m) {
     switch_radius_m: m.switch_radius_m,
   };
   if (m.origin) body.origin = m.origin;
-  return body;
+  return { ...body, ...keptExtras(m) };
+}
+
+/** The conversion report of the mission's file (its items: label, command, what each became, notes). */
+export function renderReport(items) {
+  const box = $("mission-report");
+  box.hidden = !items?.length;
+  if (box.hidden) return;
+  const simple = items.filter((it) => typeof it.command === "number");
+  const flown = simple.filter((it) => it.flown).length;
+  const kept = simple.length - flown;
+  $("mission-report-summary").textContent = `${simple.length} items: ${flown} flown, ${kept} kept, not flown`;
+  document.querySelector("#mission-report-table tbody").replaceChildren(...items.map((it) => {
+    const tr = document.createElement("tr");
+    tr.classList.toggle("not-flown", !it.flown);
+    tr.classList.toggle("inner", Boolean(it.inner));
+    for (const text of [it.label, it.name ?? it.command, it.became, (it.notes ?? []).join("; ")]) {
+      const td = document.createElement("td");
+      td.textContent = text ?? "";
+      tr.append(td);
+    }
+    return tr;
+  }));
 }
 
 /** The geodetic origin typed in the mission tab (the GPS base antenna), or null to use the server's. */
@@ -100,6 +139,7 @@ export class MissionEditor {
     $("mission-radius").value = mission.switch_radius_m;
     this.plan.select(-1);
     this.renderTable();
+    renderReport(mission.extras?.items);
     this.plan.fit();
     emit("mission", mission);
   }
@@ -181,6 +221,9 @@ export class MissionEditor {
     const body = toServer(m);
     const res = m.id !== null ? await api.updateMission(m.id, body) : await api.createMission(body);
     if (m.id === null) m.id = res.id;
+    m.extras = keptExtras(m);
+    m.loaded = JSON.stringify(m.waypoints);
+    renderReport(m.extras.items);
     this.dirty = false;
     this.renderStatus();
     $("mission-status").textContent = `saved mission ${m.id} (${m.waypoints.length} waypoints)`;
@@ -210,9 +253,9 @@ export class MissionEditor {
     try {
       const res = await api.importMission(file, geodeticOrigin());
       const id = res.id;
-      $("mission-status").textContent = `imported ${file.name} as mission ${id}`;
       await this.refreshList();
-      await this.open(id);
+      await this.open(id);  // shows its conversion report
+      $("mission-status").textContent = `imported ${file.name} as mission ${id} (${res.waypoints} waypoints)`;
     } catch (err) {
       $("mission-status").textContent = `import of ${file.name} rejected: ${err.message}`;
       throw err;
