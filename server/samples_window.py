@@ -15,20 +15,11 @@ from collections.abc import Sequence
 
 import sqlalchemy as sa
 
-from server.csv_export import csv_query
+from server.csv_export import csv_query, in_window
 from server.db.models import samples
 from telemetry.columns import TEXT_COLUMNS
 
 MAX_POINTS = 100_000
-
-
-def _in_window(query: sa.Select, flight_id: int, t_from: float | None, t_to: float | None) -> sa.Select:
-    query = query.where(samples.c.flight_id == flight_id)
-    if t_from is not None:
-        query = query.where(samples.c.t_s >= t_from)
-    if t_to is not None:
-        query = query.where(samples.c.t_s <= t_to)
-    return query
 
 
 def _bucket(dialect: str, x: sa.ColumnElement, last: int) -> sa.ColumnElement:
@@ -44,7 +35,7 @@ def samples_window(engine: sa.Engine, flight_id: int, columns: Sequence[str], t_
     """{columns, count (samples in the window), decimated, bucket_s, data: {column: [values]}}."""
     names = ["t_s", *(c for c in columns if c != "t_s")]
     with engine.connect() as conn:
-        count, t_lo, t_hi = conn.execute(_in_window(
+        count, t_lo, t_hi = conn.execute(in_window(
             sa.select(sa.func.count(), sa.func.min(samples.c.t_s), sa.func.max(samples.c.t_s)),
             flight_id, t_from, t_to)).one()
         doc = {"flight_id": flight_id, "columns": names, "count": count, "t_min": t_lo, "t_max": t_hi,
@@ -57,7 +48,7 @@ def samples_window(engine: sa.Engine, flight_id: int, columns: Sequence[str], t_
         width = (t_hi - t_lo) / buckets
         key = _bucket(engine.dialect.name, (samples.c.t_s - t_lo) / width, buckets - 1).label("k")
         numeric = [c for c in names if c not in TEXT_COLUMNS and c != "t_s"]
-        grouped = _in_window(sa.select(
+        grouped = in_window(sa.select(
             key, sa.func.min(samples.c.seq).label("first_seq"),
             sa.func.min(samples.c.t_s).label("t_lo"), sa.func.max(samples.c.t_s).label("t_hi"),
             *(sa.func.min(samples.c[c]).label(f"lo_{c}") for c in numeric),
@@ -91,21 +82,21 @@ def flight_metrics(engine: sa.Engine, flight_id: int) -> dict:
     first flew to a waypoint past the first (wp_index 1: the first wayline), where comparisons align."""
     s = samples.c
     with engine.connect() as conn:
-        count, t_lo, t_hi = conn.execute(_in_window(
+        count, t_lo, t_hi = conn.execute(in_window(
             sa.select(sa.func.count(), sa.func.min(s.t_s), sa.func.max(s.t_s)), flight_id, None, None)).one()
-        first_waypoint = conn.scalar(_in_window(sa.select(sa.func.min(s.t_s)), flight_id, None, None).where(
+        first_waypoint = conn.scalar(in_window(sa.select(sa.func.min(s.t_s)), flight_id, None, None).where(
             s.wp_index >= 1))
-        captured_at = conn.scalar(_in_window(sa.select(sa.func.min(s.t_s)), flight_id, None, None).where(
+        captured_at = conn.scalar(in_window(sa.select(sa.func.min(s.t_s)), flight_id, None, None).where(
             s.wp_index >= 1, sa.func.abs(s.xtrack_m) < CAPTURE_M, sa.func.abs(s.vtrack_m) < CAPTURE_M))
         xt_max = xt_rms = None
         if captured_at is not None:
-            n, largest, sum2 = conn.execute(_in_window(sa.select(
+            n, largest, sum2 = conn.execute(in_window(sa.select(
                 sa.func.count(s.xtrack_m), sa.func.max(sa.func.abs(s.xtrack_m)), sa.func.sum(s.xtrack_m * s.xtrack_m)),
                 flight_id, captured_at, None)).one()
             if n:
                 xt_max, xt_rms = largest, (sum2 / n) ** 0.5
         thrust = sum(sa.func.coalesce(s[f"thrust{i}_cmd_n"], 0.0) for i in (1, 2, 3, 4))
-        ticks = _in_window(sa.select(
+        ticks = in_window(sa.select(
             thrust.label("thrust"), (sa.func.lead(s.t_s).over(order_by=s.seq) - s.t_s).label("dt")),
             flight_id, None, None).subquery()
         energy = conn.scalar(sa.select(sa.func.sum(ticks.c.thrust * ticks.c.dt)))

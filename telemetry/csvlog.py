@@ -7,7 +7,8 @@ known), `wp_index` and `gps_sats` are integers, `mode` is text.
 Formatting is done by one numba kernel over a 2-D float block, so the simulator's per-column
 numpy arrays are written at millions of cells per second (`bench/csv_speed.py`). The same
 kernel serves `CsvLogWriter.write_row` (one sample dict), `CsvLogWriter.write_block` (numpy
-columns) and `iter_csv_lines` (database rows streamed in constant memory).
+columns), `iter_csv_lines` (database rows streamed in constant memory) and `iter_csv_blocks`
+(blocks of rows as arrays).
 """
 
 from __future__ import annotations
@@ -358,6 +359,17 @@ def iter_csv_lines(rows: Iterable[Sequence[Any]], columns: Sequence[str] = COLUM
             chunk = []
     if chunk:
         yield _format_rows(formatter, chunk, text_index)
+
+
+def iter_csv_blocks(blocks: Iterable[tuple[np.ndarray, Sequence[Sequence[str | None]]]],
+                    columns: Sequence[str] = COLUMNS) -> Iterator[str]:
+    """CSV text: the header, then one text chunk per block: `values` (n x len(columns), float,
+    NaN for not known; the text columns' entries ignored) and the text columns' values (one
+    sequence of n per text column, in column order), e.g. decoded from a database's binary copy."""
+    formatter = _RowFormatter(columns)
+    yield formatter.header().decode()
+    for values, texts in blocks:
+        yield "".join(str(chunk, "utf-8") for chunk in formatter.chunks(values, texts))
 
 
 def _format_rows(formatter: _RowFormatter, rows: list[Sequence[Any]],

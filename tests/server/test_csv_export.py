@@ -15,10 +15,12 @@ from server.db.models import Flight, samples
 from telemetry.columns import COLUMNS, INTEGER_COLUMNS, NUMERIC_COLUMNS
 from telemetry.csvlog import CsvLogWriter
 
+pytestmark = pytest.mark.backends("sqlite", "postgresql")
+
 
 @pytest.fixture
-def engine(tmp_path):
-    engine = make_engine(f"sqlite:///{tmp_path}/gs.sqlite3")
+def engine(database_url):
+    engine = make_engine(database_url)
     upgrade(engine)
     rows = []
     for i in range(5000):
