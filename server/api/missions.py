@@ -19,9 +19,9 @@ from server.api import deps
 from server.api.schemas import MissionSaved, RowId
 from server.auth import require_operator
 from server.db.models import Mission as MissionRow
+from telemetry.mission_items import ORIGIN_ALT_RANGE_M
 from telemetry.missions import (
     EXTRA_FIELDS,
-    ORIGIN_ALT_RANGE_M,
     GeodeticOrigin,
     Mission,
     MissionError,
