@@ -8,12 +8,25 @@ import math
 from pathlib import Path
 
 import numpy as np
+import pymap3d
 import pytest
 
 from flight.flight import Flight
-from telemetry.missions import Mission, export_mission, import_mission, load_mission, wpl_to_mission
+from telemetry.missions import (
+    FileItem,
+    GeodeticOrigin,
+    Mission,
+    MissionError,
+    export_mission,
+    import_mission,
+    items_to_mission,
+    load_mission,
+    wpl_to_mission,
+)
 
 FIXTURES = Path(__file__).parents[1] / "fixtures" / "missions"
+ORIGIN_TUPLE = (51.0797, -114.1283, 1110.0)
+ORIGIN = GeodeticOrigin(lat_deg=ORIGIN_TUPLE[0], lon_deg=ORIGIN_TUPLE[1], alt_m=ORIGIN_TUPLE[2])
 FILES = ["qgc-commands.plan", "qgc-survey-fence.plan", "ardupilot-jump.waypoints", "ardupilot-circuit.waypoints"]
 
 
@@ -165,3 +178,32 @@ def test_each_file_is_flown_to_its_end_in_the_simulator(name, limit_s):
     took, targets = _fly(mission, limit_s)
     assert targets[-1] == len(mission.waypoints) - 1 and targets == sorted(targets)
     assert took > 10
+
+
+def _item(label, command, frame=3, params=(0, 0, 0, 0), n_e=(0.0, 0.0), alt=10.0, jump_id=None):
+    """A FileItem at n_e metres about ORIGIN (0/0 latitude-longitude when n_e is None: "here")."""
+    lat, lon = (0.0, 0.0) if n_e is None else pymap3d.ned2geodetic(n_e[0], n_e[1], 0.0, *ORIGIN_TUPLE)[:2]
+    return FileItem(label, command, frame, tuple(float(p) for p in params), float(lat), float(lon), alt,
+                    jump_id=jump_id)
+
+
+def test_items_to_mission_converts_an_upload_as_the_sitl_gives_it():
+    items = [_item("item 1", 22, n_e=None, alt=8), _item("item 2", 178, 2, (1, 9, -1, 0), None, 0),
+             _item("item 3", 16, n_e=(20, 0), alt=8), _item("item 4", 93, 2, (4, -1, -1, -1), None, 0),
+             _item("item 5", 17, n_e=(20, 20), alt=math.nan), _item("item 6", 178, 2, (1, -2, -1, 0), None, 0),
+             _item("item 7", 16, n_e=(20, 20.001), alt=8), _item("item 8", 16, n_e=(0, 20), alt=8)]
+    m = items_to_mission(items, ORIGIN, "upload")
+    assert [round(c, 3) for w in m.waypoints for c in w] == [0, 0, -8, 20, 0, -8, 20, 20, -8, 0, 20, -8]
+    assert m.holds_s == [0, 4, 0, 0] and m.leg_speeds_mps == [5.0, 5.0, None, None]
+    notes = {r.label: r.notes for r in m.items}
+    assert notes["item 2"] == ["9 m/s limited to 5 m/s (the guidance' limit)"]
+    assert notes["item 5"] == ["null altitude: the altitude of the waypoint before"]
+    assert notes["item 7"] == ["at the point of the waypoint before: merged into it"]
+    assert [r.waypoints for r in m.items] == [[0], [], [1], [1], [2], [], [2], [3]]
+
+
+def test_a_first_null_altitude_takes_the_next_one_and_without_one_is_refused():
+    m = items_to_mission([_item("a", 16, n_e=(0, 0), alt=math.nan), _item("b", 16, n_e=(10, 0), alt=6)], ORIGIN, "x")
+    assert m.waypoints[0][2] == pytest.approx(-6, abs=1e-3) and "after" in m.items[0].notes[0]
+    with pytest.raises(MissionError, match="^a: null altitude and no waypoint in the same frame"):
+        items_to_mission([_item("a", 16, alt=math.nan), _item("b", 16, frame=0, n_e=(10, 0), alt=6)], ORIGIN, "x")
