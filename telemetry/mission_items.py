@@ -35,7 +35,7 @@ import pymap3d
 from pydantic import Field
 
 from control.guidance import GuidanceConfig
-from telemetry.documents import MAX_WAYPOINTS, StrictModel, describe_value, upper_bound
+from telemetry.documents import MAX_WAYPOINTS, StrictModel, describe_value, fixed_list, upper_bound
 from telemetry.mavlink.dialect import mavlink
 
 M = mavlink
@@ -88,7 +88,7 @@ class MissionItemRecord(StrictModel):
     name: str  # the command's name, or "ComplexItem <type>"
     command: int | None = None  # None: a plan's ComplexItem (its inner items follow it)
     frame: int | None = None
-    params: list[float | None] | None = None  # param1..4, x (lat), y (lon), z (alt); null as null
+    params: fixed_list(float | None, 7) | None = None  # param1..4, x (lat), y (lon), z (alt); null as null
     auto_continue: bool = True
     jump_id: int | None = None  # the number DO_JUMP names it by (plan doJumpId, WPL seq)
     became: str  # what it became

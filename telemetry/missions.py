@@ -181,8 +181,11 @@ def _unchanged_items(mission: Mission) -> list[MissionItemRecord] | None:
     """The file's items when the mission still flies what they make (else None: it was edited)."""
     if mission.items is None or mission.origin is None:
         return None
-    fields, reasons = convert_items([r.file_item() for r in mission.items if r.command is not None],
-                                    mission.origin, mission.home, len(mission.waypoints) + 1)
+    try:
+        fields, reasons = convert_items([r.file_item() for r in mission.items if r.command is not None],
+                                        mission.origin, mission.home, len(mission.waypoints) + 1)
+    except MissionError:  # items that no longer make a mission (a document edited by hand)
+        return None
     if reasons or len(fields["waypoints"]) != len(mission.waypoints):
         return None
     same = (np.allclose(fields["waypoints"], mission.waypoints, rtol=0, atol=1e-3)
