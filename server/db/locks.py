@@ -52,7 +52,8 @@ def describe(holder: VehicleLock | None) -> str:
     where = f" at {holder.url}" if holder.url else ""
     flight = f", flight {holder.flight_id}" if holder.flight_id is not None else ""
     return (f"host {holder.host}, pid {holder.pid}{where}{flight}, since "
-            f"{holder.started_at.isoformat(timespec='seconds')}, started by {holder.operator or 'the server'}")
+            f"{holder.started_at.isoformat(timespec='seconds')}, started by "
+            + (f"token {holder.operator!r}" if holder.operator else "the server itself (serve --source)"))
 
 
 def vehicle_key(vehicle: str) -> int:
@@ -89,9 +90,10 @@ class HeldLock:
     vehicle: str
     handle: sa.Connection | IO[bytes]  # the advisory lock's connection, or the locked file
 
-    def set_flight(self, flight_id: int) -> None:
-        with self.locks.engine.begin() as conn:
-            conn.execute(sa.update(VehicleLock).where(*self.locks.own_row(self.vehicle)).values(flight_id=flight_id))
+    def set_flight(self, db: Session | sa.Connection, flight_id: int) -> None:
+        """Name the flight in the holder's row, in the transaction that creates it (so that no
+        process sees it active and unclaimed: `live_flights`)."""
+        db.execute(sa.update(VehicleLock).where(*self.locks.own_row(self.vehicle)).values(flight_id=flight_id))
 
     def release(self) -> None:
         with self.locks.engine.begin() as conn:

@@ -57,18 +57,23 @@ def enable_space_reclaim(engine: sa.Engine) -> None:
 def mark_interrupted(engine: sa.Engine) -> list[int]:
     """Flights left `active` by a crash become `interrupted`, ended at their last stored sample
     (at the log's last write; a flight from before that was recorded: its start plus its duration).
-    A flight another live process is flying (its vehicle locked, server/db/locks.py) stays active."""
-    flying = VehicleLocks(engine).live_flights()
+    A flight a live process flies (its vehicle locked, server/db/locks.py) stays active: at the
+    start of a server, and whenever a session starts (a dead holder's flight ends then)."""
+    with engine.connect() as conn:  # active first, then who flies: a flight started in between is claimed
+        active = list(conn.scalars(sa.select(Flight.id).where(Flight.status == "active")))
+    flying = VehicleLocks(engine).live_flights() if active else set()
+    ids = []
     with engine.begin() as conn:
-        ids = [i for i in conn.scalars(sa.select(Flight.id).where(Flight.status == "active")) if i not in flying]
-        for flight_id in ids:
+        for flight_id in (i for i in active if i not in flying):
             count, last_t = conn.execute(
                 sa.select(sa.func.count(), sa.func.max(samples.c.t_s)).where(samples.c.flight_id == flight_id)
             ).one()
             started, written = conn.execute(
                 sa.select(Flight.started_at, Flight.written_at).where(Flight.id == flight_id)).one()
             duration = float(last_t or 0.0)
-            conn.execute(sa.update(Flight).where(Flight.id == flight_id).values(
+            ended = conn.execute(sa.update(Flight).where(Flight.id == flight_id, Flight.status == "active").values(
                 status="interrupted", sample_count=count, duration_s=duration,
                 ended_at=written or started + timedelta(seconds=duration)))
+            if ended.rowcount:  # not ended normally meanwhile
+                ids.append(flight_id)
     return ids

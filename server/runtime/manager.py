@@ -10,6 +10,7 @@ from typing import Any
 from sqlalchemy.orm import Session as DBSession, sessionmaker
 
 from server.db.locks import HeldLock, VehicleBusy, VehicleLocks
+from server.db.migrate import mark_interrupted
 from server.db.models import Flight, Mission
 from server.db.writer import SampleWriter
 from server.runtime.hub import Hub
@@ -90,17 +91,17 @@ class Runtime:
             except VehicleBusy as exc:
                 raise SessionConflict(str(exc)) from None
             try:
+                await asyncio.to_thread(mark_interrupted, self.vehicle_locks.engine)  # a dead holder's flight
                 source = await asyncio.to_thread(spec.create, request)
             except BaseException:
                 await asyncio.to_thread(held.release)
                 raise
             try:
                 if mission is not None:  # a live vehicle's upload is awaited: refused, nothing starts
-                    upload = source.load_mission(mission.waypoints, mission.guidance)
+                    upload = source.load_mission(mission.waypoints, mission.guidance, mission.extras)
                     if isinstance(upload, Future):
                         await asyncio.wrap_future(upload)
-                flight_id = await asyncio.to_thread(self._create_flight, spec, request, source, mission)
-                await asyncio.to_thread(held.set_flight, flight_id)
+                flight_id = await asyncio.to_thread(self._create_flight, spec, request, source, mission, held)
             except BaseException:
                 source.close()
                 await asyncio.to_thread(held.release)
@@ -145,7 +146,8 @@ class Runtime:
             raise LookupError(f"mission_id: no mission {mission_id}")
         return mission
 
-    def _create_flight(self, spec: SourceSpec, request: Any, source: Any, mission: Mission | None) -> int:
+    def _create_flight(self, spec: SourceSpec, request: Any, source: Any, mission: Mission | None,
+                       held: HeldLock) -> int:
         with self.db() as db, db.begin():
             flight = Flight(status="active", source=source.name, source_detail=source.detail,
                             mission_id=None if mission is None else mission.id,
@@ -154,6 +156,7 @@ class Runtime:
                             gains=source.gains())
             db.add(flight)
             db.flush()
+            held.set_flight(db, flight.id)
             return flight.id
 
     def flight_ids(self) -> set[int]:

@@ -1,5 +1,6 @@
 """kill -9 during a flight: after a restart the flight is `interrupted` and its log holds every sample
-up to at most one second before the kill (a real uvicorn process, a real SQLite file)."""
+up to at most one second before the kill (a real uvicorn process, a real SQLite file or PostgreSQL
+database)."""
 
 from __future__ import annotations
 
@@ -24,10 +25,12 @@ from .conftest import AUTH, TOKEN, WARM_UP_S
 
 
 @contextmanager
-def serve(data_dir):
-    """`airship-gs serve --port 0` as a child process; yields (process, base URL)."""
+def serve(data_dir, db: str | None = None):
+    """`airship-gs serve --port 0` (on `db`, default the data folder's SQLite file) as a child
+    process; yields (process, base URL)."""
     env = {**os.environ, "AIRSHIP_GS_TOKEN": TOKEN}
-    proc = subprocess.Popen([sys.executable, "-m", "cli.main", "serve", "--port", "0", "--data-dir", str(data_dir)],
+    proc = subprocess.Popen([sys.executable, "-m", "cli.main", "serve", "--port", "0", "--data-dir", str(data_dir),
+                             *(["--db", db] if db else [])],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
     try:
         line = proc.stdout.readline()
@@ -48,11 +51,12 @@ def serve(data_dir):
 
 
 WARP = 4.0
+pytestmark = pytest.mark.backends("sqlite", "postgresql")
 
 
 @pytest.mark.slow
-def test_kill_9_mid_flight_loses_at_most_the_last_second(tmp_path):
-    with serve(tmp_path) as (proc, url):
+def test_kill_9_mid_flight_loses_at_most_the_last_second(tmp_path, database_url):
+    with serve(tmp_path, database_url) as (proc, url):
         api = httpx.Client(base_url=url, headers=AUTH, timeout=30)
         flight_id = api.post("/api/session", json={"source": "sim"}).json()["flight_id"]
         api.put("/api/session/mode", json={"mode": "closed_loop", "setpoints": {"height_m": 2.0}})
@@ -69,7 +73,7 @@ def test_kill_9_mid_flight_loses_at_most_the_last_second(tmp_path):
         proc.wait(10)
     assert last_seen is not None and last_seen > 2.0
 
-    with serve(tmp_path) as (_, url):
+    with serve(tmp_path, database_url) as (_, url):
         api = httpx.Client(base_url=url, headers=AUTH, timeout=30)
         flight = api.get(f"/api/flights/{flight_id}").json()
         assert flight["status"] == "interrupted" and flight["ended_at"] is not None
