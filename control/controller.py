@@ -17,7 +17,8 @@ streamed setpoint resumes and emits "failsafe_cleared".
 
 No clock, no I/O: the caller passes every time [s]. Events are plain dicts the caller drains:
 {"type": "mode" | "gains" | "i_terms" | "guidance" | "failsafe" | "failsafe_cleared" |
-"waypoint_reached" | "mission_complete", "t": ..., ...}.
+"waypoint_reached" | "hold_start" | "hold_end" | "loop_back" | "mission_complete" |
+"geofence_breach", "t": ..., ...} (the guidance's: control.guidance_runner.progress_events).
 """
 
 from __future__ import annotations
@@ -147,6 +148,7 @@ class FlightController:
         self._gstate = guidance_initial_state()
         self._waypoints = np.zeros((0, 3))
         self._fence = NO_FENCE
+        self._breach: str | None = None  # the geofence breach's message while the guidance holds
         self._dt_s = dt_s
         self._failsafe_timeout_s = failsafe_timeout_s
         self._history = CommandHistory(history_s, dt_s)
@@ -177,6 +179,11 @@ class FlightController:
     @property
     def failsafe(self) -> bool:
         return self._failsafe
+
+    @property
+    def geofence_breach(self) -> str | None:
+        """The geofence breach's message while the guidance holds after one (until the mode changes)."""
+        return self._breach
 
     def i_terms(self) -> dict[str, float]:
         """The integrators (i-terms) of every loop [N per thruster]."""
@@ -440,6 +447,7 @@ class FlightController:
         self._mode = mode
         self._stream_t = None
         self._failsafe = False
+        self._breach = None
         self._capture = set()
         self._engage = False
 
@@ -491,3 +499,5 @@ class FlightController:
     def _waypoint_events(self, before: Progress, meas: np.ndarray, t: float) -> None:
         for kind, fields in progress_events(self._waypoints, before, self._gstate, meas, self._fence):
             self._emit(kind, t, **fields)
+            if kind == "geofence_breach":
+                self._breach = fields["message"]

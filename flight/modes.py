@@ -10,6 +10,8 @@ from typing import Any
 from control.controller import FlightController
 from control.frozen import FROZEN_AVERAGE_S
 from control.guidance import GuidanceConfig
+from telemetry.documents import GuidanceSettings
+from telemetry.geofence import Geofence
 from telemetry.scenario import Phase
 
 # operator setpoints at the edge (degrees) -> the controller's SI keys
@@ -36,7 +38,9 @@ def _radians(values: Sequence[float]) -> list[float]:
 def command_mode(fc: FlightController, mode: str, t: float, *, thrust_n: Sequence[float] | None = None,
                  servo_deg: Sequence[float] | None = None, setpoints: dict[str, float | None] | None = None,
                  average_s: float = FROZEN_AVERAGE_S, waypoints: Sequence[Sequence[float]] | None = None,
-                 guidance: GuidanceConfig | None = None) -> None:
+                 guidance: GuidanceConfig | None = None, leg_speeds_mps: Sequence[float | None] | None = None,
+                 holds_s: Sequence[float] | None = None, loop_to: int | None = None,
+                 geofence: Geofence | None = None) -> None:
     """Enter `mode` at time t [s]:
     - idle;
     - manual: hold `thrust_n` [N] and `servo_deg` (0 where not given);
@@ -45,7 +49,8 @@ def command_mode(fc: FlightController, mode: str, t: float, *, thrust_n: Sequenc
     - frozen: hold the average of the last `average_s` s of commands, with the servos at
       `servo_deg` when given;
     - waypoint: fly `waypoints` ([N, E, D] m) with the guidance settings `guidance` (None: the
-      controller's own).
+      controller's own), the timeline `leg_speeds_mps`, `holds_s`, `loop_to` (per waypoint, as
+      telemetry.missions.Mission has them) and the `geofence` the guidance enforces.
     Bad input raises ValueError naming it, and changes nothing."""
     if mode == "idle":
         fc.idle(t)
@@ -58,7 +63,8 @@ def command_mode(fc: FlightController, mode: str, t: float, *, thrust_n: Sequenc
     elif mode == "waypoint":
         if waypoints is None:
             raise ValueError("mode: waypoint needs a mission: POST /api/session/mission first")
-        fc.waypoint(waypoints, guidance, t)
+        fc.waypoint(waypoints, guidance, t, leg_speeds_mps=leg_speeds_mps, holds_s=holds_s, loop_to=loop_to,
+                    fence=None if geofence is None else geofence.to_array())
     else:
         raise ValueError(f"mode: unknown mode {mode!r}")
 
@@ -76,7 +82,20 @@ def phase_options(phase: Phase) -> dict[str, Any]:
     elif phase.mode == "waypoint":
         options["waypoints"] = phase.waypoints
         options["guidance"] = GuidanceConfig().updated(phase.guidance_update())
+        options["geofence"] = phase.geofence
     return options
+
+
+def mission_options(mission: Any, base: GuidanceConfig | None = None) -> dict[str, Any]:
+    """The waypoint mode's `command_mode` options of a mission (telemetry.missions.Mission):
+    its waypoints, its guidance settings on `base` (None: Table 4-9's), its timeline
+    (leg_speeds_mps, holds_s, loop_to) and its geofence. The one place a mission becomes a
+    flight's options: the simulator source, the ground guidance and the SITL call it."""
+    settings = {key: getattr(mission, key) for key in GuidanceSettings.model_fields}
+    return {"waypoints": [list(map(float, w)) for w in mission.waypoints],
+            "guidance": (base or GuidanceConfig()).updated(mission_guidance(settings)),
+            "leg_speeds_mps": mission.leg_speeds_mps, "holds_s": mission.holds_s, "loop_to": mission.loop_to,
+            "geofence": None if mission.geofence is None or mission.geofence.is_empty() else mission.geofence}
 
 
 def apply_phase(fc: FlightController, phase: Phase, t: float) -> None:

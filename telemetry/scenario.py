@@ -36,6 +36,7 @@ from telemetry.documents import (
     loads_json,
     rule_error,
 )
+from telemetry.geofence import Geofence
 
 MAX_DURATION_S = 86_400.0
 """Longest scenario accepted (one day), a guard against runaway runs."""
@@ -122,11 +123,13 @@ class FrozenPhase(_Phase):
 
 
 class WaypointPhase(_Phase, GuidanceSettings):
-    """The high-level controller flies `waypoints`; `hlc` overrides its gains by name."""
+    """The high-level controller flies `waypoints`; `hlc` overrides its gains by name; the guidance
+    enforces `geofence` (NED metres about the origin: telemetry.geofence.Geofence) when given."""
 
     mode: Literal["waypoint"]
     waypoints: Waypoints
     hlc: dict[str, float] = {}
+    geofence: Geofence | None = None
 
     def guidance_update(self) -> dict[str, Any]:
         """The update of the controller's guidance settings (GuidanceConfig) this phase makes."""

@@ -105,8 +105,8 @@ async def fly_mission(body: FlyMission, session: ActiveSession, operator: Operat
         raise HTTPException(404, f"mission_id: no mission {body.mission_id}")
 
     # first the vehicle takes it (a live one's upload awaited): a refused one changes nothing
-    await run_command(session, lambda: session.source.load_mission(mission.waypoints, mission.guidance),
-                      operator)
+    await run_command(session, lambda: session.source.load_mission(mission.waypoints, mission.guidance,
+                                                                   mission.extras), operator)
 
     def fly() -> Any:
         session.load_mission(mission.id, mission.name, mission.waypoints, mission.guidance)

@@ -24,7 +24,7 @@ from typing import Any
 from flight.pacing import TickSchedule
 from server.db.writer import SampleWriter, WriteBatch
 from server.runtime.hub import Hub
-from server.runtime.warnings import NO_ORIGIN, WarningMonitor
+from server.runtime.warnings import WarningMonitor, warning_input
 from server.sources.base import SourceError, VehicleSource
 from telemetry.columns import COLUMNS, INTEGER_COLUMNS
 
@@ -206,7 +206,7 @@ class Session:
         self.hub.publish(json.dumps({"type": "sample", "flight_id": self.flight_id, "seq": self.seq,
                                      "t_wall": time.time(), **clean}))
         self.mode = clean["mode"]
-        for warning in self.warnings.check(clean if NO_ORIGIN not in row else {**clean, NO_ORIGIN: True}):
+        for warning in self.warnings.check(warning_input(clean, row)):
             self.event("warning", warning)
         clean["seq"] = self.seq
         self._rows.append(clean)

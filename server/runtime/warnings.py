@@ -1,5 +1,10 @@
 """Warnings read off the samples, as events when they start and when they clear.
 
+Besides the flight-log columns a rule may read a row's own keys (`ROW_KEYS`, given by
+`warning_input`): NO_ORIGIN (a MAVLink position that cannot be placed yet) and GEOFENCE_BREACH
+(the guidance' geofence failsafe holds the airship: its breach message, set by the source while
+it holds, until the mode changes).
+
 A condition must hold (or be gone) for `HOLD_S` of flight time before it is reported, so a single
 saturated tick does not flood the log. Checked per sample: a handful of comparisons.
 """
@@ -17,6 +22,14 @@ HOLD_S = 0.5
 SERVO_LIMIT_DEG = 90.0 - 0.05  # sec 3.2: servos reach +-90 deg
 MIN_GPS_SATS = 4
 LOW_BATTERY_V = {"battery_cpu_v": 7.0, "battery_motor_v": 10.5}  # 2S and 3S LiPo at 3.5 V per cell
+GEOFENCE_BREACH = "geofence_breach"  # a row's key (not a column): the breach message while the guidance holds
+ROW_KEYS = (NO_ORIGIN, GEOFENCE_BREACH)
+
+
+def warning_input(clean: dict[str, Any], row: dict[str, Any]) -> dict[str, Any]:
+    """What the rules read of a source row: its flight-log fields (`clean`) and its ROW_KEYS."""
+    flags = {key: row[key] for key in ROW_KEYS if row.get(key)}
+    return {**clean, **flags} if flags else clean
 
 
 def _saturated_thrusters(s: dict[str, Any]) -> str | None:
@@ -51,9 +64,14 @@ def _no_origin(s: dict[str, Any]) -> str | None:
             "GPS fix arrives (or give the station an origin)")
 
 
+def _geofence_breach(s: dict[str, Any]) -> str | None:
+    return s.get(GEOFENCE_BREACH) or None
+
+
 RULES: dict[str, Callable[[dict[str, Any]], str | None]] = {
     "thrust_saturation": _saturated_thrusters, "servo_limit": _servo_limit,
     "gps_lost": _gps_lost, "low_battery": _low_battery, NO_ORIGIN: _no_origin,
+    GEOFENCE_BREACH: _geofence_breach,
 }
 
 

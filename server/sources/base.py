@@ -47,7 +47,8 @@ class VehicleSource(Protocol):
     def drain_events(self) -> list[dict[str, Any]]: ...
     def set_mode(self, mode: str, options: dict[str, Any]) -> None: ...
     def set_setpoints(self, setpoints: dict[str, float], streamed: bool) -> None: ...
-    def load_mission(self, waypoints: Sequence[Sequence[float]], guidance: dict[str, Any]) -> None: ...
+    def load_mission(self, waypoints: Sequence[Sequence[float]], guidance: dict[str, Any],
+                     extras: dict[str, Any] | None = None) -> None: ...  # extras: `loaded_mission`
     def gains(self) -> dict[str, Any]: ...
     def update_gains(self, update: dict[str, Any]) -> dict[str, Any]: ...  # returns the new gain set
     def set_iterms(self, iterms: dict[str, float]) -> None: ...
@@ -55,6 +56,16 @@ class VehicleSource(Protocol):
     def link(self) -> dict[str, Any]: ...  # link health and counters for GET /api/session
     def sim_settings(self) -> dict[str, Any] | None: ...  # a simulator's preset, sensors and wind
     def close(self) -> None: ...
+
+
+def loaded_mission(waypoints: Sequence[Sequence[float]], guidance: dict[str, Any],
+                   extras: dict[str, Any] | None = None) -> Any:
+    """A stored mission's parts (its row's waypoints, guidance settings and extras: timeline,
+    geofence, ...) as the telemetry.missions.Mission a source flies (flight.modes.mission_options)."""
+    from telemetry.missions import Mission
+
+    return Mission.model_validate({"name": "loaded", "waypoints": waypoints, **guidance, **(extras or {})},
+                                  context={"max_waypoints": len(waypoints)}, strict=False)
 
 
 @dataclass(frozen=True)

@@ -15,8 +15,10 @@ sends them at a fixed GUIDANCE_RATE_HZ (20 Hz) as
   psi_d) (Z-Y-X Euler angles).
 The published samples carry the guidance's desired values in the flight-log columns (roll_d_deg,
 pitch_d_deg, yaw_d_deg, u_d_mps, height_d_m, yaw_rate_d_dps blank, xtrack_m, vtrack_m, wp_index)
-and mode "waypoint" while the vehicle reports closed_loop; waypoint_reached and mission_complete
-are events, as from the simulator.
+and mode "waypoint" while the vehicle reports closed_loop; the guidance' events (waypoint_reached,
+hold_start, hold_end, loop_back, mission_complete, geofence_breach) are events, as from the
+simulator. A mission flies its timeline and geofence (flight.modes.mission_options); after a
+breach the samples carry the warning key server.runtime.warnings.GEOFENCE_BREACH while it holds.
 
 Link loss (no HEARTBEAT for 3 s) stops the setpoints at once, and they also stop 0.5 s after the
 last sample: the vehicle's own setpoint-timeout failsafe takes over (the SITL holds height and
@@ -53,6 +55,7 @@ from control.layout import (
     M_YAW,
     MEAS_SIZE,
 )
+from server.runtime.warnings import GEOFENCE_BREACH
 from telemetry.mavlink.link import GUIDANCE_HOLD_S
 
 RAD = math.pi / 180.0
@@ -89,6 +92,8 @@ class GroundGuidance:
         self.config = GuidanceConfig()  # in force: the operator's settings with the mission's on top
         self.operator_config = GuidanceConfig()  # the operator's (PUT gains `hlc`) alone
         self.waypoints: list[list[float]] | None = None
+        self.route: dict[str, Any] = {}  # the mission's timeline and fence: GuidanceRunner's keywords
+        self.breach: str | None = None
         self.steps = 0
         self._runner: GuidanceRunner | None = None
         self._paused = False
@@ -100,15 +105,22 @@ class GroundGuidance:
         return self._runner is not None
 
     # -- what the operator asks -------------------------------------------------------------
-    def load(self, waypoints: Sequence[Sequence[float]], update: dict[str, Any]) -> None:
-        """Keep a mission (checked) and its guidance settings; a running guidance starts over on it."""
+    def load(self, waypoints: Sequence[Sequence[float]], update: dict[str, Any],
+             options: dict[str, Any] | None = None) -> None:
+        """Keep a mission (checked) and its guidance settings; a running guidance starts over on it.
+        `options`: the waypoint mode's timeline and geofence (flight.modes.mission_options' keys)."""
         config = self.operator_config.updated(update)  # ValidationError (a ValueError) naming the setting
-        runner = GuidanceRunner(waypoints, config)  # ValueError naming the waypoints
+        options = options or {}
+        geofence = options.get("geofence")
+        route = {"leg_speeds_mps": options.get("leg_speeds_mps"), "holds_s": options.get("holds_s"),
+                 "loop_to": options.get("loop_to"), "fence": None if geofence is None else geofence.to_array()}
+        runner = GuidanceRunner(waypoints, config, **route)  # ValueError naming the waypoints
         with self._lock:
-            self.waypoints = runner.waypoints.tolist()
+            self.waypoints = runner.waypoints[:, :3].tolist()
+            self.route = route
             self.config = config
             if self._runner is not None:
-                self._runner, self._last_at = runner, None
+                self._runner, self._last_at, self.breach = runner, None, None
         self.emit({"kind": "mission_loaded", "waypoints": len(self.waypoints), "guidance": "ground"})
 
     def tune(self, hlc: dict[str, Any]) -> None:
@@ -124,15 +136,15 @@ class GroundGuidance:
         with self._lock:
             if self.waypoints is None:
                 raise ValueError("mode: waypoint needs a mission: POST /api/session/mission first")
-            self._runner = GuidanceRunner(self.waypoints, self.config)
-            self._paused, self._last_at, self.steps = False, None, 0
+            self._runner = GuidanceRunner(self.waypoints, self.config, **self.route)
+            self._paused, self._last_at, self.steps, self.breach = False, None, 0, None
         self.emit({"kind": "ground_guidance", "state": "flying", "waypoints": len(self.waypoints),
                    "message": "the ground station's guidance flies the vehicle by setpoints"})
 
     def stop(self, reason: str = "mode change", level: str | None = None) -> None:
         """Stop stepping and sending (idempotent)."""
         with self._lock:
-            was_active, self._runner = self._runner is not None, None
+            was_active, self._runner, self.breach = self._runner is not None, None, None
             self.link.stream_guidance(None)
         if was_active:
             event = {"kind": "ground_guidance", "state": "stopped", "reason": reason,
@@ -191,7 +203,11 @@ class GroundGuidance:
         if sample.get("mode") == "closed_loop":
             sample["mode"] = "waypoint"
         for event in events:
+            if event["type"] == "geofence_breach":
+                self.breach = event["message"]
             self.emit({"kind": event.pop("type"), **event})
+        if self.breach:
+            sample[GEOFENCE_BREACH] = self.breach
 
     def status(self) -> dict[str, Any]:
         runner = self._runner

@@ -8,8 +8,9 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from flight.modes import mission_guidance, setpoints_si
-from server.sources.base import SourceSpec, one_line
+from flight.modes import mission_guidance, mission_options, setpoints_si
+from server.runtime.warnings import GEOFENCE_BREACH
+from server.sources.base import SourceSpec, loaded_mission, one_line
 from telemetry.scenario import Initial
 
 
@@ -61,6 +62,7 @@ class SimSource:
         self.controller = self.flight.controller
         self.dt_s = self.flight.dt
         self.waypoints: list[list[float]] | None = None
+        self.mission: dict[str, Any] = {}  # the loaded mission's waypoint-mode options but its guidance settings
         self.preset, self.sensors = request.preset, request.sensors
         # The operator's guidance settings (PUT gains `hlc`): each mission's own go on top of these,
         # so one mission's settings do not carry over to the next.
@@ -73,23 +75,32 @@ class SimSource:
         return self.flight.t
 
     def produce(self, steps: int) -> list[dict[str, Any]]:
-        return [self.flight.step() for _ in range(steps)]
+        rows = [self.flight.step() for _ in range(steps)]
+        breach = self.controller.geofence_breach
+        for row in rows if breach else ():
+            row[GEOFENCE_BREACH] = breach  # server.runtime.warnings: the station warns
+        return rows
 
     def drain_events(self) -> list[dict[str, Any]]:
         return [_event(e) for e in self.controller.drain_events()]
 
     def set_mode(self, mode: str, options: dict[str, Any]) -> None:
-        self.flight.command(mode, waypoints=self.waypoints, **options)
+        self.flight.command(mode, **{"waypoints": self.waypoints, **self.mission, **options})
 
     def set_setpoints(self, setpoints: dict[str, float | None], streamed: bool) -> None:
         self.controller.set_setpoints(setpoints_si(setpoints), streamed=streamed, t=self.t)
 
-    def load_mission(self, waypoints: Sequence[Sequence[float]], guidance: dict[str, Any]) -> None:
+    def load_mission(self, waypoints: Sequence[Sequence[float]], guidance: dict[str, Any],
+                     extras: dict[str, Any] | None = None) -> None:
+        """A stored mission: its waypoints, guidance settings and `extras` (timeline, geofence: the
+        row's, telemetry.missions.EXTRA_FIELDS), flown by the next mode waypoint."""
         from control.guidance import checked_waypoints
 
-        checked_waypoints(waypoints)
+        options = mission_options(loaded_mission(waypoints, guidance, extras), self.operator_guidance)
+        checked_waypoints(options["waypoints"], options["leg_speeds_mps"], options["holds_s"], options["loop_to"])
         self.controller.set_guidance(self.operator_guidance.updated(mission_guidance(guidance)), self.t)
-        self.waypoints = [list(map(float, w)) for w in waypoints]
+        options.pop("guidance")  # in force now; the operator may tune it before flying
+        self.waypoints, self.mission = options.pop("waypoints"), options
 
     def gains(self) -> dict[str, Any]:
         return {**self.controller.gains.as_dict(), "hlc": self.controller.guidance.model_dump()}

@@ -57,12 +57,13 @@ class MissionItem:
     current: int = 0
     autocontinue: int = 1
 
-    def message(self, target_system: int, target_component: int) -> Any:
-        """This item as a MISSION_ITEM_INT for the given target."""
+    def message(self, target_system: int, target_component: int,
+                mission_type: int = M.MAV_MISSION_TYPE_MISSION) -> Any:
+        """This item as a MISSION_ITEM_INT for the given target (a mission's, or a fence's)."""
         return M.MAVLink_mission_item_int_message(
             target_system, target_component, self.seq, self.frame, self.command, self.current,
             self.autocontinue, self.param1, self.param2, self.param3, self.param4,
-            self.x, self.y, self.z, M.MAV_MISSION_TYPE_MISSION)
+            self.x, self.y, self.z, mission_type)
 
     @classmethod
     def from_message(cls, msg: Any) -> MissionItem:
