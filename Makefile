@@ -47,6 +47,7 @@ test-fast: $(TSTAMP) $(NATIVE)
 bench: $(TSTAMP) $(NATIVE)
 	$(BIN)/python -m bench.sim_speed
 	$(BIN)/python -m bench.mission_speed
+	$(BIN)/python -m bench.montecarlo_cluster
 	$(BIN)/python -m bench.ws_fanout
 	$(BIN)/python -m bench.logging_cost
 	$(BIN)/python -m bench.csv_export
