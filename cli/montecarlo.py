@@ -31,7 +31,6 @@ def value_range(text: str) -> tuple[float, float]:
 
 
 def command(args: argparse.Namespace) -> int:
-    from flight.cluster import check_cluster
     from flight.montecarlo import montecarlo, wind_draws
 
     try:
@@ -42,10 +41,6 @@ def command(args: argparse.Namespace) -> int:
             raise UsageError(f"--runs: must be at least 1, got {args.runs}")
         if not 0 <= args.seed <= SEED_MAX:
             raise UsageError(f"--seed: must be 0 to 2**63 - 1, got {args.seed}")
-        if args.chunk_runs < 1:
-            raise UsageError(f"--chunk-runs: must be at least 1, got {args.chunk_runs}")
-        if args.cluster is not None:
-            check_cluster(args.cluster)
         if not args.gains and (args.summary or args.figure):
             raise UsageError("--summary and --figure are outputs of a gain study: give --gains")
         if args.gains:
@@ -62,14 +57,34 @@ def command(args: argparse.Namespace) -> int:
     return 0
 
 
+def cluster_spec(text: str) -> str:
+    """A --cluster value (`flight.cluster.check_cluster`)."""
+    from flight.cluster import check_cluster
+    try:
+        return check_cluster(text)
+    except UsageError as exc:
+        raise argparse.ArgumentTypeError(str(exc).partition(": ")[2]) from None
+
+
+def chunk_size(text: str) -> int:
+    """A --chunk-runs value: a whole number of runs, 1 or more."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be a whole number of runs, at least 1, got {text!r}")
+    return value
+
+
 def add_cluster_options(parser: argparse.ArgumentParser) -> None:
     """--cluster and --chunk-runs, of `montecarlo` and `study`."""
     from flight.montecarlo import CHUNK_RUNS
-    parser.add_argument("--cluster", metavar="local[:WORKERS]|tcp://HOST:PORT",
+    parser.add_argument("--cluster", type=cluster_spec, metavar="local[:WORKERS]|tcp://HOST:PORT",
                         help="fly on dask.distributed: a LocalCluster of worker processes here (one per "
                              "core, or WORKERS), or the workers of a running scheduler (default: threads "
                              "in this process)")
-    parser.add_argument("--chunk-runs", type=int, default=CHUNK_RUNS, metavar="N",
+    parser.add_argument("--chunk-runs", type=chunk_size, default=CHUNK_RUNS, metavar="N",
                         help=f"runs per cluster task (default {CHUNK_RUNS})")
 
 

@@ -11,14 +11,9 @@ from flight.outputs import UsageError
 
 
 def command(args: argparse.Namespace) -> int:
-    from flight.cluster import check_cluster
     from flight.study import load_study, study
 
     try:
-        if args.chunk_runs < 1:
-            raise UsageError(f"--chunk-runs: must be at least 1, got {args.chunk_runs}")
-        if args.cluster is not None:
-            check_cluster(args.cluster)
         flights, draws = load_study(args.study)
         study(flights, draws, args.csv, args.summary, args.figure, args.quiet, args.cluster, args.chunk_runs)
     except (UsageError, ValueError) as exc:

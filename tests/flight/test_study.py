@@ -122,6 +122,8 @@ def test_bad_outputs_and_options_exit_2_before_flying(tmp_path):
     assert proc.returncode == 2 and "--figure: unknown image format 'xyz'" in proc.stderr
     proc = airship_gs("study", study, "--csv", tmp_path / "no" / "runs.csv")
     assert proc.returncode == 2 and "the folder does not exist" in proc.stderr
+    proc = airship_gs("study", study, "--chunk-runs", "0")
+    assert proc.returncode == 2 and "--chunk-runs: must be a whole number of runs, at least 1" in proc.stderr
     proc = airship_gs("montecarlo", tmp_path / "s.json", "--summary", tmp_path / "x.csv")
     assert proc.returncode == 2 and "give --gains" in proc.stderr
     (tmp_path / "a.json").write_text(json.dumps({"name": "x"}))
