@@ -1,6 +1,7 @@
-// Mission editor: waypoint table (N, E, D), stored missions, import/export (JSON, .plan, WPL), fly.
+// Mission editor: waypoint table (N, E, D), the geofence (fence.js), stored missions, import/export (JSON, .plan, WPL), fly.
 import { api, guarded } from "./api.js";
 import { emit, on, state } from "./bus.js";
+import { FenceEditor } from "./fence.js";
 import { $, parseNum, requiredNum, toast } from "./format.js";
 
 /** A stored mission's fields beyond its waypoints and settings (telemetry.missions.EXTRA_FIELDS). */
@@ -106,6 +107,7 @@ export class MissionEditor {
     this.plan = planView;
     this.dirty = false;
     state.mission = emptyMission();
+    this.fence = new FenceEditor(planView, () => this.changed());   // the geofence, saved with the mission
     $("btn-wp-add").addEventListener("click", () => this.addWaypoint());
     $("btn-mission-new").addEventListener("click", () => this.load(emptyMission()));
     $("btn-mission-save").addEventListener("click", (e) => guarded(e.target, () => this.save()));

@@ -1,5 +1,7 @@
 // The plan view: a local north-east grid in metres (north up), the airship with its heading and trail,
-// the waylines and the active waypoint; in the mission editor waypoints are added, dragged and deleted here.
+// the waylines and the active waypoint, the mission's geofence (inclusion and exclusion polygons and circles);
+// in the mission editor waypoints are added, dragged and deleted here, and an editing tool (fence.js) may take
+// the pointer first.
 import { tileLayer } from "./tiles.js";
 
 const HULL_LENGTH = 4.8;
@@ -32,6 +34,7 @@ export class PlanView {
     this.follow = false;
     this.selected = -1;
     this.drag = null;
+    this.tool = null;         // an editing tool ({active, pointerDown, pointerMove, pointerUp, contextMenu, keyDown}) served first
     this.dirty = true;
     canvas.addEventListener("pointerdown", (e) => this.pointerDown(e));
     canvas.addEventListener("pointermove", (e) => this.pointerMove(e));
@@ -62,6 +65,9 @@ export class PlanView {
   fit() {
     const { mission, sample, trail } = this.source(true);
     const pts = (mission?.waypoints ?? []).map((w) => [w[0], w[1]]);
+    const fence = mission?.extras?.geofence;
+    fence?.polygons?.forEach((p) => p.vertices.forEach((v) => pts.push(v)));
+    fence?.circles?.forEach((c) => { pts.push([c.center[0] - c.radius_m, c.center[1] - c.radius_m], [c.center[0] + c.radius_m, c.center[1] + c.radius_m]); });
     trail?.north.forEach((n, i) => { if (n !== null) pts.push([n, trail.east[i]]); });
     if (sample && Number.isFinite(sample.north_m)) pts.push([sample.north_m, sample.east_m]);
     if (!pts.length) pts.push([0, 0]);
@@ -93,6 +99,13 @@ export class PlanView {
   pointerDown(e) {
     if (e.button !== 0) return;
     const [x, y] = this.localXY(e);
+    if (this.tool?.active && this.tool.pointerDown(x, y)) {
+      this.drag = { kind: "tool", x0: x, y0: y, moved: false };
+      this.canvas.setPointerCapture(e.pointerId);
+      this.canvas.focus({ preventScroll: true });
+      this.dirty = true;
+      return;
+    }
     const hit = this.editable ? this.hitWaypoint(x, y) : -1;
     this.drag = { kind: hit >= 0 ? "waypoint" : "pan", index: hit, x0: x, y0: y, centre0: [...this.centre], moved: false };
     if (hit >= 0) this.select(hit);
@@ -105,7 +118,9 @@ export class PlanView {
     const [x, y] = this.localXY(e);
     if (Math.hypot(x - this.drag.x0, y - this.drag.y0) > CLICK_SLOP_PX) this.drag.moved = true;
     if (!this.drag.moved) return;
-    if (this.drag.kind === "waypoint") {
+    if (this.drag.kind === "tool") {
+      this.tool.pointerMove(x, y);
+    } else if (this.drag.kind === "waypoint") {
       const wp = this.source().mission.waypoints[this.drag.index];
       const [n, east] = this.toWorld(x, y);
       wp[0] = round1(n); wp[1] = round1(east);
@@ -122,9 +137,11 @@ export class PlanView {
     this.drag = null;
     if (!drag) return;
     const mission = this.source().mission;
-    if (drag.kind === "waypoint" && drag.moved) {
+    if (drag.kind === "tool") {
+      this.tool.pointerUp(drag.moved);
+    } else if (drag.kind === "waypoint" && drag.moved) {
       this.onEdit("move", drag.index, mission.waypoints);
-    } else if (drag.kind === "pan" && !drag.moved && this.editable && mission) {
+    } else if (drag.kind === "pan" && !drag.moved && this.editable && mission && !this.tool?.active) {
       const [n, east] = this.toWorld(drag.x0, drag.y0);   // where the click started
       const wps = mission.waypoints;
       const down = wps.length ? wps[wps.length - 1][2] : -4;
@@ -139,11 +156,13 @@ export class PlanView {
     if (!this.editable) return;
     e.preventDefault();
     const [x, y] = this.localXY(e);
+    if (this.tool?.active) { this.tool.contextMenu(x, y); this.dirty = true; return; }
     const hit = this.hitWaypoint(x, y);
     if (hit >= 0) this.deleteWaypoint(hit);
   }
 
   keyDown(e) {
+    if (this.tool?.active) { if (this.tool.keyDown(e)) this.dirty = true; return; }
     if (this.editable && (e.key === "Delete" || e.key === "Backspace") && this.selected >= 0) {
       e.preventDefault();
       this.deleteWaypoint(this.selected);
@@ -203,6 +222,7 @@ export class PlanView {
     const onTiles = Boolean(tiles?.url);
     if (onTiles) tileLayer.draw(g, this, tiles, () => { this.dirty = true; });
     this.drawGrid(g, w, h, onTiles);
+    if (mission?.extras?.geofence) this.drawFence(g, mission.extras.geofence, this.tool?.active ? this.tool.selection : null);
     if (mission?.waypoints?.length) this.drawMission(g, mission, activeIndex);
     if (trail) this.drawTrail(g, trail);
     if (sample && Number.isFinite(sample.north_m)) this.drawAirship(g, sample);
@@ -257,6 +277,33 @@ export class PlanView {
       g.fillStyle = "#17202a"; g.font = "600 12px system-ui"; g.textAlign = "left";
       g.fillText(`${i}`, x + 9, y - 8);
     });
+  }
+
+  /** The geofence: inclusion shapes green, exclusion shapes red and hatched by a tint; with `selection` (the
+   * fence tool's {kind: "polygon" | "circle", index}) every vertex, centre and radius handle, the selected shape bold. */
+  drawFence(g, fence, selection) {
+    const style = (inclusion, selected) => {
+      g.strokeStyle = inclusion ? "#1a7f37" : "#c62828";
+      g.fillStyle = inclusion ? "#1a7f3712" : "#c6282826";
+      g.lineWidth = selected ? 3.5 : 2;
+      g.setLineDash(inclusion ? [] : [6, 4]);
+    };
+    const handle = (x, y) => { g.setLineDash([]); g.lineWidth = 1.5; g.fillStyle = "#fff"; g.fillRect(x - 4, y - 4, 8, 8); g.strokeRect(x - 4, y - 4, 8, 8); };
+    (fence.polygons ?? []).forEach((p, i) => {
+      const pts = p.vertices.map((v) => this.toScreen(v[0], v[1]));
+      const selected = selection?.kind === "polygon" && selection.index === i;
+      style(p.inclusion, selected);
+      g.beginPath(); pts.forEach(([x, y], k) => (k ? g.lineTo(x, y) : g.moveTo(x, y))); g.closePath(); g.fill(); g.stroke();
+      if (selection) pts.forEach(([x, y]) => handle(x, y));
+    });
+    (fence.circles ?? []).forEach((c, i) => {
+      const [x, y] = this.toScreen(c.center[0], c.center[1]);
+      const selected = selection?.kind === "circle" && selection.index === i;
+      style(c.inclusion, selected);
+      g.beginPath(); g.arc(x, y, c.radius_m * this.scale, 0, 2 * Math.PI); g.fill(); g.stroke();
+      if (selection) { handle(x, y); handle(x + c.radius_m * this.scale, y); }
+    });
+    g.setLineDash([]);
   }
 
   drawTrail(g, trail) {
