@@ -16,6 +16,7 @@ from control.guidance_runner import GuidanceRunner
 from control.layout import GS_HOVER, S_U, W_HOLD, W_NEXT, W_SPEED
 
 DT = 0.02
+TICKS = 4000  # 80 s of a compiled flight
 SQUARE = [[0.0, 0.0, -4.0], [0.0, 20.0, -4.0], [20.0, 20.0, -4.0], [20.0, 0.0, -4.0]]
 
 
@@ -139,3 +140,31 @@ def test_no_fence_and_an_empty_fence_give_the_settings_array_alone():
     assert np.array_equal(guidance_array(cfg, np.zeros((0, 5))), cfg.to_array())
     with pytest.raises(ValueError, match="fence"):
         guidance_array(cfg, np.zeros((2, 4)))
+
+
+def test_a_timed_looping_fenced_route_flies_the_same_compiled_and_tick_by_tick():
+    """The compiled group flight (flight.compiled.fly_group) runs the same kernel: holds, legs, the
+    loop and the fence give the very log of the tick-by-tick flight, and the holds happen."""
+    from flight.compiled import LOG_FIELDS
+    from flight.flight import Flight
+    from telemetry.geofence import parse_geofence
+
+    fence = parse_geofence({"circles": [{"inclusion": True, "center": [10.0, 10.0], "radius_m": 60.0},
+                                        {"inclusion": False, "center": [30.0, 30.0], "radius_m": 2.0}]})
+    route = {"waypoints": [[0, 0, -3], [0, 12, -3], [12, 12, -3]], "leg_speeds_mps": [0.6, None, 0.8],
+             "holds_s": [0, 4.0, 0], "loop_to": 0, "geofence": fence}
+    logs = []
+    for compiled in (True, False):
+        flight = Flight(initial={"height_m": 3.0}, wind_speed_mps=0.3, wind_from_deg=40)
+        flight.command("waypoint", **route)
+        if compiled:
+            logs.append(flight.fly_compiled(TICKS))
+            continue
+        rows = [flight.step() for _ in range(TICKS)]
+        logs.append(np.array([[math.nan if r.get(f) is None else r[f] for f in LOG_FIELDS] for r in rows]))
+    compiled, ticked = logs
+    assert np.array_equal(compiled, ticked, equal_nan=True)
+    u_d, target = compiled[:, LOG_FIELDS.index("u_d_mps")], compiled[:, LOG_FIELDS.index("wp_index")]
+    assert {0.6, 0.8} <= set(np.round(u_d[u_d > 0], 6)) and np.any(u_d == 0.0)  # the legs' speeds and a hold
+    changes = [int(t) for k, t in enumerate(target) if k == 0 or t != target[k - 1]]
+    assert changes[:4] == [1, 2, 0, 1]  # round the loop
