@@ -1,6 +1,7 @@
 """Mission files in the forms QGroundControl and ArduPilot publish (tests/fixtures/missions, see its
 README): each imports with the conversion the airship can fly, exports back to the items it came
-with, is read by pymavlink's mavwp, and is flown in the simulator to its end."""
+with, is read by pymavlink's mavwp, and is flown in the simulator to its end (compiled: well under a
+second each)."""
 
 from __future__ import annotations
 
@@ -11,7 +12,9 @@ import numpy as np
 import pymap3d
 import pytest
 
+from flight.compiled import LOG_FIELDS
 from flight.flight import Flight
+from flight.modes import mission_options
 from telemetry.missions import (
     FileItem,
     GeodeticOrigin,
@@ -91,7 +94,7 @@ def test_a_counted_jump_is_unrolled_and_a_jump_for_ever_is_a_loop():
     assert len(m.waypoints) == 12 and m.loop_to is None
     assert m.waypoints[0] == pytest.approx([0, 0, -10], abs=1e-6)  # TAKEOFF at 0/0: above home
     assert m.waypoints[1:4] == m.waypoints[4:7] == m.waypoints[7:10]  # items 3-5, three times
-    assert m.holds_s[3::3][:3] == [5, 5, 5] and set(m.leg_speeds_mps) == {2.0}
+    assert m.holds_s[3::3][:3] == [5, 5, 5] and set(m.leg_speeds_mps) == {1.5}
     assert m.waypoints[10] == pytest.approx([0, 0, m.waypoints[9][2]], abs=1e-6)  # RTL
     assert m.waypoints[11][2] == 0.0 and m.waypoints[11][:2] == m.waypoints[10][:2]  # LAND here
     circuit = _load("ardupilot-circuit.waypoints")
@@ -151,33 +154,45 @@ def test_an_edited_mission_exports_its_waypoints_with_their_timeline():
     assert import_mission(export_mission(edited, "wpl"), "loop.waypoints").loop_to == 0
 
 
-def _fly(mission: Mission, limit_s: float) -> tuple[float, list[int]]:
-    """Fly the mission's waypoints in the simulator until the guidance is done (or `limit_s`):
-    the time it took and the waypoints it aimed at, in order."""
+def _fly(mission: Mission, limit_s: float, timeline: bool = True) -> tuple[bool, list[int], np.ndarray]:
+    """Fly the mission in the simulator with its timeline and fence (flight.modes.mission_options;
+    `timeline` False: its waypoints alone) until the guidance is done, or a loop is back at its first
+    waypoint, or `limit_s` has passed: whether it got there, the waypoints it aimed at in order, and
+    each second's target, mean forward speed u and last position [N, E, D]."""
     flight = Flight()
-    flight.command("waypoint", waypoints=mission.waypoints)
+    flight.command("waypoint", **(mission_options(mission) if timeline else {"waypoints": mission.waypoints}))
     targets: list[int] = []
+    seconds = []
+    u_col, n_col = LOG_FIELDS.index("u_mps"), LOG_FIELDS.index("north_m")
     while flight.t < limit_s:
-        rows = flight.fly_compiled(500)
+        rows = flight.fly_compiled(50)  # 1 s: no target is passed unseen
         status = flight.controller.status()
+        seconds.append([status["wp_index"], rows[:, u_col].mean(), *rows[-1, n_col:n_col + 3]])
         if not targets or targets[-1] != status["wp_index"]:
             targets.append(status["wp_index"])
-        if status["mission_complete"]:
-            return flight.t, targets
-    pytest.fail(f"{mission.name}: not done after {limit_s:g} s, aiming at waypoint {targets[-1]}; "
-                f"last position {rows[-1][:4]}")
+        looped = mission.loop_to is not None and targets[-2:] == [len(mission.waypoints) - 1, mission.loop_to]
+        if status["mission_complete"] or looped:
+            return True, targets, np.array(seconds)
+    return False, targets, np.array(seconds)
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("name, limit_s", [
-    ("qgc-commands.plan", 600), ("qgc-survey-fence.plan", 900), ("ardupilot-circuit.waypoints", 900),
-    pytest.param("ardupilot-jump.waypoints", 1200, marks=pytest.mark.xfail(
-        strict=True, reason="RTL then LAND here is a vertical wayline, which the guidance does not descend yet"))])
-def test_each_file_is_flown_to_its_end_in_the_simulator(name, limit_s):
+@pytest.mark.parametrize("name, limit_s", [("qgc-commands.plan", 600), ("qgc-survey-fence.plan", 900),
+                                           ("ardupilot-jump.waypoints", 1200), ("ardupilot-circuit.waypoints", 900)])
+def test_each_file_is_flown_to_its_end_in_the_simulator_with_its_speeds_and_holds(name, limit_s):
     mission = _load(name)
-    took, targets = _fly(mission, limit_s)
-    assert targets[-1] == len(mission.waypoints) - 1 and targets == sorted(targets)
-    assert took > 10
+    done, targets, seconds = _fly(mission, limit_s)
+    assert done, f"not done after {limit_s} s: aimed at {targets}"
+    end = list(range(1, len(mission.waypoints)))  # the first wayline leads from waypoint 0 to 1
+    assert targets == (end + [mission.loop_to] if mission.loop_to is not None else end)
+    for i, hold in enumerate(mission.holds_s or []):  # once at the waypoint (6 m), held there for its hold
+        at = (seconds[:, 0] == i) & (np.linalg.norm(seconds[:, 2:] - mission.waypoints[i], axis=1) < 6.0)
+        if hold > 0:
+            arrivals = np.flatnonzero(at & ~np.r_[False, at[:-1]])
+            assert all(np.all(seconds[a:a + int(hold) - 1, 0] == i) for a in arrivals) and len(arrivals), (i, hold)
+    if mission.leg_speeds_mps:  # DO_CHANGE_SPEED's faster legs are flown faster than without them
+        plain = _fly(mission, limit_s, timeline=False)[2]
+        moving = np.abs(seconds[:, 1]) > 0.2
+        assert np.median(seconds[moving, 1]) > np.median(plain[:, 1]) + 0.2
 
 
 def _item(label, command, frame=3, params=(0, 0, 0, 0), n_e=(0.0, 0.0), alt=10.0, jump_id=None):
