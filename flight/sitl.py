@@ -3,13 +3,19 @@ VehicleEndpoint, in real time at 50 Hz.
 
 It streams telemetry as a MAV_TYPE_AIRSHIP (telemetry.mavlink.encoder), and maps the ground
 station's requests onto the flight controller:
-- modes (MAV_CMD_DO_SET_MODE / SET_MODE, custom_mode of telemetry.mavlink.dialect.MODES):
+- modes (MAV_CMD_DO_SET_MODE / SET_MODE, custom_mode of telemetry.mavlink.dialect.MODES, the
+  numbers pymavlink's airship table names for what they do: MAVProxy's `mode AUTO` is waypoint):
   idle; manual (holds the last command); closed_loop (setpoints start from the measured state);
   frozen (average of the last FROZEN_AVERAGE_S s of commands); waypoint (flies the uploaded
-  mission; refused without one of at least two waypoints);
+  mission; refused without one of at least two waypoints). HEARTBEAT says HOLD while the airship
+  holds on its own: closed_loop's setpoint failsafe, waypoint's hover after the mission;
 - parameters: gains, filter cut-offs and guidance settings (telemetry.mavlink.params);
-- missions: MAV_CMD_NAV_WAYPOINT items (seq 0 in MAV_FRAME_GLOBAL is the home position, kept but
-  not flown); a new mission restarts the waypoint mode on it;
+- missions: the items converted as the ground station imports a file
+  (telemetry.missions.items_to_mission: TAKEOFF, LAND, RTL, LOITER_TIME, DO_CHANGE_SPEED, DO_JUMP...;
+  relative altitudes above the SITL's home, its origin), refused as a whole naming every item it
+  cannot fly (MISSION_ACK MAV_MISSION_UNSUPPORTED and a STATUSTEXT); seq 0 in MAV_FRAME_GLOBAL is
+  the home position, kept but not flown; MISSION_CURRENT and MISSION_ITEM_REACHED give the seq of
+  the item a waypoint came from; a new mission restarts the waypoint mode on it;
 - MANUAL_CONTROL and SET_POSITION_TARGET_LOCAL_NED / SET_ATTITUDE_TARGET: streamed setpoints
   in closed_loop (the controller's failsafe holds when they stop), ignored in other modes
   (counted: `setpoint_counts`, printed by `airship-gs sitl` when it stops).
@@ -24,15 +30,26 @@ from __future__ import annotations
 
 import threading
 import time
-from typing import Any, Callable, Mapping
+from collections.abc import Callable, Mapping
+from typing import Any
 
+import pymap3d
 from flight.flight import Flight
 from flight.modes import setpoints_si
 from flight.pacing import TickSchedule
 from telemetry.columns import THRUSTERS
-from telemetry.mavlink.mission import DEFAULT_ORIGIN, MissionItem, flown_items, item_waypoint
+from telemetry.mavlink.dialect import mavlink
+from telemetry.mavlink.mission import (
+    DEFAULT_ORIGIN,
+    LOCAL_FRAMES,
+    MissionError,
+    MissionItem,
+    flown_items,
+)
 from telemetry.mavlink.params import gains_update, params_from_gains
 from telemetry.mavlink.vehicle import VehicleEndpoint, VehicleHandlers
+from telemetry.missions import FileItem, GeodeticOrigin, Mission, items_to_mission
+from telemetry.missions import MissionError as ConversionError
 
 MAX_BEHIND_TICKS = 25  # further behind real time than this (0.5 s), the loop skips ahead
 
@@ -51,7 +68,8 @@ class SitlVehicle:
                                 sensors=sensors, seed=seed, initial=initial)
         self.origin = origin
         self.has_guidance = guidance
-        self.waypoints: list[tuple[float, float, float]] = []
+        self.waypoints: list[list[float]] = []
+        self.mission: Mission | None = None  # the uploaded one, converted
         self.sample: dict[str, Any] = {}
         self.tick = 0
         self.accepted_setpoints = 0
@@ -59,8 +77,8 @@ class SitlVehicle:
         handlers = VehicleHandlers(params=self._params, set_param=self._set_param,
                                    set_mode=self._set_mode, setpoints=self._setpoints,
                                    mission=self._mission)
-        self.endpoint = VehicleEndpoint(url, handlers, origin=origin, system=system,
-                                        secret_key=secret_key, missions=guidance)
+        self.endpoint = VehicleEndpoint(url, handlers, origin=origin, system=system, secret_key=secret_key,
+                                        missions=guidance, item_check=lambda item: mavlink.MAV_MISSION_ACCEPTED)
 
     @property
     def controller(self) -> Any:
@@ -71,6 +89,7 @@ class SitlVehicle:
         """One tick: answer the ground station, advance the flight, stream the telemetry."""
         self.endpoint.poll(time.monotonic())
         self.sample = self.flight.step()
+        self.sample["holding"] = self.holding()
         for event in self.controller.drain_events():
             self.endpoint.send_event(event)
         self.endpoint.send_telemetry(self.sample, self.tick)
@@ -93,6 +112,11 @@ class SitlVehicle:
 
     def close(self) -> None:
         self.endpoint.close()
+
+    def holding(self) -> bool:
+        """Whether the airship holds on its own: the setpoint failsafe, the hover after the mission."""
+        controller = self.controller
+        return controller.failsafe or (controller.mode == "waypoint" and controller.status()["mission_complete"])
 
     # -- what the ground station asks -----------------------------------------------------
     def _settings(self) -> dict[str, Any]:
@@ -139,8 +163,38 @@ class SitlVehicle:
         self.accepted_setpoints += 1
 
     def _mission(self, items: list[MissionItem]) -> None:
+        """An upload: converted as a file's items are (MissionError naming what cannot be flown)."""
         flown = flown_items(items)  # without a seq-0 home item (kept for downloads, not flown)
-        self.waypoints = [item_waypoint(item, self.origin) for item in flown]
-        self.endpoint.streamer.mission_seq_offset = len(items) - len(flown)  # MISSION_CURRENT's seq
+        mission = None
+        if flown:
+            try:
+                mission = items_to_mission(file_items(flown, self.origin), GeodeticOrigin(
+                    lat_deg=self.origin[0], lon_deg=self.origin[1], alt_m=self.origin[2]), "MAVLink upload")
+            except ConversionError as exc:
+                self.endpoint.send_text(mavlink.MAV_SEVERITY_WARNING, f"mission refused: {exc}")
+                raise MissionError(str(exc)) from None
+        self.mission = mission
+        self.waypoints = [] if mission is None else [list(w) for w in mission.waypoints]
+        offset = len(items) - len(flown)
+        seqs = list(range(offset, offset + len(self.waypoints)))
+        for seq, record in enumerate(mission.items if mission is not None else [], start=offset):
+            for index in record.waypoints:
+                seqs[index] = seq
+        self.endpoint.streamer.mission_seqs = seqs  # MISSION_CURRENT's and MISSION_ITEM_REACHED's seq
         if self.controller.mode == "waypoint" and len(self.waypoints) >= 2:
             self.controller.waypoint(self.waypoints, t=self.flight.t)
+
+
+def file_items(items: list[MissionItem], origin: tuple[float, float, float]) -> list[FileItem]:
+    """Uploaded items (without a home row) as the mission conversion reads them, labelled by their
+    seq: a MAV_FRAME_LOCAL_NED one's position about `origin` as a relative-altitude global one."""
+    out = []
+    for item in items:
+        frame, lat, lon, alt = item.frame, item.x * 1e-7, item.y * 1e-7, float(item.z)
+        if frame in LOCAL_FRAMES:
+            lat, lon, _ = pymap3d.ned2geodetic(item.x * 1e-4, item.y * 1e-4, 0.0, *origin)
+            frame, alt = mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT, -alt
+        out.append(FileItem(f"item {item.seq}", item.command, frame,
+                            (item.param1, item.param2, item.param3, item.param4), lat, lon, alt,
+                            auto_continue=bool(item.autocontinue), jump_id=item.seq))
+    return out

@@ -54,10 +54,10 @@ TERRAIN_FRAMES = (M.MAV_FRAME_GLOBAL_TERRAIN_ALT, M.MAV_FRAME_GLOBAL_TERRAIN_ALT
 POSITION_FRAMES = ABSOLUTE_FRAMES + RELATIVE_FRAMES + TERRAIN_FRAMES
 
 POINT_COMMANDS = {
-    M.MAV_CMD_NAV_WAYPOINT: "waypoint",
+    M.MAV_CMD_NAV_WAYPOINT: "waypoint",  # these four are said with their numbers (_fly_point)
     M.MAV_CMD_NAV_SPLINE_WAYPOINT: "waypoint, flown straight (the guidance flies no splines)",
     M.MAV_CMD_NAV_TAKEOFF: "climb",
-    M.MAV_CMD_NAV_LAND: "descent to the ground",
+    M.MAV_CMD_NAV_LAND: "descent to the ground (D = 0)",
     M.MAV_CMD_NAV_LOITER_TIME: "hold",
     M.MAV_CMD_NAV_LOITER_UNLIM: "waypoint (the airship hovers rather than circles)",
     M.MAV_CMD_NAV_LOITER_TURNS: "waypoint (the airship hovers rather than circles)",
@@ -262,14 +262,15 @@ def _fly_point(conv: _Conversion, k: int) -> None:
     index = conv.add(k, point, hold, radius)
     if not item.auto_continue:
         conv.note(k, "autoContinue false: flown on (the airship does not wait for the operator)")
-    what = POINT_COMMANDS[cmd]
     if cmd == M.MAV_CMD_NAV_LOITER_TIME:
-        what, hold = f"hold {hold:g} s at", 0.0
+        became = f"hold {hold:g} s at waypoint {index}"
+    elif cmd == M.MAV_CMD_NAV_WAYPOINT:
+        became = f"waypoint {index}" + (f", hold {hold:g} s" if hold else "")
     elif cmd == M.MAV_CMD_NAV_TAKEOFF:
-        what = f"climb to {-point[2]:.1f} m"
-    elif cmd == M.MAV_CMD_NAV_LAND:
-        what = "descent to the ground (D = 0)"
-    conv.became.setdefault(k, f"{what}: waypoint {index}" + (f", hold {hold:g} s" if hold else ""))
+        became = f"climb to {-point[2]:.1f} m: waypoint {index}"
+    else:
+        became = f"{POINT_COMMANDS[cmd]}: waypoint {index}"
+    conv.became.setdefault(k, became)
 
 
 def _fly_home(conv: _Conversion, k: int) -> None:

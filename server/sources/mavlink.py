@@ -10,7 +10,8 @@ session awaits off the tick, so the REST call answers with the vehicle's confirm
 folder's `tlogs/` (GET /api/flights/{id}/link.tlog).
 
 Operator request -> MAVLink:
-- mode -> MAV_CMD_DO_SET_MODE (custom_mode of telemetry.mavlink.dialect.MODES) -> COMMAND_ACK;
+- mode -> MAV_CMD_DO_SET_MODE (custom_mode of telemetry.mavlink.dialect.MODES, or LEGACY_MODES for
+  an older vehicle: by its AUTOPILOT_VERSION, or `mode_numbering`) -> COMMAND_ACK;
 - PUT setpoints -> SET_POSITION_TARGET_LOCAL_NED (height, forward speed, yaw, yaw rate) and
   SET_ATTITUDE_TARGET (roll, pitch): the ground station's setpoints for a vehicle's LLC;
 - joystick (/ws/control, streamed) -> MANUAL_CONTROL at a fixed 20 Hz (telemetry.mavlink.manual);
@@ -32,17 +33,22 @@ import math
 import threading
 import time
 import uuid
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
-from typing import Any, Callable, Literal
+from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, SecretStr, ValidationError, field_validator
-
-from flight.modes import mission_guidance, mission_options
-from server.sources.base import SourceError, SourceSpec, loaded_mission, one_line
+from flight.modes import mission_guidance
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    SecretStr,
+    ValidationError,
+    field_validator,
+)
+from server.sources.base import SourceError, SourceSpec, one_line
 from server.sources.ground_guidance import GroundGuidance
-from telemetry.geofence import FENCE_MISSION_TYPE, fence_items
 from telemetry.mavlink.decoder import NO_ORIGIN
 from telemetry.mavlink.dialect import FROZEN_AVERAGE_S, mode_number
 from telemetry.mavlink.link import LinkError, MavlinkLink, ParamRefused, signing_key
@@ -72,6 +78,10 @@ class MavlinkSessionRequest(BaseModel):
                                "by the mission protocol) or the ground station's (for a vehicle without "
                                "guidance: the mission stays here; the vehicle, in closed_loop, gets "
                                "SET_POSITION_TARGET_LOCAL_NED and SET_ATTITUDE_TARGET at 20 Hz)")
+
+    mode_numbering: Literal["blimp", "legacy"] | None = Field(
+        None, description="the numbering of the vehicle's custom modes: blimp (this version's: pymavlink's "
+                          "airship table) or legacy (vehicles before 0.2.0); default: by its AUTOPILOT_VERSION")
 
     @field_validator("url")
     @classmethod
@@ -150,7 +160,7 @@ class MavlinkSource:
         secret = signing_key(request.signing_key.get_secret_value()) if request.signing_key else None
         # positions about the configured origin, else the vehicle's home or first fix (never a default)
         self.mav = MavlinkLink(request.url, baud=request.baud, vehicle_system=request.vehicle_system,
-                                origin=origin, secret_key=secret,
+                                origin=origin, secret_key=secret, mode_numbering=request.mode_numbering,
                                 tlog_path=tlog_dir / f"pending-{uuid.uuid4().hex}.tlog",
                                 on_sample=self._on_sample, on_event=self._on_event)
         self.ground = GroundGuidance(self.mav, self._events.append) if request.guidance == "ground" else None
@@ -312,25 +322,20 @@ class MavlinkSource:
         self.mav.send_guidance_setpoints(setpoints)
         self._held = setpoints
 
-    def load_mission(self, waypoints: Sequence[Sequence[float]], guidance: dict[str, Any],
-                     extras: dict[str, Any] | None = None) -> Future | None:
+    def load_mission(self, waypoints: Sequence[Sequence[float]], guidance: dict[str, Any]) -> Future | None:
         from control.guidance import GuidanceConfig, checked_waypoints
 
         checked_waypoints(waypoints)
         update = mission_guidance(guidance)
         _checked_guidance(GuidanceConfig, update, "guidance")  # before anything is sent
-        options = mission_options(loaded_mission(waypoints, guidance, extras))
         if self.ground is not None:  # kept here, nothing uploaded
-            self.ground.load(waypoints, update, options)
+            self.ground.load(waypoints, update)
             return None
         params = updates_as_params({"guidance": update}) if update else {}
         items = waypoint_items([list(map(float, w)) for w in waypoints], self.origin)
-        fence = options["geofence"]
 
         def apply() -> None:  # the settings first: refused, the mission is not sent either
             self._set_params(params)
-            if fence is not None:  # the fence first: a vehicle that refuses it gets no mission either
-                self.mav.upload_mission(fence_items(fence, self.origin), mission_type=FENCE_MISSION_TYPE)
             self.mav.upload_mission(items)
             self._mission_loaded = True
             self._events.append({"kind": "mission_uploaded", "waypoints": len(items)})

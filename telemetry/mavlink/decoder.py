@@ -7,8 +7,16 @@ in `LinkCounters` and otherwise ignored.
 
 Message -> sample fields (units as in the flight-log spec):
 - HEARTBEAT: mode, a change is an event: an airship autopilot of this project's kind (type
-  MAV_TYPE_AIRSHIP, autopilot dialect.VEHICLE_AUTOPILOT) by its custom_mode (dialect.MODES); any
-  other vehicle by pymavlink's name for its mode, prefixed `other:` (e.g. `other:LOITER`).
+  MAV_TYPE_AIRSHIP, autopilot dialect.VEHICLE_AUTOPILOT) by its custom_mode in the vehicle's
+  numbering (dialect.MODES, or LEGACY_MODES for a vehicle older than dialect.VEHICLE_SW_VERSION),
+  HOLD as the mode the vehicle holds in (CURRENT_MODE's intended_custom_mode, else the mode it was
+  in); any other vehicle by pymavlink's name for the mode, or its AVAILABLE_MODES name for one
+  pymavlink does not name, prefixed `other:` (e.g. `other:LOITER`).
+- AUTOPILOT_VERSION: the numbering (`mode_numbering` None: by flight_sw_version, and until it
+  comes a custom_mode only the legacy numbering has, 3 or 4, is read by it; or the one given).
+- CURRENT_MODE, AVAILABLE_MODES: `modes` (the numbering, the custom_mode flown, its name, its
+  standard mode, the intended custom_mode, whether the vehicle holds, the names of the available
+  modes), shown in the link's status.
 - SYS_STATUS: battery_motor_v (voltage_battery) unless BATTERY_STATUS reports the motor battery.
 - BATTERY_STATUS: battery_motor_v (battery_function PROPULSION), battery_cpu_v (AVIONICS).
 - ATTITUDE: roll/pitch/yaw_deg, p/q/r_dps; its time_boot_ms going back by more than 1 s is a
@@ -47,7 +55,19 @@ from typing import Any, Callable
 import pymap3d
 
 from telemetry.columns import COLUMNS, INTEGER_COLUMNS, THRUSTERS
-from telemetry.mavlink.dialect import VEHICLE_AUTOPILOT, mavlink, mavutil, mode_name
+from telemetry.mavlink.dialect import (
+    BLIMP,
+    HOLD,
+    LEGACY,
+    LEGACY_MODES,
+    MODE_NUMBERINGS,
+    MODES,
+    VEHICLE_AUTOPILOT,
+    mavlink,
+    mavutil,
+    mode_name,
+    numbering_of_version,
+)
 
 EXTRA_COLUMNS: tuple[str, ...] = ("sonar_m",)
 SAMPLE_FIELDS: tuple[str, ...] = COLUMNS + EXTRA_COLUMNS
@@ -73,12 +93,9 @@ def frame_header(frame: bytes | bytearray) -> tuple[int, int, int] | None:
     return None
 
 
-def vehicle_mode(msg: Any) -> str:
-    """The mode of a HEARTBEAT: an airship autopilot of ours by dialect.MODES, any other by
-    pymavlink's name for it (`other:LOITER`)."""
-    if msg.type == mavlink.MAV_TYPE_AIRSHIP and msg.autopilot == VEHICLE_AUTOPILOT:
-        return mode_name(msg.custom_mode)
-    return (OTHER_MODE_PREFIX + mavutil.mode_string_v10(msg))[:MODE_TEXT_MAX]
+def is_our_airship(msg: Any) -> bool:
+    """Whether a HEARTBEAT is an airship autopilot of this project's kind."""
+    return msg.type == mavlink.MAV_TYPE_AIRSHIP and msg.autopilot == VEHICLE_AUTOPILOT
 
 
 def named_value_name(column: str) -> str:
@@ -170,12 +187,15 @@ class SampleDecoder:
 
     `vehicle_system`: the vehicle's system id; None locks onto the first HEARTBEAT from a
     non-GCS system. `origin`: (lat_deg, lon_deg, alt_m) of the local NED frame, needed only for
-    vehicles that send GLOBAL_POSITION_INT without LOCAL_POSITION_NED.
+    vehicles that send GLOBAL_POSITION_INT without LOCAL_POSITION_NED. `mode_numbering`: the
+    numbering of an airship of ours (dialect.MODE_NUMBERINGS); None: by its AUTOPILOT_VERSION.
     """
 
     def __init__(self, *, vehicle_system: int | None = None,
                  origin: tuple[float, float, float] | None = None,
-                 frame_message: int = mavlink.MAVLINK_MSG_ID_ATTITUDE) -> None:
+                 frame_message: int = mavlink.MAVLINK_MSG_ID_ATTITUDE, mode_numbering: str | None = None) -> None:
+        if mode_numbering is not None and mode_numbering not in MODE_NUMBERINGS:
+            raise ValueError(f"mode_numbering: expected one of {', '.join(MODE_NUMBERINGS)}, got {mode_numbering!r}")
         self.vehicle_system = vehicle_system
         self.vehicle_component: int | None = None  # the autopilot's, from its first HEARTBEAT
         self.origin = origin
@@ -185,6 +205,10 @@ class SampleDecoder:
         self.sample: dict[str, Any] = dict.fromkeys(SAMPLE_FIELDS)
         self.events: list[dict[str, Any]] = []
         self.mission: dict[str, Any] = {"home": None, "current_seq": None, "reached_seq": None, "reached": 0}
+        self.modes: dict[str, Any] = {"numbering": mode_numbering or BLIMP, "by": "configured" if mode_numbering
+                                      else None, "custom_mode": None, "name": None, "standard_mode": None,
+                                      "intended_custom_mode": None, "holding": False, "available": {}}
+        self._operating_mode: str | None = None  # of our airship: the mode it was in before a HOLD
         self._last_seq: dict[int, int] = {}
         self._unknown_seqs: dict[int, set[int]] = {}  # component -> seqs of unknown ids since its last
         self._have_local_position = False
@@ -208,7 +232,15 @@ class SampleDecoder:
             mavlink.MAVLINK_MSG_ID_HOME_POSITION: self._home_position,
             mavlink.MAVLINK_MSG_ID_MISSION_CURRENT: self._mission_current,
             mavlink.MAVLINK_MSG_ID_MISSION_ITEM_REACHED: self._mission_item_reached,
+            mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION: self._autopilot_version,
+            mavlink.MAVLINK_MSG_ID_CURRENT_MODE: self._current_mode,
+            mavlink.MAVLINK_MSG_ID_AVAILABLE_MODES: self._available_modes,
         }
+
+    @property
+    def mode_numbering(self) -> str:
+        """The numbering of our airship's custom_mode (dialect.MODE_NUMBERINGS), for commanding it."""
+        return self.modes["numbering"]
 
     @property
     def needs_origin(self) -> bool:
@@ -284,9 +316,32 @@ class SampleDecoder:
         return events
 
     # -- handlers ------------------------------------------------------------------------
+    def vehicle_mode(self, msg: Any) -> str:
+        """The mode of the vehicle's HEARTBEAT (see the module docstring)."""
+        modes = self.modes
+        custom_mode = msg.custom_mode
+        if modes["custom_mode"] != custom_mode:  # CURRENT_MODE's name and standard mode were another mode's
+            modes["standard_mode"], modes["intended_custom_mode"] = None, None
+        modes["custom_mode"] = custom_mode
+        modes["name"] = modes["available"].get(custom_mode)
+        if not is_our_airship(msg):
+            name = mavutil.mode_string_v10(msg)  # what other ground stations show, or Mode(N) when unnamed
+            if name.startswith("Mode(") and modes["name"]:
+                name = modes["name"]
+            return (OTHER_MODE_PREFIX + name)[:MODE_TEXT_MAX]
+        if modes["by"] is None and custom_mode in LEGACY_MODES and custom_mode not in MODES:
+            modes["numbering"], modes["by"] = LEGACY, "custom_mode"  # only an older vehicle sends it
+        mode = mode_name(custom_mode, modes["numbering"])
+        modes["holding"] = mode == HOLD
+        if mode == HOLD:
+            intended = modes["intended_custom_mode"]
+            return MODES.get(intended) or self._operating_mode or HOLD
+        self._operating_mode = mode
+        return mode
+
     def _heartbeat(self, msg: Any) -> None:
         self.counters.heartbeats += 1
-        mode = vehicle_mode(msg)
+        mode = self.vehicle_mode(msg)
         old = self.sample["mode"]
         if mode != old:
             self.sample["mode"] = mode
@@ -360,6 +415,21 @@ class SampleDecoder:
     def _mission_item_reached(self, msg: Any) -> None:
         self.mission["reached_seq"] = msg.seq
         self.mission["reached"] += 1
+
+    def _autopilot_version(self, msg: Any) -> None:
+        if self.modes["by"] in (None, "custom_mode"):
+            self.modes["numbering"], self.modes["by"] = numbering_of_version(msg.flight_sw_version), "version"
+
+    def _current_mode(self, msg: Any) -> None:
+        modes = self.modes
+        modes["custom_mode"], modes["standard_mode"] = msg.custom_mode, msg.standard_mode
+        modes["intended_custom_mode"] = msg.intended_custom_mode or None  # 0: unknown
+        modes["name"] = modes["available"].get(msg.custom_mode)
+
+    def _available_modes(self, msg: Any) -> None:
+        self.modes["available"][msg.custom_mode] = msg.mode_name or None
+        if msg.custom_mode == self.modes["custom_mode"]:
+            self.modes["name"] = msg.mode_name or None
 
     def _gps_raw(self, msg: Any) -> None:
         if self.origin is None and msg.fix_type >= GPS_FIX_2D:

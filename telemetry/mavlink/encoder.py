@@ -2,7 +2,10 @@
 
 `TelemetryStreamer` is what the simulated vehicle (SITL) sends each 50 Hz tick: each message at
 its own rate (DEFAULT_RATES_HZ, changed by MAV_CMD_SET_MESSAGE_INTERVAL), with ATTITUDE, the
-frame message that closes a sample on the receiving side, last in the tick.
+frame message that closes a sample on the receiving side, last in the tick. HEARTBEAT's custom_mode
+is the sample's mode (dialect.MODES), HOLD while the sample says `holding`; CURRENT_MODE (at
+0.5 Hz, as its definition asks, and in the tick the mode changes) adds the commanded mode as its
+intended_custom_mode. `available_modes` builds the AVAILABLE_MODES answer.
 """
 
 from __future__ import annotations
@@ -14,15 +17,18 @@ import pymap3d
 
 from telemetry.columns import THRUSTERS
 from telemetry.mavlink.decoder import ACTUATOR_COLUMNS, NAMED_VALUE_COLUMNS, servo_pwm_from_deg
-from telemetry.mavlink.dialect import mavlink, mode_number
+from telemetry.mavlink.dialect import HOLD, HOLD_MODE, MODE_LABELS, STANDARD_MODES, mavlink, mode_number
 
 RAD = math.pi / 180.0
 SONAR_MAX_CM = 600  # the thesis' sonar: about 6 m over grass (sec 4.1)
 NAN = float("nan")
 NO_VOLTAGE = 65535
+STATUSTEXT_CHUNK = 50  # STATUSTEXT.text is char[50]
+STATUSTEXT_MAX = 300  # a longer text is cut here (6 chunks)
 
 M = mavlink
 DEFAULT_RATES_HZ: dict[int, float] = {
+    M.MAVLINK_MSG_ID_CURRENT_MODE: 0.5,  # and in the tick the mode changes
     M.MAVLINK_MSG_ID_HEARTBEAT: 1.0,
     M.MAVLINK_MSG_ID_SYS_STATUS: 1.0,
     M.MAVLINK_MSG_ID_BATTERY_STATUS: 1.0,
@@ -38,6 +44,42 @@ DEFAULT_RATES_HZ: dict[int, float] = {
     M.MAVLINK_MSG_ID_ACTUATOR_OUTPUT_STATUS: 50.0,
     M.MAVLINK_MSG_ID_ATTITUDE: 50.0,  # the frame message: keep it last
 }
+
+
+# MAV_MODE_PROPERTY of a mode in AVAILABLE_MODES (the others: none)
+MODE_PROPERTIES = {"manual": M.MAV_MODE_PROPERTY_ADVANCED, "frozen": M.MAV_MODE_PROPERTY_ADVANCED,
+                   HOLD: M.MAV_MODE_PROPERTY_NOT_USER_SELECTABLE}
+
+
+def available_modes(modes: list[str], index: int = 0) -> list[Any]:
+    """AVAILABLE_MODES for these modes (operating modes and HOLD), each with its custom_mode, its
+    MAV_STANDARD_MODE where one fits and its own name: all of them (index 0) or the one of this
+    1-based index (none when out of range)."""
+    chosen = range(1, len(modes) + 1) if index == 0 else [index] if 1 <= index <= len(modes) else []
+    return [M.MAVLink_available_modes_message(
+        len(modes), i, STANDARD_MODES.get(modes[i - 1], M.MAV_STANDARD_MODE_NON_STANDARD),
+        HOLD_MODE if modes[i - 1] == HOLD else mode_number(modes[i - 1]), MODE_PROPERTIES.get(modes[i - 1], 0),
+        MODE_LABELS[modes[i - 1]].encode()) for i in chosen]
+
+
+def statustexts(severity: int, text: str, text_id: int) -> list[Any]:
+    """STATUSTEXT of a text: one message when it fits in 50 bytes, else MAVLink 2's chunks of it (id
+    `text_id` 1-65535, chunk_seq 0, 1, ..., the last one shorter than 50 bytes) up to STATUSTEXT_MAX bytes."""
+    data = text.encode()[:STATUSTEXT_MAX]
+    if len(data) <= STATUSTEXT_CHUNK:
+        return [M.MAVLink_statustext_message(severity, data)]
+    chunks = [data[i:i + STATUSTEXT_CHUNK] for i in range(0, len(data), STATUSTEXT_CHUNK)]
+    if len(chunks[-1]) == STATUSTEXT_CHUNK:
+        chunks.append(b"")  # the end of a text of whole chunks
+    return [M.MAVLink_statustext_message(severity, chunk, text_id, n) for n, chunk in enumerate(chunks)]
+
+
+def mode_state(sample: dict[str, Any]) -> tuple[str, int, int]:
+    """(the mode flown, its custom_mode, the commanded mode's custom_mode) of a sample: the flown one
+    is HOLD while the sample says `holding`."""
+    mode = sample.get("mode") or "idle"
+    commanded = mode_number(mode)
+    return (HOLD, HOLD_MODE, commanded) if sample.get("holding") else (mode, commanded, commanded)
 
 
 def _value(sample: dict[str, Any], key: str, default: float = 0.0) -> float:
@@ -57,11 +99,13 @@ class TelemetryStreamer:
         self.origin = origin
         self.tick_hz = tick_hz
         self.gps_sats = gps_sats
-        self.mission_seq_offset = 0  # MISSION_CURRENT's seq = wp_index + this (1 after a seq-0 home item)
+        self.mission_seqs: list[int] = []  # per waypoint, the seq of the mission item it came from
+        self._mode_state: tuple[str, int, int] | None = None  # the last tick's, for CURRENT_MODE on a change
         self._periods: dict[int, int] = {}
         for msg_id, rate in DEFAULT_RATES_HZ.items():
             self._periods[msg_id] = self._ticks(rate)
         self._builders = {
+            M.MAVLINK_MSG_ID_CURRENT_MODE: lambda sample, time_ms: iter((self.current_mode(sample),)),
             M.MAVLINK_MSG_ID_HEARTBEAT: self._heartbeat,
             M.MAVLINK_MSG_ID_SYS_STATUS: self._sys_status,
             M.MAVLINK_MSG_ID_BATTERY_STATUS: self._battery_status,
@@ -104,19 +148,31 @@ class TelemetryStreamer:
     def messages(self, sample: dict[str, Any], tick: int) -> Iterator[Any]:
         """The messages due at tick number `tick` for this sample, ATTITUDE last."""
         time_ms = int(round(_value(sample, "t_s") * 1e3))
+        state = mode_state(sample)
+        changed, self._mode_state = self._mode_state is not None and state != self._mode_state, state
+        current_period = self._periods[M.MAVLINK_MSG_ID_CURRENT_MODE]
+        if changed and current_period and tick % current_period:  # not due anyway in this tick
+            yield self.current_mode(sample)
         for msg_id, period in self._periods.items():
             if period and tick % period == 0:
                 yield from self._builders[msg_id](sample, time_ms)
 
     # -- one builder per message ---------------------------------------------------------
     def _heartbeat(self, sample: dict[str, Any], time_ms: int) -> Iterator[Any]:
-        mode = sample.get("mode") or "idle"
+        mode, custom_mode, _ = mode_state(sample)
         base = M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
         if mode != "idle":
             base |= M.MAV_MODE_FLAG_SAFETY_ARMED
         yield M.MAVLink_heartbeat_message(
-            M.MAV_TYPE_AIRSHIP, M.MAV_AUTOPILOT_GENERIC, base, mode_number(mode),
+            M.MAV_TYPE_AIRSHIP, M.MAV_AUTOPILOT_GENERIC, base, custom_mode,
             M.MAV_STATE_ACTIVE if mode != "idle" else M.MAV_STATE_STANDBY, 3)
+
+    def current_mode(self, sample: dict[str, Any]) -> Any:
+        """CURRENT_MODE: the mode flown (its MAV_STANDARD_MODE where one fits), the commanded one as
+        intended_custom_mode."""
+        mode, custom_mode, commanded = mode_state(sample)
+        return M.MAVLink_current_mode_message(STANDARD_MODES.get(mode, M.MAV_STANDARD_MODE_NON_STANDARD),
+                                              custom_mode, commanded)
 
     def home_position(self, time_ms: int = 0) -> Any:
         """HOME_POSITION: the origin (the local frame's 0, 0, 0)."""
@@ -128,12 +184,18 @@ class TelemetryStreamer:
     def _mission_current(self, sample: dict[str, Any], time_ms: int) -> Iterator[Any]:
         index = sample.get("wp_index")
         if index is not None:  # the waypoint flown to, in the waypoint mode
-            yield M.MAVLink_mission_current_message(int(index) + self.mission_seq_offset)
+            yield M.MAVLink_mission_current_message(self.mission_seq(int(index)))
+
+    def mission_seq(self, wp_index: int) -> int:
+        """The seq of the mission item waypoint `wp_index` came from (the index itself when unknown)."""
+        seqs = self.mission_seqs
+        return seqs[wp_index] if 0 <= wp_index < len(seqs) else wp_index
 
     def _sys_status(self, sample: dict[str, Any], time_ms: int) -> Iterator[Any]:
         motor = sample.get("battery_motor_v")
         millivolts = NO_VOLTAGE if motor is None else int(round(motor * 1e3))
-        yield M.MAVLink_sys_status_message(0, 0, 0, 0, millivolts, -1, -1, 0, 0, 0, 0, 0, 0, 0, 0, 0)
+        yield M.MAVLink_sys_status_message(0, 0, M.MAV_SYS_STATUS_GEOFENCE, 0, millivolts, -1, -1,
+                                           0, 0, 0, 0, 0, 0, 0, 0, 0)  # no fence breached (MAVProxy reads it)
 
     def _battery_status(self, sample: dict[str, Any], time_ms: int) -> Iterator[Any]:
         for index, (key, function) in enumerate((

@@ -5,11 +5,13 @@
 component, and runs two threads: a reader (parse, record the .tlog, decode into samples, hand
 responses to the command that waits for them) and a 10 Hz timer (GCS HEARTBEAT at 1 Hz, link
 loss after `link_timeout_s` without the vehicle's HEARTBEAT, MANUAL_CONTROL streaming). The
-streams are requested again when the link comes back and when the vehicle reboots (the decoder's
-`reboot` event), however quickly it came back.
+streams, AUTOPILOT_VERSION (the numbering of the vehicle's modes, unless `mode_numbering` gives it)
+and AVAILABLE_MODES (their names) are requested again when the link comes back and when the vehicle
+reboots (the decoder's `reboot` event), however quickly it came back.
 
 Commands block the calling thread until the vehicle answers, with the protocol's timeouts and
-retries: `set_mode` (MAV_CMD_DO_SET_MODE -> COMMAND_ACK), `fetch_params` (PARAM_REQUEST_LIST ->
+retries: `set_mode` (MAV_CMD_DO_SET_MODE -> COMMAND_ACK, the custom_mode in the vehicle's
+numbering: a vehicle whose AUTOPILOT_VERSION has not come is asked for it first), `fetch_params` (PARAM_REQUEST_LIST ->
 PARAM_VALUE ..., missing ones by PARAM_REQUEST_READ), `set_param` (PARAM_SET -> PARAM_VALUE
 echo), `upload_mission` / `download_mission` (mission protocol; a failed upload leaves the
 vehicle's old mission in place), `set_joystick` (MANUAL_CONTROL at `manual_rate_hz` while the
@@ -35,6 +37,7 @@ from typing import Any, Callable, Iterator
 from sim.frames import euler_to_quaternion
 from telemetry.mavlink.decoder import SampleDecoder
 from telemetry.mavlink.dialect import (
+    DIALECT,
     GCS_COMPONENT_ID,
     GCS_SYSTEM_ID,
     VEHICLE_COMPONENT_ID,
@@ -142,7 +145,7 @@ class MavlinkLink:
                  on_event: Callable[[dict[str, Any]], None] | None = None,
                  link_timeout_s: float = LINK_TIMEOUT_S, manual_rate_hz: float = MANUAL_RATE_HZ,
                  guidance_rate_hz: float = GUIDANCE_RATE_HZ,
-                 stream_rates_hz: dict[int, float] | None = None,
+                 stream_rates_hz: dict[int, float] | None = None, mode_numbering: str | None = None,
                  clock: Callable[[], float] = time.monotonic) -> None:
         self.url = url
         self.clock = clock  # heartbeats, link loss, the streams' holds, ages (commands wait in real time)
@@ -155,7 +158,7 @@ class MavlinkLink:
         self.guidance_period_s = 1.0 / guidance_rate_hz
         self.stream_rates_hz = dict(DEFAULT_RATES_HZ if stream_rates_hz is None else stream_rates_hz)
         self.stream_rates_hz.pop(M.MAVLINK_MSG_ID_HEARTBEAT, None)
-        self.decoder = SampleDecoder(vehicle_system=vehicle_system, origin=origin)
+        self.decoder = SampleDecoder(vehicle_system=vehicle_system, origin=origin, mode_numbering=mode_numbering)
         self.on_sample = on_sample or (lambda sample: None)
         self.on_event = on_event or (lambda event: None)
         self.tlog = TlogWriter(tlog_path) if tlog_path is not None else None
@@ -176,6 +179,7 @@ class MavlinkLink:
         self._guidance: dict[str, float] | None = None
         self._guidance_at = 0.0
         self._opened_at = 0.0
+        self._version_asked = False
 
     # -- life cycle -----------------------------------------------------------------------
     def start(self) -> MavlinkLink:
@@ -185,7 +189,7 @@ class MavlinkLink:
             check_port_free(self.url)
         self._conn = mavutil.mavlink_connection(
             self.url, baud=self.baud, source_system=self.source_system,
-            source_component=self.source_component, dialect="common", autoreconnect=True)
+            source_component=self.source_component, dialect=DIALECT, autoreconnect=True)
         self._conn.mav.robust_parsing = True
         self._conn.mav.set_send_callback(self._record_sent)
         if self.secret_key is not None:
@@ -230,6 +234,8 @@ class MavlinkLink:
             "link_losses": self.link_losses,
             "signing": self.secret_key is not None,
             "mission": dict(self.decoder.mission),  # HOME_POSITION, MISSION_CURRENT, MISSION_ITEM_REACHED
+            "modes": {**self.decoder.modes,  # AUTOPILOT_VERSION, CURRENT_MODE, AVAILABLE_MODES
+                      "available": {str(k): v for k, v in self.decoder.modes["available"].items()}},
             "counters": {**self.decoder.counters.as_dict(), "read_errors": self.read_errors,
                          "manual_control_sent": self.manual_sent,
                          "guidance_setpoints_sent": self.guidance_sent,
@@ -364,13 +370,17 @@ class MavlinkLink:
 
     # -- commands -------------------------------------------------------------------------
     def request_streams(self) -> None:
-        """Ask the vehicle for each message the decoder needs at its rate (SET_MESSAGE_INTERVAL)."""
+        """Ask the vehicle for each message the decoder needs at its rate (SET_MESSAGE_INTERVAL), and
+        once for AUTOPILOT_VERSION and every AVAILABLE_MODES (MAV_CMD_REQUEST_MESSAGE)."""
         if self.vehicle_system is None:
             return
         for msg_id, rate in self.stream_rates_hz.items():
             interval_us = 1e6 / rate if rate > 0 else -1
             self.send(M.MAVLink_command_long_message(
                 *self._target(), M.MAV_CMD_SET_MESSAGE_INTERVAL, 0, msg_id, interval_us, 0, 0, 0, 0, 0))
+        for msg_id in (M.MAVLINK_MSG_ID_AUTOPILOT_VERSION, M.MAVLINK_MSG_ID_AVAILABLE_MODES):
+            self.send(M.MAVLink_command_long_message(
+                *self._target(), M.MAV_CMD_REQUEST_MESSAGE, 0, msg_id, 0, 0, 0, 0, 0, 0))
 
     def command_long(self, command: int, *params: float, timeout_s: float = COMMAND_TIMEOUT_S,
                      retries: int = COMMAND_RETRIES) -> int:
@@ -387,10 +397,24 @@ class MavlinkLink:
         raise LinkError(f"no COMMAND_ACK for {M.enums['MAV_CMD'][command].name} "
                         f"after {retries + 1} tries")
 
+    def mode_numbering(self, timeout_s: float = COMMAND_TIMEOUT_S) -> str:
+        """The numbering of the vehicle's modes: configured, or from its AUTOPILOT_VERSION (asked for
+        when it has not come yet, once, for up to `timeout_s`; a vehicle that does not answer is taken
+        to number them dialect.MODES, unless its HEARTBEAT's custom_mode is a legacy one)."""
+        if self.decoder.modes["by"] in (None, "custom_mode") and not self._version_asked:
+            self._version_asked = True  # once: a vehicle that does not answer it is not asked again
+            with self._waiting_for("AUTOPILOT_VERSION") as waiter:
+                self.send(M.MAVLink_command_long_message(
+                    *self._target(), M.MAV_CMD_REQUEST_MESSAGE, 0, M.MAVLINK_MSG_ID_AUTOPILOT_VERSION,
+                    0, 0, 0, 0, 0, 0))
+                waiter.get(timeout_s)  # the reader has fed it to the decoder before handing it here
+        return self.decoder.mode_numbering
+
     def set_mode(self, mode: str) -> None:
-        """Switch the vehicle's operating mode (MAV_CMD_DO_SET_MODE with our custom_mode)."""
-        result = self.command_long(M.MAV_CMD_DO_SET_MODE, M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
-                                   mode_number(mode))
+        """Switch the vehicle's operating mode (MAV_CMD_DO_SET_MODE with its custom_mode in the
+        vehicle's numbering)."""
+        number = mode_number(mode, self.mode_numbering())
+        result = self.command_long(M.MAV_CMD_DO_SET_MODE, M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, number)
         if result != M.MAV_RESULT_ACCEPTED:
             raise LinkError(f"vehicle refused mode {mode!r}: {result_name(result, 'MAV_RESULT')}")
 
@@ -439,15 +463,13 @@ class MavlinkLink:
         raise LinkError(f"no PARAM_VALUE for {name} after {retries + 1} tries")
 
     def upload_mission(self, items: list[MissionItem], *, timeout_s: float = TIMEOUT_S,
-                       retries: int = RETRIES, mission_type: int = M.MAV_MISSION_TYPE_MISSION) -> None:
+                       retries: int = RETRIES) -> None:
         """Upload a mission (MISSION_COUNT, then one MISSION_ITEM_INT per MISSION_REQUEST_INT,
-        until MISSION_ACK), or with `mission_type` MAV_MISSION_TYPE_FENCE a geofence
-        (telemetry.geofence.fence_items). MissionError when the vehicle refuses it or stops
-        answering: the vehicle then keeps its old one."""
+        until MISSION_ACK). MissionError when the vehicle refuses it or stops answering: the
+        vehicle then keeps its old mission."""
         target = self._target()
-        what = "mission" if mission_type == M.MAV_MISSION_TYPE_MISSION else "fence"
         with self._waiting_for("MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK") as waiter:
-            last = M.MAVLink_mission_count_message(*target, len(items), mission_type)
+            last = M.MAVLink_mission_count_message(*target, len(items), M.MAV_MISSION_TYPE_MISSION)
             self.send(last)
             attempts = 0
             while True:
@@ -456,46 +478,44 @@ class MavlinkLink:
                     attempts += 1
                     if attempts > retries:
                         self.send(M.MAVLink_mission_ack_message(
-                            *target, M.MAV_MISSION_OPERATION_CANCELLED, mission_type))
-                        raise MissionError(f"{what} upload timed out after {retries + 1} tries")
+                            *target, M.MAV_MISSION_OPERATION_CANCELLED, M.MAV_MISSION_TYPE_MISSION))
+                        raise MissionError(f"mission upload timed out after {retries + 1} tries")
                     self.send(last)
                     continue
-                if getattr(msg, "mission_type", 0) != mission_type:
+                if getattr(msg, "mission_type", 0) != M.MAV_MISSION_TYPE_MISSION:
                     continue
                 if msg.get_type() == "MISSION_ACK":
                     if msg.type != M.MAV_MISSION_ACCEPTED:
-                        raise MissionError(f"vehicle refused the {what}: {result_name(msg.type)}")
+                        raise MissionError(f"vehicle refused the mission: {result_name(msg.type)}")
                     return
                 if not 0 <= msg.seq < len(items):
                     raise MissionError(f"vehicle asked for item {msg.seq} of {len(items)}")
                 attempts = 0
-                last = items[msg.seq].message(*target, mission_type)
+                last = items[msg.seq].message(*target)
                 self.send(last)
 
-    def download_mission(self, *, timeout_s: float = TIMEOUT_S, retries: int = RETRIES,
-                         mission_type: int = M.MAV_MISSION_TYPE_MISSION) -> list[MissionItem]:
-        """The vehicle's mission, or its geofence with `mission_type` MAV_MISSION_TYPE_FENCE
-        (MISSION_REQUEST_LIST -> MISSION_COUNT -> MISSION_REQUEST_INT ...)."""
+    def download_mission(self, *, timeout_s: float = TIMEOUT_S, retries: int = RETRIES) -> list[MissionItem]:
+        """The vehicle's mission (MISSION_REQUEST_LIST -> MISSION_COUNT -> MISSION_REQUEST_INT ...)."""
         target = self._target()
         with self._waiting_for("MISSION_COUNT", "MISSION_ITEM_INT") as waiter:
             count = self._request(waiter, M.MAVLink_mission_request_list_message(
-                *target, mission_type), "MISSION_COUNT", None, timeout_s, retries, mission_type).count
+                *target, M.MAV_MISSION_TYPE_MISSION), "MISSION_COUNT", None, timeout_s, retries).count
             items = []
             for seq in range(count):
                 msg = self._request(waiter, M.MAVLink_mission_request_int_message(
-                    *target, seq, mission_type), "MISSION_ITEM_INT", seq, timeout_s, retries, mission_type)
+                    *target, seq, M.MAV_MISSION_TYPE_MISSION), "MISSION_ITEM_INT", seq, timeout_s, retries)
                 items.append(MissionItem.from_message(msg))
-            self.send(M.MAVLink_mission_ack_message(*target, M.MAV_MISSION_ACCEPTED, mission_type))
+            self.send(M.MAVLink_mission_ack_message(*target, M.MAV_MISSION_ACCEPTED, M.MAV_MISSION_TYPE_MISSION))
         return items
 
     def _request(self, waiter: _Waiter, request: Any, kind: str, seq: int | None,
-                 timeout_s: float, retries: int, mission_type: int = M.MAV_MISSION_TYPE_MISSION) -> Any:
+                 timeout_s: float, retries: int) -> Any:
         for _ in range(retries + 1):
             self.send(request)
             deadline = time.monotonic() + timeout_s
             while (left := deadline - time.monotonic()) > 0:
                 msg = waiter.get(left)
-                if (msg is not None and msg.get_type() == kind and msg.mission_type == mission_type
+                if (msg is not None and msg.get_type() == kind and msg.mission_type == 0
                         and (seq is None or msg.seq == seq)):
                     return msg
         raise MissionError(f"mission download: no {kind} after {retries + 1} tries")

@@ -19,11 +19,11 @@ mission's item 0 (a download returns it as it came), not a waypoint to fly (`flo
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, replace
-from typing import Any, Callable
+from typing import Any
 
 import pymap3d
-
 from telemetry.mavlink.dialect import mavlink
 
 M = mavlink
@@ -57,13 +57,12 @@ class MissionItem:
     current: int = 0
     autocontinue: int = 1
 
-    def message(self, target_system: int, target_component: int,
-                mission_type: int = M.MAV_MISSION_TYPE_MISSION) -> Any:
-        """This item as a MISSION_ITEM_INT for the given target (a mission's, or a fence's)."""
+    def message(self, target_system: int, target_component: int) -> Any:
+        """This item as a MISSION_ITEM_INT for the given target."""
         return M.MAVLink_mission_item_int_message(
             target_system, target_component, self.seq, self.frame, self.command, self.current,
             self.autocontinue, self.param1, self.param2, self.param3, self.param4,
-            self.x, self.y, self.z, mission_type)
+            self.x, self.y, self.z, M.MAV_MISSION_TYPE_MISSION)
 
     @classmethod
     def from_message(cls, msg: Any) -> MissionItem:
@@ -132,16 +131,20 @@ class MissionServer:
     """The vehicle's side of the mission protocol (sans I/O: call `handle` and `poll`).
 
     `send(msg)` sends a message to the ground station; `on_mission(items)` is called when an
-    upload completes and the new mission replaces the old one. With `uploads=False` (a vehicle
-    without guidance) every upload is refused with MAV_MISSION_UNSUPPORTED.
+    upload completes and the new mission replaces the old one, unless it raises MissionError: the
+    upload is then refused (MISSION_ACK MAV_MISSION_UNSUPPORTED) and the old mission stays. `item_check(item)` -> MAV_MISSION_RESULT checks each item as it
+    arrives (default `item_problem`: waypoints only). With `uploads=False` (a vehicle without
+    guidance) every upload is refused with MAV_MISSION_UNSUPPORTED.
     """
 
     HANDLED = frozenset({"MISSION_COUNT", "MISSION_ITEM_INT", "MISSION_ITEM", "MISSION_REQUEST_LIST",
                          "MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK", "MISSION_CLEAR_ALL"})
 
     def __init__(self, send: Callable[[Any], None], on_mission: Callable[[list[MissionItem]], None],
-                 *, timeout_s: float = TIMEOUT_S, retries: int = RETRIES, uploads: bool = True) -> None:
+                 *, timeout_s: float = TIMEOUT_S, retries: int = RETRIES, uploads: bool = True,
+                 item_check: Callable[[MissionItem], int] = item_problem) -> None:
         self.send = send
+        self.item_check = item_check
         self.uploads = uploads
         self.on_mission = on_mission
         self.timeout_s = timeout_s
@@ -217,7 +220,7 @@ class MissionServer:
             if item.seq > len(self._staging):
                 self._fail(peer, M.MAV_MISSION_INVALID_SEQUENCE)
             return  # a repeat of an item we already have: ignore it
-        problem = M.MAV_MISSION_ACCEPTED if is_home_item(item) else item_problem(item)
+        problem = M.MAV_MISSION_ACCEPTED if is_home_item(item) else self.item_check(item)
         if problem != M.MAV_MISSION_ACCEPTED:
             self._fail(peer, problem)
             return
@@ -227,13 +230,18 @@ class MissionServer:
             self._request_next(now)
             return
         items, self._staging = self._staging, None
-        self._commit(items)
+        try:
+            self._commit(items)
+        except MissionError:  # the vehicle says why (a STATUSTEXT) before raising it
+            self.uploads_failed += 1
+            self._ack(peer, M.MAV_MISSION_UNSUPPORTED)
+            return
         self._ack(peer, M.MAV_MISSION_ACCEPTED)
 
     def _commit(self, items: list[MissionItem]) -> None:
+        self.on_mission(items)  # MissionError: refused, the old mission stays
         self.items = items
         self.uploads_completed += 1
-        self.on_mission(items)
 
     def _fail(self, peer: tuple[int, int], result: int | None) -> None:
         self._staging = None

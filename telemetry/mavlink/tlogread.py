@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from telemetry.mavlink.decoder import NO_ORIGIN, LinkCounters, SampleDecoder
-from telemetry.mavlink.dialect import mavlink, mavutil
+from telemetry.mavlink.dialect import DIALECT, mavlink, mavutil
 
 LINK_TIMEOUT_S = 3.0  # as telemetry.mavlink.link.LINK_TIMEOUT_S
 MAX_FAILURES = 100  # pymavlink errors in a row: the reader stops there
@@ -59,7 +59,7 @@ def read_tlog(path: str | Path, *, origin: tuple[float, float, float] | None = N
     if path.stat().st_size == 0:
         raise TlogError("empty file")
     try:
-        log = mavutil.mavlink_connection(str(path), dialect="common", robust_parsing=True)
+        log = mavutil.mavlink_connection(str(path), dialect=DIALECT, robust_parsing=True)
     except OSError:
         raise
     except Exception as exc:  # pymavlink's index of the file fails on some garbage

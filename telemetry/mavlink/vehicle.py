@@ -3,13 +3,19 @@
 `VehicleEndpoint` streams telemetry (encoder.TelemetryStreamer, HEARTBEAT with MAV_TYPE_AIRSHIP
 included) and answers the ground station: parameters (PARAM_REQUEST_LIST / _READ / PARAM_SET,
 every answer a PARAM_VALUE; a refused PARAM_SET also a STATUSTEXT naming the limit), missions
-(mission.MissionServer), modes (MAV_CMD_DO_SET_MODE and
-SET_MODE), MAV_CMD_SET_MESSAGE_INTERVAL, HOME_POSITION (at 1 Hz and on MAV_CMD_REQUEST_MESSAGE or
-MAV_CMD_GET_HOME_POSITION; MISSION_CURRENT at 1 Hz in the waypoint mode, MISSION_ITEM_REACHED per
-waypoint reached), MANUAL_CONTROL (joystick setpoints, see manual.py) and
+(mission.MissionServer; `item_check` checks each uploaded item), modes (MAV_CMD_DO_SET_MODE and
+SET_MODE with dialect.MODES' custom_mode; a mode change is also a STATUSTEXT naming the mode, e.g.
+"Mode Frozen (custom_mode 100)"), MAV_CMD_SET_MESSAGE_INTERVAL, HOME_POSITION (at 1 Hz and on
+MAV_CMD_REQUEST_MESSAGE or MAV_CMD_GET_HOME_POSITION; MISSION_CURRENT at 1 Hz in the waypoint mode,
+MISSION_ITEM_REACHED per waypoint reached), MAV_CMD_REQUEST_MESSAGE for AVAILABLE_MODES (all, or the one
+of index param2), CURRENT_MODE and AUTOPILOT_VERSION (also MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
+flight_sw_version dialect.VEHICLE_SW_VERSION, the numbering of its modes), MANUAL_CONTROL (joystick setpoints, see manual.py) and
 SET_POSITION_TARGET_LOCAL_NED / SET_ATTITUDE_TARGET (setpoints from a ground station's guidance).
+It has no MAVLink FTP: each FILE_TRANSFER_PROTOCOL request is answered by a NAK (UnknownCommand),
+so that a ground station that tries it first (MAVProxy's parameter download) falls back at once.
 With `missions=False` (a vehicle without guidance) mission uploads are refused
-(MISSION_ACK MAV_MISSION_UNSUPPORTED) and AUTOPILOT_VERSION does not claim MISSION_INT.
+(MISSION_ACK MAV_MISSION_UNSUPPORTED), AUTOPILOT_VERSION does not claim MISSION_INT and AVAILABLE_MODES
+has no waypoint mode.
 It is single-threaded and non-blocking: call `poll(now)` and `send_telemetry(sample, tick)` from
 the vehicle's loop. The flight itself is reached through the `VehicleHandlers` callbacks.
 
@@ -21,25 +27,34 @@ from __future__ import annotations
 
 import math
 import select
+import struct
 from dataclasses import dataclass
 from typing import Any, Callable
 
 from sim.frames import quaternion_to_euler
 from telemetry.mavlink.dialect import (
+    DIALECT,
+    HOLD,
+    MODE_LABELS,
+    MODES,
     VEHICLE_COMPONENT_ID,
     VEHICLE_SYSTEM_ID,
+    flight_sw_version,
     mavlink,
     mavutil,
     mode_name,
+    mode_number,
 )
-from telemetry.mavlink.encoder import TelemetryStreamer
+from telemetry.mavlink.encoder import TelemetryStreamer, available_modes, statustexts
 from telemetry.mavlink.manual import setpoints_from_manual_control
-from telemetry.mavlink.mission import MissionItem, MissionServer
+from telemetry.mavlink.mission import MissionItem, MissionServer, item_problem
 from telemetry.mavlink.params import refusal_text
 
 M = mavlink
 DEG = 180.0 / math.pi
 REAL32 = M.MAV_PARAM_TYPE_REAL32
+FTP_HEADER = struct.Struct("<HBBBBBBI")  # MAVLink FTP: seq, session, opcode, size, req_opcode, burst, pad, offset
+FTP_NAK, FTP_UNKNOWN_COMMAND = 129, 7
 
 
 @dataclass
@@ -63,10 +78,11 @@ class VehicleEndpoint:
 
     def __init__(self, url: str, handlers: VehicleHandlers, *, origin: tuple[float, float, float],
                  system: int = VEHICLE_SYSTEM_ID, component: int = VEHICLE_COMPONENT_ID,
-                 secret_key: bytes | None = None, baud: int = 57600, missions: bool = True) -> None:
+                 secret_key: bytes | None = None, baud: int = 57600, missions: bool = True,
+                 item_check: Callable[[MissionItem], int] = item_problem) -> None:
         self.handlers = handlers
         self.conn = mavutil.mavlink_connection(url, baud=baud, source_system=system,
-                                               source_component=component, dialect="common",
+                                               source_component=component, dialect=DIALECT,
                                                autoreconnect=True)
         self.conn.mav.robust_parsing = True
         if secret_key is not None:
@@ -74,7 +90,10 @@ class VehicleEndpoint:
                                     allow_unsigned_callback=lambda mav, msg_id: False)
         self.system = system
         self.streamer = TelemetryStreamer(origin=origin)
-        self.missions = MissionServer(self.send, handlers.mission, uploads=missions)
+        self.missions = MissionServer(self.send, handlers.mission, uploads=missions, item_check=item_check)
+        self.modes = [m for m in MODES.values() if missions or m != "waypoint"] + [HOLD]  # AVAILABLE_MODES'
+        self._sample: dict[str, Any] = {}  # the last one streamed, for CURRENT_MODE on request
+        self._text_id = 0  # of the last STATUSTEXT sent in chunks
         self.counts = {"commands": 0, "bad_data": 0, "manual_control": 0, "position_target": 0,
                        "attitude_target": 0, "param_set": 0, "param_refused": 0, "mode_refused": 0}
 
@@ -97,18 +116,29 @@ class VehicleEndpoint:
     # -- telemetry ------------------------------------------------------------------------
     def send_telemetry(self, sample: dict[str, Any], tick: int) -> None:
         """The messages due at this 50 Hz tick for this sample."""
+        self._sample = sample
         for msg in self.streamer.messages(sample, tick):
             self.send(msg)
 
+    def send_text(self, severity: int, text: str) -> None:
+        """A STATUSTEXT, in MAVLink 2 chunks when it is longer than 50 bytes (encoder.statustexts)."""
+        self._text_id = self._text_id % 65535 + 1
+        for msg in statustexts(severity, text, self._text_id):
+            self.send(msg)
+
     def send_event(self, event: dict[str, Any]) -> None:
-        """A controller event as STATUSTEXT ("failsafe" and the like as warnings); "waypoint_reached"
-        also as MISSION_ITEM_REACHED."""
+        """A controller event as STATUSTEXT ("failsafe" and the like as warnings; a mode change names
+        the mode and its custom_mode); "waypoint_reached" also as MISSION_ITEM_REACHED."""
         kind = event.get("type", "event")
-        details = " ".join(f"{k}={v}" for k, v in event.items() if k not in ("type", "t", "changes"))
+        if kind == "mode" and event.get("to") in MODE_LABELS:
+            text = f"Mode {MODE_LABELS[event['to']]} (custom_mode {mode_number(event['to'])})"
+        else:
+            details = " ".join(f"{k}={v}" for k, v in event.items() if k not in ("type", "t", "changes"))
+            text = f"{kind} {details}".strip()
         severity = M.MAV_SEVERITY_WARNING if kind.startswith("failsafe") else M.MAV_SEVERITY_INFO
-        self.send(M.MAVLink_statustext_message(severity, f"{kind} {details}".strip()[:50].encode()))
+        self.send_text(severity, text)
         if kind == "waypoint_reached":
-            self.send(M.MAVLink_mission_item_reached_message(int(event["index"]) + self.streamer.mission_seq_offset))
+            self.send(M.MAVLink_mission_item_reached_message(self.streamer.mission_seq(int(event["index"]))))
 
     # -- incoming -------------------------------------------------------------------------
     def poll(self, now: float) -> None:
@@ -169,8 +199,7 @@ class VehicleEndpoint:
             self.handlers.set_param(msg.param_id, msg.param_value)
         except ValueError as exc:
             self.counts["param_refused"] += 1
-            self.send(M.MAVLink_statustext_message(
-                M.MAV_SEVERITY_WARNING, refusal_text(msg.param_id, msg.param_value, exc)[:50].encode()))
+            self.send_text(M.MAV_SEVERITY_WARNING, refusal_text(msg.param_id, msg.param_value, exc))
         params = self.handlers.params()
         names = list(params)
         self.send(self._param_value(msg.param_id, params[msg.param_id],
@@ -183,8 +212,17 @@ class VehicleEndpoint:
         elif msg.command == M.MAV_CMD_SET_MESSAGE_INTERVAL:
             ok = self.streamer.set_interval(int(msg.param1), msg.param2)
             result = M.MAV_RESULT_ACCEPTED if ok else M.MAV_RESULT_DENIED
-        elif msg.command == M.MAV_CMD_REQUEST_MESSAGE and int(msg.param1) == M.MAVLINK_MSG_ID_AUTOPILOT_VERSION:
+        elif msg.command == M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES or (
+                msg.command == M.MAV_CMD_REQUEST_MESSAGE and int(msg.param1) == M.MAVLINK_MSG_ID_AUTOPILOT_VERSION):
             self._autopilot_version()
+            result = M.MAV_RESULT_ACCEPTED
+        elif msg.command == M.MAV_CMD_REQUEST_MESSAGE and int(msg.param1) == M.MAVLINK_MSG_ID_AVAILABLE_MODES:
+            answers = available_modes(self.modes, int(msg.param2))
+            for answer in answers:
+                self.send(answer)
+            result = M.MAV_RESULT_ACCEPTED if answers else M.MAV_RESULT_DENIED
+        elif msg.command == M.MAV_CMD_REQUEST_MESSAGE and int(msg.param1) == M.MAVLINK_MSG_ID_CURRENT_MODE:
+            self.send(self.streamer.current_mode(self._sample))
             result = M.MAV_RESULT_ACCEPTED
         elif msg.command == M.MAV_CMD_GET_HOME_POSITION or (
                 msg.command == M.MAV_CMD_REQUEST_MESSAGE and int(msg.param1) == M.MAVLINK_MSG_ID_HOME_POSITION):
@@ -199,7 +237,8 @@ class VehicleEndpoint:
         self._set_mode(msg.custom_mode)
 
     def _set_mode(self, custom_mode: int) -> int:
-        if self.handlers.set_mode(mode_name(custom_mode)):
+        """An operating mode's custom_mode (HOLD and unknown numbers are refused)."""
+        if custom_mode in MODES and self.handlers.set_mode(mode_name(custom_mode)):
             return M.MAV_RESULT_ACCEPTED
         self.counts["mode_refused"] += 1
         return M.MAV_RESULT_DENIED
@@ -211,7 +250,16 @@ class VehicleEndpoint:
         if self.missions.uploads:
             capabilities |= M.MAV_PROTOCOL_CAPABILITY_MISSION_INT
         self.send(M.MAVLink_autopilot_version_message(
-            capabilities, 0, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0, 0, 0))
+            capabilities, flight_sw_version(), 0, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0, 0, 0))
+
+    def _file_transfer(self, msg: Any, now: float) -> None:
+        if len(msg.payload) < FTP_HEADER.size:
+            self.counts["bad_data"] += 1
+            return
+        seq, session, opcode, *_ = FTP_HEADER.unpack_from(bytes(msg.payload))
+        nak = FTP_HEADER.pack((seq + 1) & 0xFFFF, session, FTP_NAK, 1, opcode, 0, 0, 0) + bytes([FTP_UNKNOWN_COMMAND])
+        self.send(M.MAVLink_file_transfer_protocol_message(0, msg.get_srcSystem(), msg.get_srcComponent(),
+                                                           list(nak.ljust(251, b"\0"))))
 
     def _manual_control(self, msg: Any, now: float) -> None:
         self.counts["manual_control"] += 1
@@ -248,6 +296,7 @@ class VehicleEndpoint:
         "PARAM_SET": _param_set,
         "COMMAND_LONG": _command_long,
         "SET_MODE": _set_mode_message,
+        "FILE_TRANSFER_PROTOCOL": _file_transfer,
         "MANUAL_CONTROL": _manual_control,
         "SET_POSITION_TARGET_LOCAL_NED": _position_target,
         "SET_ATTITUDE_TARGET": _attitude_target,

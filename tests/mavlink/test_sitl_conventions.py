@@ -3,7 +3,8 @@ with pymavlink frames: a southern/western origin on the command line (a negative
 `--origin`, with or without `=`) is the one the SITL reports; a refused PARAM_SET is answered by a
 STATUSTEXT naming the limit besides the PARAM_VALUE of the value in force; HOME_POSITION (at 1 Hz
 and on request), MISSION_CURRENT and MISSION_ITEM_REACHED, shown in the ground station's link status; a seq-0 home row in
-MAV_FRAME_GLOBAL (ArduPilot's convention) accepted on upload, returned on download, not flown."""
+MAV_FRAME_GLOBAL (ArduPilot's convention) accepted on upload, returned on download, not flown; an upload converted as a
+file's items are (TAKEOFF, DO_JUMP...), or refused as a whole with a STATUSTEXT naming the item."""
 
 from __future__ import annotations
 
@@ -15,7 +16,7 @@ from pathlib import Path
 
 import pytest
 
-from telemetry.mavlink.dialect import mavlink
+from telemetry.mavlink.dialect import DIALECT, mavlink
 from tests.waiting import wait_until
 
 from .conftest import free_udp_port
@@ -27,7 +28,7 @@ def _connection(url: str):
     os.environ["MAVLINK20"] = "1"
     from pymavlink import mavutil
 
-    return mavutil.mavlink_connection(url, source_system=255, dialect="common")
+    return mavutil.mavlink_connection(url, source_system=255, dialect=DIALECT)
 
 
 @pytest.mark.parametrize("origin_args", [["--origin=-35.36,149.16,584"], ["--origin", "-35.36,149.16,584"]],
@@ -149,7 +150,7 @@ def test_a_seq_0_home_item_in_frame_0_is_accepted_kept_and_not_flown(sitl_and_gc
     assert ack.type == mavlink.MAV_MISSION_ACCEPTED
     wait_until(lambda: len(vehicle.waypoints) == 2, 10, "the two waypoints flown (not the home row)")
     assert vehicle.waypoints[0] == pytest.approx((33.3, 0.0, -3.0), abs=0.5)
-    assert vehicle.endpoint.streamer.mission_seq_offset == 1  # MISSION_CURRENT counts the home row
+    assert vehicle.endpoint.streamer.mission_seqs == [1, 2]  # MISSION_CURRENT counts the home row
     gcs.mav.mission_request_list_send(1, 1, mavlink.MAV_MISSION_TYPE_MISSION)  # `wp list`
     count = gcs.recv_match(type="MISSION_COUNT", blocking=True, timeout=20)
     assert count.count == 3
@@ -163,3 +164,44 @@ def test_a_seq_0_home_item_in_frame_0_is_accepted_kept_and_not_flown(sitl_and_gc
     home = gcs.recv_match(type="MISSION_ITEM", blocking=True, timeout=20)
     assert (home.seq, home.frame) == (0, mavlink.MAV_FRAME_GLOBAL)
     assert (home.x, home.y, home.z) == pytest.approx((-35.36, 149.16, 584.0), abs=1e-5)
+
+
+def _upload(gcs, rows) -> tuple[object, list]:
+    """Upload (seq, frame, command, param1, param2, lat, lon, alt) rows; the MISSION_ACK and the
+    STATUSTEXTs that came before it."""
+    gcs.mav.mission_count_send(1, 1, len(rows), mavlink.MAV_MISSION_TYPE_MISSION)
+    for _ in rows:
+        request = gcs.recv_match(type=["MISSION_REQUEST_INT", "MISSION_REQUEST"], blocking=True, timeout=20)
+        seq, frame, command, p1, p2, lat, lon, alt = rows[request.seq]
+        gcs.mav.mission_item_int_send(1, 1, seq, frame, command, int(seq == 0), 1, p1, p2, 0, 0,
+                                      int(round(lat * 1e7)), int(round(lon * 1e7)), alt, mavlink.MAV_MISSION_TYPE_MISSION)
+    texts = []
+    while (msg := gcs.recv_match(type=["MISSION_ACK", "STATUSTEXT"], blocking=True, timeout=20)) is not None:
+        if msg.get_type() == "MISSION_ACK":
+            return msg, texts
+        texts.append(msg)
+    raise AssertionError("no MISSION_ACK")
+
+
+def test_an_upload_is_converted_as_a_files_items_or_refused_naming_the_item(sitl_and_gcs):
+    vehicle, gcs = sitl_and_gcs
+    rel = mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT
+    rows = [(0, mavlink.MAV_FRAME_GLOBAL, 16, 0, 0, -35.36, 149.16, 584.0),
+            (1, rel, mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0.0, 0.0, 3.0),
+            (2, rel, 16, 0, 0, -35.3597, 149.16, 3.0),
+            (3, rel, 16, 0, 0, -35.3597, 149.1604, 3.0),
+            (4, rel, mavlink.MAV_CMD_DO_JUMP, 2, 1, 0.0, 0.0, 0.0),
+            (5, rel, 16, 0, 0, -35.36, 149.16, 3.0)]
+    assert _upload(gcs, rows)[0].type == mavlink.MAV_MISSION_ACCEPTED
+    wait_until(lambda: len(vehicle.waypoints) == 6, 10, "the climb, the jump unrolled and the last waypoint")
+    assert vehicle.waypoints[0] == pytest.approx([0.0, 0.0, -3.0], abs=0.01)  # TAKEOFF: a climb where it is
+    assert vehicle.endpoint.streamer.mission_seqs == [1, 2, 3, 2, 3, 5]  # MISSION_CURRENT: the item flown
+    bad = rows[:2] + [(2, rel, mavlink.MAV_CMD_NAV_VTOL_TAKEOFF, 0, 0, -35.3597, 149.16, 3.0)]
+    ack, chunks = _upload(gcs, bad)  # the reason first, in MAVLink 2's chunks of a longer text
+    assert ack.type == mavlink.MAV_MISSION_UNSUPPORTED
+    assert len(chunks) >= 2 and all(len(c.text) == 50 for c in chunks[:-1]) and len(chunks[-1].text) < 50
+    assert [c.chunk_seq for c in chunks] == list(range(len(chunks))) and len({c.id for c in chunks}) == 1
+    assert all(c.severity == mavlink.MAV_SEVERITY_WARNING for c in chunks)
+    assert "".join(c.text for c in chunks).startswith(
+        "mission refused: items: 1 item(s) the airship cannot fly: item 2: MAV_CMD_NAV_VTOL_TAKEOFF")
+    assert len(vehicle.waypoints) == 6 and len(vehicle.endpoint.missions.items) == 6  # the old mission stays

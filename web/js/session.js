@@ -121,7 +121,8 @@ function currentMode(sample) {
 
 function renderMode(sample) {
   const mode = currentMode(sample);
-  $("current-mode").textContent = mode ? (MODE_LABEL[mode] ?? mode) : "-";
+  const holding = state.session?.link?.modes?.holding ? " (holding)" : "";  // a MAVLink vehicle's HOLD
+  $("current-mode").textContent = mode ? `${MODE_LABEL[mode] ?? mode}${holding}` : "-";
   for (const b of document.querySelectorAll("#mode-buttons button")) b.classList.toggle("active", b.dataset.mode === mode);
   $("active-controller").textContent = activeController(mode, state.flown?.guidance,
                                                         state.session?.link?.guidance?.where);
