@@ -36,8 +36,8 @@ def settings_from(args: argparse.Namespace) -> Settings:
         settings = Settings(**given)
     except ValidationError as exc:
         _fail(one_line(exc))
-    from server.db.engine import url_problem
-    if problem := url_problem(settings.database_url()):
+    from server.db.engine import connection_problem, url_problem
+    if problem := url_problem(settings.database_url()) or connection_problem(settings.database_url()):
         _fail(problem)
     from server.sources import SOURCES
     if settings.source.split(":", 1)[0] not in SOURCES or settings.source == "mavlink":

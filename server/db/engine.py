@@ -88,6 +88,21 @@ def url_problem(url: str) -> str | None:
     return None
 
 
+def connection_problem(url: str) -> str | None:
+    """Why the database server of `url` cannot be reached (unknown database, role, socket), in one
+    line, or None; an SQLite file is made when missing, so only a server's URL is tried."""
+    if make_url(url).get_backend_name() == "sqlite":
+        return None
+    engine = sa.create_engine(url, poolclass=sa.pool.NullPool)
+    try:
+        with engine.connect():
+            return None
+    except sa.exc.DBAPIError as exc:
+        return f"db: cannot connect to {without_password(url)!r}: {' '.join(str(exc.orig).split())}"
+    finally:
+        engine.dispose()
+
+
 def without_password(url: str) -> str:
     """`url` with the password of its user:password@ part written as ***."""
     return re.sub(r"(://[^:/@]*:)[^@]*@", r"\1***@", url)

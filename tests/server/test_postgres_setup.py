@@ -47,7 +47,7 @@ def test_migrations_run_one_process_at_a_time_and_build_the_models_schema(postgr
     engine.dispose()
 
 
-def test_db_upgrade_command_on_postgresql(postgres):
+def test_db_upgrade_and_serve_on_postgresql_urls(postgres):
     url = postgres.new_database()
     out = subprocess.run([*CLI, "db", "upgrade", "--db", url], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0 and "up to date" in out.stdout, out.stderr
@@ -56,8 +56,11 @@ def test_db_upgrade_command_on_postgresql(postgres):
     assert {"missions", "flights", "samples", "events", "tokens", "vehicle_locks", "alembic_version"} <= tables
     missing = url.replace("/gs_", "/no_such_")
     bad = subprocess.run([*CLI, "db", "upgrade", "--db", missing], capture_output=True, text=True, timeout=120)
-    assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1, bad.stderr
-    assert "does not exist" in bad.stderr
+    refused = subprocess.run([*CLI, "serve", "--port", "0", "--db", missing], capture_output=True, text=True,
+                             timeout=120)
+    for out in (bad, refused):  # one line naming the database, nothing made
+        assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1, out.stderr
+        assert "no_such_" in out.stderr and "does not exist" in out.stderr, out.stderr
 
 
 def test_flights_left_active_become_interrupted_and_keep_their_samples(postgres):
