@@ -30,26 +30,19 @@ from __future__ import annotations
 
 import threading
 import time
-from collections.abc import Callable, Mapping
-from typing import Any
+from typing import Any, Callable, Mapping
 
 import pymap3d
+
 from flight.flight import Flight
 from flight.modes import setpoints_si
 from flight.pacing import TickSchedule
 from telemetry.columns import THRUSTERS
 from telemetry.mavlink.dialect import mavlink
-from telemetry.mavlink.mission import (
-    DEFAULT_ORIGIN,
-    LOCAL_FRAMES,
-    MissionError,
-    MissionItem,
-    flown_items,
-)
+from telemetry.mavlink.mission import DEFAULT_ORIGIN, LOCAL_FRAMES, MissionError, MissionItem, flown_items
 from telemetry.mavlink.params import gains_update, params_from_gains
 from telemetry.mavlink.vehicle import VehicleEndpoint, VehicleHandlers
-from telemetry.missions import FileItem, GeodeticOrigin, Mission, items_to_mission
-from telemetry.missions import MissionError as ConversionError
+from telemetry.missions import FileItem, GeodeticOrigin, Mission, MissionError as ConversionError, items_to_mission
 
 MAX_BEHIND_TICKS = 25  # further behind real time than this (0.5 s), the loop skips ahead
 

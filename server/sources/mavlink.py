@@ -33,22 +33,17 @@ import math
 import threading
 import time
 import uuid
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Callable, Literal
 
-from flight.modes import mission_guidance
-from pydantic import (
-    BaseModel,
-    ConfigDict,
-    Field,
-    SecretStr,
-    ValidationError,
-    field_validator,
-)
-from server.sources.base import SourceError, SourceSpec, one_line
+from pydantic import BaseModel, ConfigDict, Field, SecretStr, ValidationError, field_validator
+
+from flight.modes import mission_guidance, mission_options
+from server.sources.base import SourceError, SourceSpec, loaded_mission, one_line
 from server.sources.ground_guidance import GroundGuidance
+from telemetry.geofence import FENCE_MISSION_TYPE, fence_items
 from telemetry.mavlink.decoder import NO_ORIGIN
 from telemetry.mavlink.dialect import FROZEN_AVERAGE_S, mode_number
 from telemetry.mavlink.link import LinkError, MavlinkLink, ParamRefused, signing_key
@@ -322,20 +317,25 @@ class MavlinkSource:
         self.mav.send_guidance_setpoints(setpoints)
         self._held = setpoints
 
-    def load_mission(self, waypoints: Sequence[Sequence[float]], guidance: dict[str, Any]) -> Future | None:
+    def load_mission(self, waypoints: Sequence[Sequence[float]], guidance: dict[str, Any],
+                     extras: dict[str, Any] | None = None) -> Future | None:
         from control.guidance import GuidanceConfig, checked_waypoints
 
         checked_waypoints(waypoints)
         update = mission_guidance(guidance)
         _checked_guidance(GuidanceConfig, update, "guidance")  # before anything is sent
+        options = mission_options(loaded_mission(waypoints, guidance, extras))
         if self.ground is not None:  # kept here, nothing uploaded
-            self.ground.load(waypoints, update)
+            self.ground.load(waypoints, update, options)
             return None
         params = updates_as_params({"guidance": update}) if update else {}
         items = waypoint_items([list(map(float, w)) for w in waypoints], self.origin)
+        fence = options["geofence"]
 
         def apply() -> None:  # the settings first: refused, the mission is not sent either
             self._set_params(params)
+            if fence is not None:  # the fence first: a vehicle that refuses it gets no mission either
+                self.mav.upload_mission(fence_items(fence, self.origin), mission_type=FENCE_MISSION_TYPE)
             self.mav.upload_mission(items)
             self._mission_loaded = True
             self._events.append({"kind": "mission_uploaded", "waypoints": len(items)})

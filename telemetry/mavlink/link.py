@@ -463,13 +463,15 @@ class MavlinkLink:
         raise LinkError(f"no PARAM_VALUE for {name} after {retries + 1} tries")
 
     def upload_mission(self, items: list[MissionItem], *, timeout_s: float = TIMEOUT_S,
-                       retries: int = RETRIES) -> None:
+                       retries: int = RETRIES, mission_type: int = M.MAV_MISSION_TYPE_MISSION) -> None:
         """Upload a mission (MISSION_COUNT, then one MISSION_ITEM_INT per MISSION_REQUEST_INT,
-        until MISSION_ACK). MissionError when the vehicle refuses it or stops answering: the
-        vehicle then keeps its old mission."""
+        until MISSION_ACK), or with `mission_type` MAV_MISSION_TYPE_FENCE a geofence
+        (telemetry.geofence.fence_items). MissionError when the vehicle refuses it or stops
+        answering: the vehicle then keeps its old one."""
         target = self._target()
+        what = "mission" if mission_type == M.MAV_MISSION_TYPE_MISSION else "fence"
         with self._waiting_for("MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK") as waiter:
-            last = M.MAVLink_mission_count_message(*target, len(items), M.MAV_MISSION_TYPE_MISSION)
+            last = M.MAVLink_mission_count_message(*target, len(items), mission_type)
             self.send(last)
             attempts = 0
             while True:
@@ -478,44 +480,46 @@ class MavlinkLink:
                     attempts += 1
                     if attempts > retries:
                         self.send(M.MAVLink_mission_ack_message(
-                            *target, M.MAV_MISSION_OPERATION_CANCELLED, M.MAV_MISSION_TYPE_MISSION))
-                        raise MissionError(f"mission upload timed out after {retries + 1} tries")
+                            *target, M.MAV_MISSION_OPERATION_CANCELLED, mission_type))
+                        raise MissionError(f"{what} upload timed out after {retries + 1} tries")
                     self.send(last)
                     continue
-                if getattr(msg, "mission_type", 0) != M.MAV_MISSION_TYPE_MISSION:
+                if getattr(msg, "mission_type", 0) != mission_type:
                     continue
                 if msg.get_type() == "MISSION_ACK":
                     if msg.type != M.MAV_MISSION_ACCEPTED:
-                        raise MissionError(f"vehicle refused the mission: {result_name(msg.type)}")
+                        raise MissionError(f"vehicle refused the {what}: {result_name(msg.type)}")
                     return
                 if not 0 <= msg.seq < len(items):
                     raise MissionError(f"vehicle asked for item {msg.seq} of {len(items)}")
                 attempts = 0
-                last = items[msg.seq].message(*target)
+                last = items[msg.seq].message(*target, mission_type)
                 self.send(last)
 
-    def download_mission(self, *, timeout_s: float = TIMEOUT_S, retries: int = RETRIES) -> list[MissionItem]:
-        """The vehicle's mission (MISSION_REQUEST_LIST -> MISSION_COUNT -> MISSION_REQUEST_INT ...)."""
+    def download_mission(self, *, timeout_s: float = TIMEOUT_S, retries: int = RETRIES,
+                         mission_type: int = M.MAV_MISSION_TYPE_MISSION) -> list[MissionItem]:
+        """The vehicle's mission, or its geofence with `mission_type` MAV_MISSION_TYPE_FENCE
+        (MISSION_REQUEST_LIST -> MISSION_COUNT -> MISSION_REQUEST_INT ...)."""
         target = self._target()
         with self._waiting_for("MISSION_COUNT", "MISSION_ITEM_INT") as waiter:
             count = self._request(waiter, M.MAVLink_mission_request_list_message(
-                *target, M.MAV_MISSION_TYPE_MISSION), "MISSION_COUNT", None, timeout_s, retries).count
+                *target, mission_type), "MISSION_COUNT", None, timeout_s, retries, mission_type).count
             items = []
             for seq in range(count):
                 msg = self._request(waiter, M.MAVLink_mission_request_int_message(
-                    *target, seq, M.MAV_MISSION_TYPE_MISSION), "MISSION_ITEM_INT", seq, timeout_s, retries)
+                    *target, seq, mission_type), "MISSION_ITEM_INT", seq, timeout_s, retries, mission_type)
                 items.append(MissionItem.from_message(msg))
-            self.send(M.MAVLink_mission_ack_message(*target, M.MAV_MISSION_ACCEPTED, M.MAV_MISSION_TYPE_MISSION))
+            self.send(M.MAVLink_mission_ack_message(*target, M.MAV_MISSION_ACCEPTED, mission_type))
         return items
 
     def _request(self, waiter: _Waiter, request: Any, kind: str, seq: int | None,
-                 timeout_s: float, retries: int) -> Any:
+                 timeout_s: float, retries: int, mission_type: int = M.MAV_MISSION_TYPE_MISSION) -> Any:
         for _ in range(retries + 1):
             self.send(request)
             deadline = time.monotonic() + timeout_s
             while (left := deadline - time.monotonic()) > 0:
                 msg = waiter.get(left)
-                if (msg is not None and msg.get_type() == kind and msg.mission_type == 0
+                if (msg is not None and msg.get_type() == kind and msg.mission_type == mission_type
                         and (seq is None or msg.seq == seq)):
                     return msg
         raise MissionError(f"mission download: no {kind} after {retries + 1} tries")

@@ -19,11 +19,11 @@ mission's item 0 (a download returns it as it came), not a waypoint to fly (`flo
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass, replace
-from typing import Any
+from typing import Any, Callable
 
 import pymap3d
+
 from telemetry.mavlink.dialect import mavlink
 
 M = mavlink
@@ -57,12 +57,13 @@ class MissionItem:
     current: int = 0
     autocontinue: int = 1
 
-    def message(self, target_system: int, target_component: int) -> Any:
-        """This item as a MISSION_ITEM_INT for the given target."""
+    def message(self, target_system: int, target_component: int,
+                mission_type: int = M.MAV_MISSION_TYPE_MISSION) -> Any:
+        """This item as a MISSION_ITEM_INT for the given target (a mission's, or a fence's)."""
         return M.MAVLink_mission_item_int_message(
             target_system, target_component, self.seq, self.frame, self.command, self.current,
             self.autocontinue, self.param1, self.param2, self.param3, self.param4,
-            self.x, self.y, self.z, M.MAV_MISSION_TYPE_MISSION)
+            self.x, self.y, self.z, mission_type)
 
     @classmethod
     def from_message(cls, msg: Any) -> MissionItem:
@@ -132,9 +133,10 @@ class MissionServer:
 
     `send(msg)` sends a message to the ground station; `on_mission(items)` is called when an
     upload completes and the new mission replaces the old one, unless it raises MissionError: the
-    upload is then refused (MISSION_ACK MAV_MISSION_UNSUPPORTED) and the old mission stays. `item_check(item)` -> MAV_MISSION_RESULT checks each item as it
-    arrives (default `item_problem`: waypoints only). With `uploads=False` (a vehicle without
-    guidance) every upload is refused with MAV_MISSION_UNSUPPORTED.
+    upload is then refused (MISSION_ACK MAV_MISSION_UNSUPPORTED) and the old mission stays.
+    `item_check(item)` -> MAV_MISSION_RESULT checks each item as it arrives (default
+    `item_problem`: waypoints only). With `uploads=False` (a vehicle without guidance) every upload
+    is refused with MAV_MISSION_UNSUPPORTED.
     """
 
     HANDLED = frozenset({"MISSION_COUNT", "MISSION_ITEM_INT", "MISSION_ITEM", "MISSION_REQUEST_LIST",
