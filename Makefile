@@ -51,6 +51,7 @@ bench: $(TSTAMP) $(NATIVE)
 	$(BIN)/python -m bench.ws_fanout
 	$(BIN)/python -m bench.logging_cost
 	$(BIN)/python -m bench.csv_export
+	$(BIN)/python -m bench.csv_export_pg
 	$(BIN)/python -m bench.gui_frame_time
 	$(BIN)/python -m bench.identify_speed
 	$(BIN)/python -m bench.import_speed
