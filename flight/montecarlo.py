@@ -3,7 +3,9 @@
 Mode changes go through one `FlightController` per airship (the same code as a single flight);
 between them, the controller kernels and the plant of each group of airships run in one
 compiled loop (`fly_group`, one thread per group), with the per-run metrics accumulated as
-they fly.
+they fly. `fly_montecarlo` flies any chunk of runs (run i's flight is its own): all of them in
+this process, or chunks of them as the tasks of a dask cluster (`fly_sets`, `flight.cluster`),
+for one gain set or several over the same winds (`flight.study`).
 """
 
 from __future__ import annotations
