@@ -7,6 +7,8 @@ Prints:
     chunks of CHUNK_RUNS runs), in airship-seconds per wall second, and their ratio; the
     cluster's figure is from the first chunk submitted to the last result, its workers started
     and warm (the start is printed apart), and its metrics are checked to be the threaded ones;
+    and the CPU time each took (this process's, and the workers' processes'), a ratio that
+    holds on a machine busy with other work too;
   - the scheduler's measured cost: the round trip of one empty task, and the time per task of a
     burst of empty tasks (the scheduler's and the workers' share of each task);
   - from those, an estimate for 100 workers: the chunk size below which the scheduler's cost per
@@ -61,18 +63,19 @@ def main() -> None:
     work = args.runs * scenario.duration_s
     fly_montecarlo(scenario, draws.runs(0, 2))  # kernels loaded (or compiled) before the clock starts
 
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     threaded, = fly_sets([flight], draws)
-    threaded_s = time.perf_counter() - start
+    threaded_s, threaded_cpu = time.perf_counter() - start, time.process_time() - cpu
 
     start = time.perf_counter()
     with connect(f"local:{args.workers}") as client:
         client.wait_for_workers(args.workers)
         client.run(lambda: fly_montecarlo(scenario, draws.runs(0, 2), threads=1))  # each worker warm
         started_s = time.perf_counter() - start
-        start = time.perf_counter()
+        start, cpu, workers_cpu = time.perf_counter(), time.process_time(), client.run(time.process_time)
         clustered, = fly_sets([flight], draws, client.scheduler.address, args.chunk_runs)
         cluster_s = time.perf_counter() - start
+        cluster_cpu = time.process_time() - cpu + sum(t - workers_cpu[w] for w, t in client.run(time.process_time).items())
         round_trip, per_task = scheduler_costs(client)
 
     same = np.array_equal(threaded, clustered, equal_nan=True)
@@ -82,6 +85,8 @@ def main() -> None:
     print(f"--cluster local:{args.workers}, {args.chunk_runs} runs a chunk: {work / cluster_s:9,.0f} airship-seconds "
           f"per second ({cluster_s:.1f} s; starting the cluster and warming its workers: {started_s:.1f} s more)")
     print(f"  ratio cluster / threaded: {threaded_s / cluster_s:.2f}; metrics bit for bit the threaded ones: {same}")
+    print(f"  CPU time, this process and the workers (the ratio where other work shares the cores): threaded "
+          f"{threaded_cpu:.1f} s, cluster {cluster_cpu:.1f} s, ratio {threaded_cpu / cluster_cpu:.2f}")
     print(f"scheduler: empty task round trip {round_trip * 1e3:.2f} ms; per task in a burst of {EMPTY_TASKS} "
           f"{per_task * 1e3:.2f} ms")
     per_run_s = args.workers * cluster_s / args.runs  # a worker's time per run, the cluster's overheads in it
