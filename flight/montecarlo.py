@@ -177,6 +177,12 @@ def scenario_gains(scenario: Scenario) -> GainSet:
     return GainSet.preset().updated(scenario.gain_updates())
 
 
+def check_phases(scenario: Scenario) -> None:
+    """ValueError if `scenario` has a phase Monte Carlo does not fly (frozen)."""
+    if any(p.mode == "frozen" for p in scenario.phases):
+        raise ValueError("montecarlo flies idle, manual, closed_loop and waypoint phases, not frozen")
+
+
 def fly_montecarlo(scenario: Scenario, draws: WindDraws,
                    progress: Callable[[float], None] = lambda seconds: None, *,
                    gains: GainSet | None = None, first: int = 0, threads: int | None = None) -> np.ndarray:
@@ -193,8 +199,7 @@ def fly_montecarlo(scenario: Scenario, draws: WindDraws,
     overlap the other's flight (compiled, without the GIL), and no group waits for the other
     at the chunks' ends.
     """
-    if any(p.mode == "frozen" for p in scenario.phases):
-        raise ValueError("montecarlo flies idle, manual, closed_loop and waypoint phases, not frozen")
+    check_phases(scenario)
     runs, dt = len(draws), scenario.dt_s
     params = load_params(scenario.preset, scenario.params)
     gains = gains or scenario_gains(scenario)
@@ -320,6 +325,8 @@ def fly_sets(sets: list[GainSetFlight], draws: WindDraws, cluster: str | None = 
                                    gains=s.gains) for k, s in enumerate(sets)]
     from flight.cluster import connect, run_chunks
 
+    for s in sets:
+        check_phases(s.scenario)  # here, before a cluster starts
     if not native_kernels():  # numba's cache written once, here, before the workers read it
         fly_montecarlo(sets[0].scenario, draws.runs(0, 1), gains=sets[0].gains, threads=1)
     out = [np.full((runs, len(METRICS)), np.nan) for _ in sets]

@@ -87,6 +87,15 @@ def test_an_unreachable_scheduler_is_one_line_and_exit_2(tmp_path):
     assert proc.returncode == 2 and "--cluster: expected local, local:WORKERS or tcp://HOST:PORT" in proc.stderr
 
 
+def test_a_scenario_montecarlo_cannot_fly_is_refused_before_a_cluster_starts(tmp_path):
+    path = tmp_path / "frozen.json"
+    path.write_text(json.dumps({**SHORT, "phases": [*SHORT["phases"], {"at_s": 20, "mode": "frozen", "average_s": 5}]}))
+    proc = subprocess.run([sys.executable, "-m", "cli.main", "montecarlo", str(path), "--runs", "3", "--cluster",
+                           "local:2"], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2 and proc.stderr.strip().splitlines() == [
+        "airship-gs montecarlo: montecarlo flies idle, manual, closed_loop and waypoint phases, not frozen"]
+
+
 def test_ctrl_c_on_the_cluster_cancels_the_chunks_and_writes_nothing(tmp_path):
     """Ctrl-C once chunks have completed: exit 130 with one line after the bar, no CSV, no
     temporary left beside it, and the workers gone with the command."""
