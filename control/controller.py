@@ -273,7 +273,7 @@ class FlightController:
         timeline (`leg_speeds_mps`, `holds_s`, `loop_to`: control.guidance.checked_waypoints)
         and the geofence (`fence`, control.geofence's array; None: none) are this mission's."""
         arr = checked_waypoints(waypoints, leg_speeds_mps, holds_s, loop_to)
-        fence_rows = NO_FENCE if fence is None or len(fence) == 0 else checked_fence(fence)
+        fence_rows = checked_fence(fence)
         if config is not None:
             self.set_guidance(config, t)
         self._enter_closed("waypoint", t)

@@ -53,7 +53,9 @@ def fence_rows(polygons: Iterable[tuple[bool, Sequence[Sequence[float]]]],
 
 def checked_fence(fence) -> np.ndarray:
     """A fence array as the kernel reads it (C-contiguous float64 (m, FENCE_COLS), finite, known
-    kinds, circles of positive radius); ValueError naming `fence` when not."""
+    kinds, circles of positive radius; None or no rows: NO_FENCE); ValueError naming `fence` when not."""
+    if fence is None or len(fence) == 0:
+        return NO_FENCE
     arr = np.ascontiguousarray(fence, dtype=np.float64)
     if arr.ndim != 2 or arr.shape[1] != FENCE_COLS:
         raise ValueError(f"fence: need rows of {FENCE_COLS} numbers (control.geofence), got shape {arr.shape}")

@@ -226,19 +226,15 @@ def _checked_route(route: np.ndarray) -> np.ndarray:
     following = route[:-1, W_NEXT]
     if n < 2 or not np.array_equal(following, np.arange(1, n)):
         raise ValueError("waypoints: a route's W_NEXT must be the next waypoint but for the last")
-    last = route[-1, W_NEXT]
+    last = int(route[-1, W_NEXT])
     speeds = [None if math.isnan(v) else float(v) for v in route[:, W_SPEED]]
-    return checked_waypoints(route[:, :3], speeds, route[:, W_HOLD].tolist(),
-                             None if last == -1.0 else (int(last) if last == int(last) else float(last)))
+    return checked_waypoints(route[:, :3], speeds, route[:, W_HOLD].tolist(), None if last < 0 else last)
 
 
 def guidance_array(config: GuidanceConfig, fence: np.ndarray | None = None) -> np.ndarray:
     """The kernel's config array: the settings (`GuidanceConfig.to_array`) followed by the
     geofence's rows (control.geofence; None or empty: no fence)."""
-    cfg = config.to_array()
-    if fence is None or len(fence) == 0:
-        return cfg
-    return np.concatenate([cfg, checked_fence(fence).ravel()])
+    return np.concatenate([config.to_array(), checked_fence(fence).ravel()])
 
 
 @lane_kernel

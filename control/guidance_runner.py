@@ -146,7 +146,7 @@ class GuidanceRunner:
                  leg_speeds_mps: Iterable[float | None] | None = None, holds_s: Iterable[float] | None = None,
                  loop_to: int | None = None, fence: np.ndarray | None = None) -> None:
         self.waypoints = checked_waypoints(waypoints, leg_speeds_mps, holds_s, loop_to)
-        self.fence = NO_FENCE if fence is None or len(fence) == 0 else checked_fence(fence)
+        self.fence = checked_fence(fence)
         self.config = config if config is not None else GuidanceConfig()
         self._gcfg = guidance_array(self.config, self.fence)
         self._gstate = guidance_initial_state()

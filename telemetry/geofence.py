@@ -15,32 +15,33 @@ origin, and their forms in files and on the wire.
 
 An origin is a `telemetry.missions.GeodeticOrigin` (lat_deg, lon_deg, alt_m) or a (lat_deg,
 lon_deg, alt_m) tuple; latitude/longitude are converted with pymap3d about it, as the missions.
-A bad section raises `GeofenceError` (a ValueError) naming the key path.
+A bad section raises `GeofenceError` (a ValueError) naming the key path. pymap3d and pymavlink
+are imported only when a conversion needs them: a scenario's fence (telemetry.scenario) costs a
+headless `simulate` none of their start-up time.
 """
 
 from __future__ import annotations
 
 import math
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 import numpy as np
-import pymap3d
 from pydantic import AfterValidator, Field, ValidationError
 
 from control.geofence import fence_rows, shape_names
 from telemetry.documents import MAX_RANGE_M, StrictModel, describe_validation_error, fixed_list
-from telemetry.mavlink.dialect import mavlink
-from telemetry.mavlink.mission import MissionItem
 
-M = mavlink
+if TYPE_CHECKING:
+    from telemetry.mavlink.mission import MissionItem
+
 PLAN_FENCE_VERSION = 2
 MAX_FENCE_VERTICES = 1000
 """Vertices and circles of one fence, at most."""
-FENCE_FRAME = M.MAV_FRAME_GLOBAL
-FENCE_MISSION_TYPE = M.MAV_MISSION_TYPE_FENCE
-POLYGON_COMMANDS = {True: M.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION,
-                    False: M.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION}
-CIRCLE_COMMANDS = {True: M.MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION, False: M.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION}
+# MAVLink's numbers (common.xml), written here so that a scenario's fence does not import pymavlink
+FENCE_FRAME = 0  # MAV_FRAME_GLOBAL
+FENCE_MISSION_TYPE = 1  # MAV_MISSION_TYPE_FENCE
+POLYGON_COMMANDS = {True: 5001, False: 5002}  # MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION, _EXCLUSION
+CIRCLE_COMMANDS = {True: 5003, False: 5004}  # MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION, _EXCLUSION
 
 
 class GeofenceError(ValueError):
@@ -119,11 +120,15 @@ def _origin(origin: Any) -> tuple[float, float, float]:
 
 
 def _to_ne(lat: float, lon: float, origin: tuple[float, float, float]) -> list[float]:
+    import pymap3d
+
     north, east, _ = pymap3d.geodetic2ned(lat, lon, origin[2], *origin)
     return [float(north), float(east)]
 
 
 def _to_latlon(point: list[float], origin: tuple[float, float, float]) -> list[float]:
+    import pymap3d
+
     lat, lon, _ = pymap3d.ned2geodetic(point[0], point[1], 0.0, *origin)
     return [float(lat), float(lon)]
 
@@ -198,6 +203,8 @@ def geofence_to_plan(fence: Geofence, origin: Any) -> dict:
 
 def fence_items(fence: Geofence, origin: Any) -> list[MissionItem]:
     """The fence as MAVLink fence mission items (seq from 0; polygons, then circles)."""
+    from telemetry.mavlink.mission import MissionItem
+
     o = _origin(origin)
     items: list[MissionItem] = []
 

@@ -117,3 +117,20 @@ def test_the_kernel_array_has_one_row_per_vertex_and_circle_and_tests_as_the_sha
     assert not fence_allows(rows, center[0], center[1])  # in the exclusion circle
     assert not fence_allows(rows, -100.0, 0.0)  # south of the inclusion polygon
     assert np.array_equal(parse_geofence({}).to_array(), np.zeros((0, 5)))
+
+
+def test_the_fence_numbers_written_out_are_mavlinks_and_a_scenario_does_not_import_pymavlink():
+    import subprocess
+    import sys
+
+    from telemetry import geofence
+
+    assert geofence.FENCE_FRAME == M.MAV_FRAME_GLOBAL and geofence.FENCE_MISSION_TYPE == M.MAV_MISSION_TYPE_FENCE
+    assert geofence.POLYGON_COMMANDS == {True: M.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION,
+                                         False: M.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION}
+    assert geofence.CIRCLE_COMMANDS == {True: M.MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION,
+                                        False: M.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION}
+    loaded = subprocess.run([sys.executable, "-c", "import sys, flight.scenario_run; "
+                             "print(sorted(m for m in sys.modules if m.startswith(('pymavlink', 'pymap3d'))))"],
+                            capture_output=True, text=True, check=True).stdout.strip()
+    assert loaded == "[]"  # simulate's start-up stays without them
