@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import io
+import math
 
 import pytest
 import sqlalchemy as sa
@@ -59,7 +60,7 @@ def test_the_download_is_what_simulate_writes_with_blanks_ints_and_quoted_text(e
         assert got["xtrack_m"] == ("" if want["xtrack_m"] is None else "0.6666666667")
         for c in NUMERIC_COLUMNS:
             if want[c] is not None and c not in INTEGER_COLUMNS:
-                assert float(got[c]) == pytest.approx(want[c], rel=5e-10, abs=1e-300)  # 10 digits
+                assert math.isclose(float(got[c]), want[c], rel_tol=5e-10, abs_tol=1e-300)  # 10 digits
 
 
 def test_column_selection_and_time_range(engine):

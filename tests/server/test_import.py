@@ -35,6 +35,7 @@ def _tlogs(server) -> set[str]:
     return {p.name for p in folder.iterdir()} if folder.is_dir() else set()
 
 
+@pytest.mark.backends("sqlite", "postgresql")
 def test_a_tlog_is_stored_as_a_flight_like_a_live_one(server, api, quad_tlog):
     path, written = quad_tlog
     r = _post(api, path.name, path.read_bytes(), name="field day 3")
@@ -70,6 +71,7 @@ def test_a_tlog_is_stored_as_a_flight_like_a_live_one(server, api, quad_tlog):
     assert float(rows[-1]["t_s"]) == pytest.approx(299.75, abs=0.01)
 
 
+@pytest.mark.backends("sqlite", "postgresql")
 def test_a_flight_log_csv_imports_with_its_samples_and_modes(server, api, quad_tlog):
     path, _ = quad_tlog
     first = _post(api, path.name, path.read_bytes()).json()

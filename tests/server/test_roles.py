@@ -55,6 +55,7 @@ def test_each_mutating_route_against_each_role(server, tokens, role, method, pat
         assert ("token" if expected == 401 else "role") in r.json()["detail"]
 
 
+@pytest.mark.backends("sqlite", "postgresql")
 def test_tokens_are_stored_hashed(server, tokens):
     with server.app.state.sessionmaker() as db:
         rows = {row.name: row for row in db.scalars(sa.select(AccessToken))}
@@ -63,6 +64,7 @@ def test_tokens_are_stored_hashed(server, tokens):
     assert all(tokens["operator"] not in (row.token_hash, row.name) for row in rows.values())
 
 
+@pytest.mark.backends("sqlite", "postgresql")
 def test_the_event_log_names_the_token_and_a_viewer_changes_nothing(server, tokens):
     with server.client(token=tokens["operator"]) as op, server.client(token=tokens["viewer"]) as viewer:
         r = op.post("/api/session", json={"source": "sim"})

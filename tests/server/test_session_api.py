@@ -5,6 +5,8 @@ from __future__ import annotations
 import csv
 import io
 
+import pytest
+
 from telemetry.columns import COLUMNS
 from tests.waiting import wait_until
 
@@ -13,6 +15,7 @@ def _events(api, flight_id, kind):
     return [e for e in api.get(f"/api/flights/{flight_id}").json()["events"] if e["kind"] == kind]
 
 
+@pytest.mark.backends("sqlite", "postgresql")
 def test_start_status_stop_gives_a_completed_flight_with_its_samples(api, sim):
     assert sim["active"] and sim["source"] == "sim"
     flight_id = sim["flight_id"]
@@ -37,6 +40,7 @@ def test_start_status_stop_gives_a_completed_flight_with_its_samples(api, sim):
     assert api.delete("/api/session").status_code == 409
 
 
+@pytest.mark.backends("sqlite", "postgresql")
 def test_closed_loop_climbs_to_the_height_setpoint_and_mode_changes_are_events(api, sim, server):
     r = api.put("/api/session/mode", json={"mode": "closed_loop", "setpoints": {"height_m": 2.0}},
                 headers={"X-Operator": "alice"})  # ignored: the event names the token
@@ -70,6 +74,7 @@ def _csv(api, flight_id, columns):
                                                    params={"columns": columns}).text)))
 
 
+@pytest.mark.backends("sqlite", "postgresql")
 def test_gains_round_trip_are_atomic_and_logged_with_old_and_new(api, sim):
     doc = api.get("/api/session/gains").json()
     assert doc["gains"]["height"] == {"P": 0.7, "I": 0.05, "D": 1.5}
@@ -147,6 +152,7 @@ def test_saturated_thrusters_raise_a_warning_event_and_clear_it(api, sim):
     assert cleared[0]["t_s"] - raised[0]["t_s"] >= 0.5
 
 
+@pytest.mark.backends("sqlite", "postgresql")
 def test_the_log_clock_is_the_tick_grid_and_each_event_lands_on_its_sample(api, sim):
     flight_id = sim["flight_id"]
     wait_until(lambda: api.get("/api/session").json()["samples"] > 10, 10, "10 samples")
