@@ -35,9 +35,10 @@ from typing import Any, Callable, Mapping
 import pymap3d
 
 from flight.flight import Flight
-from flight.modes import setpoints_si
+from flight.modes import command_mode, mission_options, setpoints_si
 from flight.pacing import TickSchedule
 from telemetry.columns import THRUSTERS
+from telemetry.geofence import Geofence, GeofenceError, fence_from_items
 from telemetry.mavlink.dialect import mavlink
 from telemetry.mavlink.mission import DEFAULT_ORIGIN, LOCAL_FRAMES, MissionError, MissionItem, flown_items
 from telemetry.mavlink.params import gains_update, params_from_gains
@@ -63,6 +64,7 @@ class SitlVehicle:
         self.has_guidance = guidance
         self.waypoints: list[list[float]] = []
         self.mission: Mission | None = None  # the uploaded one, converted
+        self.geofence: Geofence | None = None  # the uploaded fence (mission_type FENCE)
         self.sample: dict[str, Any] = {}
         self.tick = 0
         self.accepted_setpoints = 0
@@ -72,6 +74,7 @@ class SitlVehicle:
                                    mission=self._mission)
         self.endpoint = VehicleEndpoint(url, handlers, origin=origin, system=system, secret_key=secret_key,
                                         missions=guidance, item_check=lambda item: mavlink.MAV_MISSION_ACCEPTED)
+        self.endpoint.missions.keep_fence(self._fence)
 
     @property
     def controller(self) -> Any:
@@ -139,7 +142,7 @@ class SitlVehicle:
         try:
             self.flight.command(mode, thrust_n=[last.get(f"thrust{i}_cmd_n") or 0.0 for i in THRUSTERS],
                                 servo_deg=[last.get(f"servo{i}_cmd_deg") or 0.0 for i in THRUSTERS]
-                                if mode == "manual" else None, waypoints=self.waypoints)
+                                if mode == "manual" else None, **self._waypoint_options())
         except ValueError:
             return False
         return True
@@ -175,7 +178,24 @@ class SitlVehicle:
                 seqs[index] = seq
         self.endpoint.streamer.mission_seqs = seqs  # MISSION_CURRENT's and MISSION_ITEM_REACHED's seq
         if self.controller.mode == "waypoint" and len(self.waypoints) >= 2:
-            self.controller.waypoint(self.waypoints, t=self.flight.t)
+            command_mode(self.controller, "waypoint", self.flight.t, **self._waypoint_options())
+
+    def _fence(self, items: list[MissionItem]) -> None:
+        """A fence upload (mission_type FENCE): the guidance enforces it from the next waypoint mode
+        on (at once when flying one); MissionError when its items do not make a fence."""
+        try:
+            self.geofence = fence_from_items(items, self.origin) if items else None
+        except GeofenceError as exc:
+            raise MissionError(str(exc)) from None
+        if self.controller.mode == "waypoint" and len(self.waypoints) >= 2:
+            command_mode(self.controller, "waypoint", self.flight.t, **self._waypoint_options())
+
+    def _waypoint_options(self) -> dict[str, Any]:
+        """The waypoint mode's options: the uploaded mission's (flight.modes.mission_options, on the
+        SITL's own guidance settings, its HLC_ parameters) and the uploaded fence."""
+        options = {"waypoints": self.waypoints} if self.mission is None else mission_options(self.mission)
+        options.pop("guidance", None)
+        return {**options, "geofence": self.geofence}
 
 
 def file_items(items: list[MissionItem], origin: tuple[float, float, float]) -> list[FileItem]:

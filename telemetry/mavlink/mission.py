@@ -5,6 +5,11 @@ MAV_CMD_NAV_WAYPOINT MISSION_ITEM_INT in MAV_FRAME_GLOBAL_RELATIVE_ALT_INT (lat,
 1e-7 deg, height above the origin in m), the frame every GCS and autopilot understands;
 MAV_FRAME_LOCAL_NED items (x, y in 1e-4 m, z down in m) are accepted too.
 
+Geofences travel the same way with mission_type MAV_MISSION_TYPE_FENCE (items:
+telemetry.geofence.fence_items): after `MissionServer.keep_fence` a vehicle keeps them in a server
+of their own beside the mission; a ground station uploads and downloads them with link.py's
+`upload_mission` / `download_mission` and their `mission_type`.
+
 `MissionServer` is the vehicle's end (the SITL uses it): upload (MISSION_COUNT ->
 MISSION_REQUEST_INT per item -> MISSION_ITEM_INT -> MISSION_ACK) into a staging list that
 replaces the active mission only when complete and valid; download (MISSION_REQUEST_LIST ->
@@ -99,6 +104,21 @@ def item_problem(item: MissionItem) -> int:
     return M.MAV_MISSION_ACCEPTED
 
 
+FENCE_COMMANDS = (M.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION, M.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION,
+                  M.MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION, M.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION)
+FENCE_FRAMES = HOME_FRAMES + GLOBAL_FRAMES  # a fence item's lat/lon (its altitude is not used)
+
+
+def fence_item_problem(item: MissionItem) -> int:
+    """MAV_MISSION_ACCEPTED for a geofence item (mission_type FENCE: polygon vertices and circles
+    in a global frame), else the MAV_MISSION_RESULT why not (rally points, fence returns: none)."""
+    if item.command not in FENCE_COMMANDS:
+        return M.MAV_MISSION_UNSUPPORTED
+    if item.frame not in FENCE_FRAMES:
+        return M.MAV_MISSION_UNSUPPORTED_FRAME
+    return M.MAV_MISSION_ACCEPTED
+
+
 def is_home_item(item: MissionItem) -> bool:
     """Seq 0 in an absolute global frame: the home position (ArduPilot's convention), not flown."""
     return item.seq == 0 and item.frame in HOME_FRAMES and item.command == M.MAV_CMD_NAV_WAYPOINT
@@ -136,7 +156,8 @@ class MissionServer:
     upload is then refused (MISSION_ACK MAV_MISSION_UNSUPPORTED) and the old mission stays.
     `item_check(item)` -> MAV_MISSION_RESULT checks each item as it arrives (default
     `item_problem`: waypoints only). With `uploads=False` (a vehicle without guidance) every upload
-    is refused with MAV_MISSION_UNSUPPORTED.
+    is refused with MAV_MISSION_UNSUPPORTED. `mission_type` is the list it keeps (a fence server's:
+    MAV_MISSION_TYPE_FENCE); `keep_fence` adds one for the geofence.
     """
 
     HANDLED = frozenset({"MISSION_COUNT", "MISSION_ITEM_INT", "MISSION_ITEM", "MISSION_REQUEST_LIST",
@@ -144,9 +165,12 @@ class MissionServer:
 
     def __init__(self, send: Callable[[Any], None], on_mission: Callable[[list[MissionItem]], None],
                  *, timeout_s: float = TIMEOUT_S, retries: int = RETRIES, uploads: bool = True,
-                 item_check: Callable[[MissionItem], int] = item_problem) -> None:
+                 item_check: Callable[[MissionItem], int] = item_problem,
+                 mission_type: int = M.MAV_MISSION_TYPE_MISSION) -> None:
         self.send = send
         self.item_check = item_check
+        self.mission_type = mission_type
+        self.fence_server: MissionServer | None = None  # the geofence's, once `keep_fence` is called
         self.uploads = uploads
         self.on_mission = on_mission
         self.timeout_s = timeout_s
@@ -160,20 +184,31 @@ class MissionServer:
         self._attempts = 0
         self._count = 0
 
+    def keep_fence(self, on_fence: Callable[[list[MissionItem]], None]) -> MissionServer:
+        """Keep a geofence too (mission_type FENCE, items `fence_item_problem` accepts) in a server
+        of its own, which calls `on_fence(items)` as `on_mission` is called."""
+        self.fence_server = MissionServer(self.send, on_fence, timeout_s=self.timeout_s, retries=self.retries,
+                                          uploads=self.uploads, item_check=fence_item_problem,
+                                          mission_type=M.MAV_MISSION_TYPE_FENCE)
+        return self.fence_server
+
     def handle(self, msg: Any, now: float) -> bool:
         """Process one message from the ground station; False when it is not a mission message."""
         kind = msg.get_type()
         if kind not in self.HANDLED:
             return False
         peer = (msg.get_srcSystem(), msg.get_srcComponent())
-        if getattr(msg, "mission_type", M.MAV_MISSION_TYPE_MISSION) != M.MAV_MISSION_TYPE_MISSION:
+        mission_type = getattr(msg, "mission_type", M.MAV_MISSION_TYPE_MISSION)
+        if mission_type == M.MAV_MISSION_TYPE_FENCE and self.fence_server is not None:
+            return self.fence_server.handle(msg, now)
+        if mission_type != self.mission_type:
             self._other_mission_type(kind, peer, msg.mission_type)
         elif kind == "MISSION_COUNT":
             self._start_upload(peer, msg.count, now)
         elif kind in ("MISSION_ITEM_INT", "MISSION_ITEM"):
             self._receive_item(peer, MissionItem.from_message(msg), now)
         elif kind == "MISSION_REQUEST_LIST":
-            self.send(M.MAVLink_mission_count_message(*peer, len(self.items), M.MAV_MISSION_TYPE_MISSION))
+            self.send(M.MAVLink_mission_count_message(*peer, len(self.items), self.mission_type))
         elif kind in ("MISSION_REQUEST_INT", "MISSION_REQUEST"):
             self._send_item(peer, msg.seq, as_int=kind == "MISSION_REQUEST_INT")
         elif kind == "MISSION_CLEAR_ALL":
@@ -186,6 +221,8 @@ class MissionServer:
 
     def poll(self, now: float) -> None:
         """Re-request a missing item after the timeout; cancel the upload after the retries."""
+        if self.fence_server is not None:
+            self.fence_server.poll(now)
         if self._staging is None or now - self._requested_at < self.timeout_s:
             return
         if self._attempts >= self.retries:
@@ -213,7 +250,7 @@ class MissionServer:
     def _request_next(self, now: float) -> None:
         self._requested_at = now
         self.send(M.MAVLink_mission_request_int_message(
-            *self._peer, len(self._staging), M.MAV_MISSION_TYPE_MISSION))
+            *self._peer, len(self._staging), self.mission_type))
 
     def _receive_item(self, peer: tuple[int, int], item: MissionItem, now: float) -> None:
         if self._staging is None or peer != self._peer:
@@ -252,7 +289,7 @@ class MissionServer:
             self._ack(peer, result)
 
     def _ack(self, peer: tuple[int, int], result: int) -> None:
-        self.send(M.MAVLink_mission_ack_message(*peer, result, M.MAV_MISSION_TYPE_MISSION))
+        self.send(M.MAVLink_mission_ack_message(*peer, result, self.mission_type))
 
     # -- download -------------------------------------------------------------------------
     def _send_item(self, peer: tuple[int, int], seq: int, *, as_int: bool) -> None:
@@ -261,17 +298,18 @@ class MissionServer:
             return
         item = self.items[seq]
         if as_int:
-            self.send(item.message(*peer))
+            self.send(item.message(*peer, self.mission_type))
             return
         scale = 1e-4 if item.frame in LOCAL_FRAMES else 1e-7
         frame = M.MAV_FRAME_GLOBAL_RELATIVE_ALT if item.frame in GLOBAL_FRAMES else item.frame
         self.send(M.MAVLink_mission_item_message(
             *peer, item.seq, frame, item.command, item.current, item.autocontinue, item.param1,
             item.param2, item.param3, item.param4, item.x * scale, item.y * scale, item.z,
-            M.MAV_MISSION_TYPE_MISSION))
+            self.mission_type))
 
     def _other_mission_type(self, kind: str, peer: tuple[int, int], mission_type: int) -> None:
-        """Geofence and rally points: none to download; uploads refused."""
+        """Rally points (and the geofence, unless `keep_fence`): none to download;
+        uploads refused."""
         if kind == "MISSION_REQUEST_LIST":
             self.send(M.MAVLink_mission_count_message(*peer, 0, mission_type))
         elif kind == "MISSION_COUNT":

@@ -1,0 +1,69 @@
+"""A geofence uploaded to `airship-gs sitl` by the mission protocol's fence type over real UDP on
+127.0.0.1 (the ground station's MavlinkLink): kept, downloaded back, refused when it is no fence,
+and enforced by the SITL's guidance (a breach STATUSTEXT naming the fence; the airship holds inside)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from telemetry.geofence import FENCE_MISSION_TYPE, fence_from_items, fence_items, parse_geofence
+from telemetry.mavlink.link import MavlinkLink
+from telemetry.mavlink.mission import MissionError, MissionItem, waypoint_items
+from tests.waiting import wait_until
+
+from .conftest import free_udp_port
+
+REPO = Path(__file__).resolve().parents[2]
+ORIGIN = (45.5, -73.6, 30.0)
+EDGE_E_M = 12.0
+FENCE = parse_geofence({"polygons": [{"inclusion": True, "vertices": [[-20, -20], [20, -20], [20, EDGE_E_M],
+                                                                      [-20, EDGE_E_M]]}],
+                        "circles": [{"inclusion": False, "center": [-10, -10], "radius_m": 3}]})
+
+
+@pytest.fixture
+def sitl_link():
+    port = free_udp_port()
+    samples, events = [], []
+    link = MavlinkLink(f"udpin:127.0.0.1:{port}", on_sample=samples.append, on_event=events.append).start()
+    sitl = subprocess.Popen([sys.executable, "-m", "cli.main", "sitl", "--mavlink", f"udpout:127.0.0.1:{port}",
+                             "--origin", ",".join(map(str, ORIGIN)), "--duration", "300"],
+                            cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        wait_until(lambda: link.link_ok and len(samples) > 5, 60, "the SITL's link up and 5 samples")
+        yield link, samples, events
+    finally:
+        link.close()
+        sitl.terminate()
+        sitl.communicate(timeout=20)
+
+
+def test_the_fence_is_kept_downloaded_refused_when_bad_and_enforced_by_the_sitls_guidance(sitl_link):
+    link, samples, events = sitl_link
+    link.upload_mission(fence_items(FENCE, ORIGIN), mission_type=FENCE_MISSION_TYPE)
+    back = fence_from_items(link.download_mission(mission_type=FENCE_MISSION_TYPE), ORIGIN)
+    assert [p.inclusion for p in back.polygons] == [True] and back.circles[0].radius_m == 3.0
+    for got, sent in zip(back.polygons[0].vertices, FENCE.polygons[0].vertices):
+        assert got == pytest.approx(sent, abs=0.02)
+    incomplete = fence_items(FENCE, ORIGIN)[:2]  # two vertices of a polygon of four
+    with pytest.raises(MissionError, match="refused the fence"):
+        link.upload_mission(incomplete, mission_type=FENCE_MISSION_TYPE)
+    rally = [MissionItem(0, 0, 5100, 455000000, -736000000, 0.0)]  # MAV_CMD_NAV_RALLY_POINT
+    with pytest.raises(MissionError, match="MAV_MISSION_UNSUPPORTED"):
+        link.upload_mission(rally, mission_type=FENCE_MISSION_TYPE)
+    assert len(link.download_mission(mission_type=FENCE_MISSION_TYPE)) == 5  # the old fence stays
+    assert len(link.download_mission()) == 0  # the mission is a list of its own
+
+    link.upload_mission(waypoint_items([[0.0, 0.0, -3.0], [0.0, 40.0, -3.0]], ORIGIN))
+    link.set_mode("waypoint")
+    breach = wait_until(lambda: [e for e in events if e.get("type") == "statustext"
+                                 and e["text"].startswith("geofence_breach")], 90, "the SITL's breach STATUSTEXT")
+    assert "fence=inclusion polygon 0" in breach[0]["text"]
+    count = len(samples)
+    wait_until(lambda: len(samples) > count + 250, 30, "5 s more of samples")
+    east = [s["east_m"] for s in samples if s.get("east_m") is not None]
+    assert 5.0 < east[-1] and max(east) < EDGE_E_M  # held inside, near where it was stopped
