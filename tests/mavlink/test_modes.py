@@ -93,6 +93,17 @@ def test_hold_is_read_as_the_mode_the_vehicle_holds_in():
     assert _decoded_modes(SampleDecoder(), [_heartbeat(HOLD_MODE)]) == ["hold"]  # nothing else known
 
 
+def test_another_vehicles_mode_is_pymavlinks_name_or_its_available_modes_name():
+    decoder = SampleDecoder()
+    rover = M.MAVLink_heartbeat_message(M.MAV_TYPE_GROUND_ROVER, M.MAV_AUTOPILOT_ARDUPILOTMEGA,
+                                        M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, 99, M.MAV_STATE_ACTIVE, 3)
+    named = M.MAVLink_available_modes_message(2, 2, M.MAV_STANDARD_MODE_NON_STANDARD, 99, 0, b"Survey")
+    hold = M.MAVLink_heartbeat_message(M.MAV_TYPE_GROUND_ROVER, M.MAV_AUTOPILOT_ARDUPILOTMEGA,
+                                       M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, 4, M.MAV_STATE_ACTIVE, 3)
+    assert _decoded_modes(decoder, [rover, named, rover, hold]) == ["other:Mode(99)", "other:Survey", "other:HOLD"]
+    assert decoder.modes["available"] == {99: "Survey"}
+
+
 def test_available_modes_carry_each_modes_own_name_and_standard_mode():
     modes = available_modes(["idle", "manual", "closed_loop", "waypoint", "frozen", "hold"])
     assert [(m.mode_index, m.number_modes, m.custom_mode, m.mode_name) for m in modes] == [
