@@ -67,3 +67,39 @@ def test_the_fence_is_kept_downloaded_refused_when_bad_and_enforced_by_the_sitls
     wait_until(lambda: len(samples) > count + 250, 30, "5 s more of samples")
     east = [s["east_m"] for s in samples if s.get("east_m") is not None]
     assert 5.0 < east[-1] and max(east) < EDGE_E_M  # held inside, near where it was stopped
+
+
+def test_the_ground_station_uploads_a_stored_missions_fence_and_the_sitl_holds_inside_it(tmp_path):
+    """The server's MAVLink source: POST /api/session/mission uploads the fence (mission_type FENCE)
+    before the waypoints, and the SITL's breach reaches the flight's events."""
+    from .conftest import LiveServer
+
+    port = free_udp_port()
+    sitl = subprocess.Popen([sys.executable, "-m", "cli.main", "sitl", "--mavlink", f"udpout:127.0.0.1:{port}",
+                             "--duration", "300"], cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        with LiveServer(tmp_path) as server, server.client() as api:
+            mission = api.post("/api/missions", json={"name": "fenced", "waypoints": [[0, 0, -3], [0, 40, -3]],
+                                                      "geofence": FENCE.model_dump()})
+            assert mission.status_code == 201, mission.text
+            session = api.post("/api/session", json={"source": "mavlink", "url": f"udpin:127.0.0.1:{port}"})
+            assert session.status_code == 201, session.text
+            flight = session.json()["flight_id"]
+            wait_until(lambda: api.get("/api/session").json()["link"]["link_ok"], 90, "the SITL's link up")
+            r = api.post("/api/session/mission", json={"mission_id": mission.json()["id"]})
+            assert r.status_code == 200, r.text
+
+            def breach():
+                events = api.get(f"/api/flights/{flight}").json()["events"]
+                return [e for e in events if "geofence_breach" in str(e["data"].get("text", ""))]
+            event = wait_until(breach, 90, "the SITL's breach STATUSTEXT among the flight's events")[0]
+            assert "inclusion polygon 0" in event["data"]["text"]
+            t_breach = api.get("/api/session").json()["t_s"]
+            wait_until(lambda: api.get("/api/session").json()["t_s"] > t_breach + 3.0, 30, "3 s more of flight")
+            assert api.delete("/api/session").status_code == 200
+            east = api.get(f"/api/flights/{flight}/log.csv", params={"columns": "east_m"}).text.split()[1:]
+            assert 5.0 < float(east[-1]) and max(float(e) for e in east if e) < EDGE_E_M  # held inside
+    finally:
+        sitl.terminate()
+        out, _ = sitl.communicate(timeout=20)
+    assert "'missions_completed': 1" in out  # the waypoints; the fence went to its own list
