@@ -168,3 +168,22 @@ def test_a_timed_looping_fenced_route_flies_the_same_compiled_and_tick_by_tick()
     assert {0.6, 0.8} <= set(np.round(u_d[u_d > 0], 6)) and np.any(u_d == 0.0)  # the legs' speeds and a hold
     changes = [int(t) for k, t in enumerate(target) if k == 0 or t != target[k - 1]]
     assert changes[:4] == [1, 2, 0, 1]  # round the loop
+
+
+def test_mission_options_map_a_missions_timeline_settings_and_fence_to_the_waypoint_mode():
+    from flight.modes import command_mode, mission_options
+    from telemetry.missions import parse_mission
+
+    mission = parse_mission({"name": "m", "waypoints": SQUARE, "guidance": "ghost", "u_d_mps": 0.7,
+                             "leg_speeds_mps": [None, 1.5, None, None], "holds_s": [0, 2, 0, 0], "loop_to": 1,
+                             "geofence": {"circles": [{"inclusion": True, "center": [10, 10], "radius_m": 40}]}})
+    options = mission_options(mission, GuidanceConfig(kp_chi=0.3))
+    assert options["guidance"] == GuidanceConfig(kp_chi=0.3, law="ghost", u_d_mps=0.7)  # the mission's on the base
+    assert options["leg_speeds_mps"] == [None, 1.5, None, None] and options["loop_to"] == 1
+    fc = FlightController()
+    command_mode(fc, "waypoint", 0.0, **options)
+    state = fc.kernel_state()
+    assert list(state.waypoints[:, W_NEXT]) == [1, 2, 3, 1] and state.waypoints[1, W_SPEED] == 1.5
+    assert state.waypoints[1, W_HOLD] == 2.0 and state.gcfg.size == GuidanceConfig().to_array().size + 5
+    bare = mission_options(parse_mission({"name": "m", "waypoints": SQUARE, "geofence": {}}))
+    assert bare["geofence"] is None and bare["holds_s"] is None and bare["guidance"] == GuidanceConfig()
