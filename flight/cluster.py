@@ -11,6 +11,7 @@ from __future__ import annotations
 import logging
 import os
 import re
+import signal
 from collections.abc import Callable, Hashable, Iterator, Sequence
 from contextlib import contextmanager
 from typing import Any
@@ -54,11 +55,19 @@ def connect(spec: str) -> Iterator[Any]:
         return
     workers = int(local.group(1) or len(os.sched_getaffinity(0)))
     environ = {**dask.config.get("distributed.nanny.pre-spawn-environ", {}), **WORKER_ENVIRON}
-    with dask.config.set({"distributed.nanny.pre-spawn-environ": environ}):
+    with dask.config.set({"distributed.nanny.pre-spawn-environ": environ,
+                          "distributed.worker.preload": [__name__]}):  # dask_setup below
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
                                dashboard_address=None, silence_logs=logging.ERROR)
     with cluster, Client(cluster) as client:
         yield client
+
+
+def dask_setup(worker: Any) -> None:
+    """Run by each worker process of a LocalCluster as it starts (dask's worker preload): Ctrl-C
+    at a terminal reaches every process of its group, and the workers leave it to the command,
+    which cancels the chunks and stops them (rather than each printing its KeyboardInterrupt)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def run_chunks(client: Any, func: Callable[..., Any], chunks: Sequence[tuple[Hashable, tuple, dict]],

@@ -97,13 +97,14 @@ def test_a_scenario_montecarlo_cannot_fly_is_refused_before_a_cluster_starts(tmp
 
 
 def test_ctrl_c_on_the_cluster_cancels_the_chunks_and_writes_nothing(tmp_path):
-    """Ctrl-C once chunks have completed: exit 130 with one line after the bar, no CSV, no
-    temporary left beside it, and the workers gone with the command."""
+    """Ctrl-C once chunks have completed, to the command's process group as a terminal sends it:
+    exit 130 with one line after the bar (the workers leave Ctrl-C to the command), no CSV and
+    no temporary left beside it."""
     path, out = tmp_path / "s.json", tmp_path / "mc.csv"
     path.write_text(json.dumps({**SHORT, "duration_s": 400}))
     proc = subprocess.Popen([sys.executable, "-m", "cli.main", "montecarlo", str(path), "--runs", "4000",
                              "--cluster", "local:2", "--chunk-runs", "20", "--csv", str(out)],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True,
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     seen, deadline = b"", time.monotonic() + 120
     while not re.search(rb"\b[1-9][0-9]*/4000", seen) and time.monotonic() < deadline:  # a chunk done
@@ -112,10 +113,10 @@ def test_ctrl_c_on_the_cluster_cancels_the_chunks_and_writes_nothing(tmp_path):
             break
         seen += byte
     assert re.search(rb"\b[1-9][0-9]*/4000", seen), seen
-    proc.send_signal(signal.SIGINT)
+    os.killpg(proc.pid, signal.SIGINT)  # as a terminal's Ctrl-C: to the command and its workers
     err = proc.communicate(timeout=60)[1].decode()
-    assert proc.returncode == 130 and "Traceback" not in err, err
-    assert err.rstrip().endswith("airship-gs montecarlo: interrupted")
+    assert proc.returncode == 130 and "Traceback" not in err and "KeyboardInterrupt" not in err, err
+    assert err.split("\r")[-1].strip() == "airship-gs montecarlo: interrupted"
     assert list(tmp_path.iterdir()) == [path]
 
 
