@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import fcntl
 import hashlib
+import logging
 import os
 import socket
 import tempfile
@@ -32,6 +33,7 @@ from sqlalchemy.pool import NullPool
 
 from server.db.models import VehicleLock, utcnow
 
+log = logging.getLogger(__name__)
 NAMESPACE = 0x41475331  # 'AGS1': the first key of airship-gs's advisory locks
 MIGRATIONS_KEY = 0  # the second key while migrating; a vehicle's is its name's hash (never 0)
 
@@ -96,9 +98,13 @@ class HeldLock:
         db.execute(sa.update(VehicleLock).where(*self.locks.own_row(self.vehicle)).values(flight_id=flight_id))
 
     def release(self) -> None:
-        with self.locks.engine.begin() as conn:
-            conn.execute(sa.delete(VehicleLock).where(*self.locks.own_row(self.vehicle)))
-        self.handle.close()  # the connection (not pooled: its locks go with it) or the file
+        try:
+            with self.locks.engine.begin() as conn:
+                conn.execute(sa.delete(VehicleLock).where(*self.locks.own_row(self.vehicle)))
+        except sa.exc.SQLAlchemyError as exc:  # the row counts for nothing once the lock is gone
+            log.warning("vehicle %r: its holder's row stays: %s", self.vehicle, exc)
+        finally:
+            self.handle.close()  # the connection (not pooled: its locks go with it) or the file
 
 
 class VehicleLocks:
