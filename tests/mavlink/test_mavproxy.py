@@ -23,8 +23,6 @@ from .conftest import free_udp_port
 
 pytest.importorskip("MAVProxy", reason="MAVProxy is installed by `make test` (pip install --no-deps MAVProxy)")
 
-pytestmark = pytest.mark.slow
-
 REPO = Path(__file__).resolve().parents[2]
 HOME = (-35.363261, 149.165230, 584.0)  # ArduPilot's SITL home (CMAC), as its autotest missions use
 # An ArduPilot WPL mission as Mission Planner and MAVProxy write it: index, current, frame, command,
@@ -84,10 +82,12 @@ class Console:
 
 
 def _stop(process: subprocess.Popen) -> None:
+    if process.stdin is not None:
+        process.stdin.close()  # MAVProxy's console thread waits on it
     if process.poll() is None:
         process.terminate()
         try:
-            process.wait(timeout=20)
+            process.wait(timeout=5)  # MAVProxy now and then hangs in its shutdown: then killed
         except subprocess.TimeoutExpired:
             process.kill()
             process.wait(timeout=20)

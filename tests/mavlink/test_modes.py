@@ -141,7 +141,7 @@ def sitl_gcs():
     thread = threading.Thread(target=vehicle.run, args=(stop,), daemon=True)
     thread.start()
     try:
-        assert gcs.wait_heartbeat(timeout=30) is not None
+        assert gcs.wait_heartbeat(timeout=120) is not None  # numba compiles the kernels when none are built
         yield vehicle, gcs
     finally:
         stop.set()
@@ -158,7 +158,7 @@ def _command(gcs, command: int, *params: float) -> int:
 
 
 def _heartbeat_mode(gcs, custom_mode: int):
-    return gcs.recv_match(type="HEARTBEAT", blocking=True, timeout=20,
+    return gcs.recv_match(type="HEARTBEAT", blocking=True, timeout=60,  # a mode's first tick may compile
                           condition=f"HEARTBEAT.custom_mode=={custom_mode}")
 
 
@@ -199,7 +199,7 @@ def test_the_setpoint_failsafe_is_a_hold_in_closed_loop(sitl_gcs):
     mask = 0xFFF & ~M.POSITION_TARGET_TYPEMASK_Z_IGNORE
     gcs.mav.set_position_target_local_ned_send(0, 1, 1, M.MAV_FRAME_BODY_OFFSET_NED, mask,
                                                0, 0, -2.0, 0, 0, 0, 0, 0, 0, 0, 0)  # one setpoint, then silence
-    current = gcs.recv_match(type="CURRENT_MODE", blocking=True, timeout=20,
+    current = gcs.recv_match(type="CURRENT_MODE", blocking=True, timeout=60,
                              condition=f"CURRENT_MODE.custom_mode=={HOLD_MODE}")
     assert current is not None and current.intended_custom_mode == mode_number("closed_loop")
     heartbeat = _heartbeat_mode(gcs, HOLD_MODE)
