@@ -80,7 +80,6 @@ def running_cluster() -> Iterator[Cluster]:
     data = folder / "data"
     if uid is not None:
         os.chown(folder, uid, -1)
-    started = False
     try:
         _run([*prefix, str(bin_dir / "initdb"), "-D", str(data), "-U", SUPERUSER, "--auth=trust",
               "--encoding=UTF8", "--locale=C.UTF-8", "--no-sync"])
@@ -88,10 +87,9 @@ def running_cluster() -> Iterator[Cluster]:
                    "-c full_page_writes=off -c synchronous_commit=off -c max_connections=200")
         _run([*prefix, str(bin_dir / "pg_ctl"), "start", "-w", "-t", "60", "-D", str(data),
               "-l", str(folder / "server.log"), "-o", options])
-        started = True
         yield Cluster(folder)
     finally:
-        if started:
+        if (data / "postmaster.pid").exists():  # started, or still starting after a failed wait
             _run([*prefix, str(bin_dir / "pg_ctl"), "stop", "-w", "-m", "fast", "-D", str(data)])
         shutil.rmtree(folder, ignore_errors=True)
 
