@@ -23,6 +23,7 @@ from pathlib import Path
 import psycopg
 
 SERVER_BINARIES = "/usr/lib/postgresql/*/bin"
+FOLDER_PREFIX = "airship-gs-pg-"
 SUPERUSER = "postgres"  # the cluster's superuser (initdb -U), whoever runs it
 MISSING = ("PostgreSQL's server binaries (initdb, pg_ctl) are not installed under " + SERVER_BINARIES
            + ": `make postgres` (apt-get install postgresql) installs them")
@@ -73,11 +74,14 @@ def _runner() -> tuple[list[str], int | None]:
 
 @contextmanager
 def running_cluster() -> Iterator[Cluster]:
-    """Start a throwaway cluster; stop and remove it on the way out."""
+    """Start a throwaway cluster; stop and remove it on the way out (and those of earlier runs
+    that were killed before they could)."""
     bin_dir = server_bin()
     prefix, uid = _runner()
-    folder = Path(tempfile.mkdtemp(prefix="airship-gs-pg-"))
+    _remove_orphans(bin_dir, prefix)
+    folder = Path(tempfile.mkdtemp(prefix=FOLDER_PREFIX))
     data = folder / "data"
+    (folder / "owner.pid").write_text(str(os.getpid()))
     if uid is not None:
         os.chown(folder, uid, -1)
     try:
@@ -92,6 +96,23 @@ def running_cluster() -> Iterator[Cluster]:
         if (data / "postmaster.pid").exists():  # started, or still starting after a failed wait
             _run([*prefix, str(bin_dir / "pg_ctl"), "stop", "-w", "-m", "fast", "-D", str(data)])
         shutil.rmtree(folder, ignore_errors=True)
+
+
+def _remove_orphans(bin_dir: Path, prefix: list[str]) -> None:
+    """Stop and remove the clusters whose test run died (kill -9) without stopping them."""
+    for owner in Path(tempfile.gettempdir()).glob(f"{FOLDER_PREFIX}*/owner.pid"):
+        try:
+            os.kill(int(owner.read_text()), 0)
+            continue  # its run goes on
+        except ProcessLookupError:
+            pass
+        except (ValueError, PermissionError):
+            continue
+        data = owner.parent / "data"
+        if (data / "postmaster.pid").exists():
+            subprocess.run([*prefix, str(bin_dir / "pg_ctl"), "stop", "-w", "-m", "immediate", "-D", str(data)],
+                           capture_output=True)
+        shutil.rmtree(owner.parent, ignore_errors=True)
 
 
 def _run(command: list[str]) -> None:
