@@ -24,5 +24,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.add_argument("scenario", help="scenario JSON file (shared/spec/scenario-format.md), or - for stdin")
     parser.add_argument("--csv", type=Path, help="write the flight log here (flight-log columns)")
     parser.add_argument("--plot", type=Path, help="write an overview plot (PNG) here")
-    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.add_argument("--quiet", action="store_true",
+                        help="no progress bar (warnings, e.g. a geofence breach, are still printed)")
     parser.set_defaults(func=command)

@@ -40,12 +40,13 @@ from control.guidance import (
     guidance_reset,
     guidance_step,
 )
-from control.guidance_runner import Progress, progress, progress_events
+from control.guidance_runner import Progress, breach_fields, progress, progress_events
 from control.kinematics import body_forward_speed, wrap_angle
 from control.layout import (
     C_SERVO,
     C_THRUST,
     CMD_SIZE,
+    GS_BREACH,
     GS_DONE,
     GS_TARGET,
     GS_XT,
@@ -402,8 +403,14 @@ class FlightController:
 
     def ticked_externally(self, t: float) -> None:
         """The kernels were stepped outside `tick` up to the tick at time t: the command array of
-        `kernel_state` holds its command, and its history arrays every tick's."""
+        `kernel_state` holds its command, and its history arrays every tick's. A geofence breach
+        in those ticks is the "geofence_breach" event of its own tick, as `tick` emits it."""
         self._t = t
+        steps = float(self._gstate[GS_BREACH])
+        if self._mode == "waypoint" and self._breach is None and steps != 0.0:
+            fields = breach_fields(self._fence, self._gstate)
+            self._emit("geofence_breach", round(t - (steps - 1.0) * self._dt_s, 9), **fields)
+            self._breach = fields["message"]
 
     # ----- status -----------------------------------------------------------------------------
     def sample(self) -> dict[str, Any]:

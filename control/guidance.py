@@ -71,6 +71,7 @@ from control.layout import (
     G_U_D,
     GCFG_SIZE,
     GS_BREACH,
+    GS_BREACH_AT,
     GS_CHI_T,
     GS_DIR,
     GS_DONE,
@@ -397,17 +398,22 @@ def _capture(cfg: np.ndarray, gstates: np.ndarray, i: int, meas: np.ndarray) -> 
 def _fence_check(cfg: np.ndarray, gstates: np.ndarray, i: int, meas: np.ndarray) -> None:
     """The guidance' geofence failsafe: on a breach (control.geofence.fence_breached: outside
     now or within the look-ahead) hover at the last position measured inside (GS_SAFE; the
-    position now if none) for good (GS_BREACH); else remember the position as inside."""
+    position now if none) for good (GS_BREACH, counting the steps since; the measurement in
+    GS_BREACH_AT); else remember the position as inside."""
     if gstates[GS_BREACH, i] != 0.0:
+        gstates[GS_BREACH, i] += 1.0  # steps since the breach: a batch runner finds its tick
         return
     north, east, down = meas[M_NORTH, i], meas[M_EAST, i], meas[M_DOWN, i]
-    if not fence_breached(config_fence(cfg), north, east, meas[M_VN, i], meas[M_VE, i]):
+    vn, ve = meas[M_VN, i], meas[M_VE, i]
+    if not fence_breached(config_fence(cfg), north, east, vn, ve):
         gstates[GS_SAFE, i], gstates[GS_SAFE + 1, i], gstates[GS_SAFE + 2, i] = north, east, down
         return
     if math.isnan(gstates[GS_SAFE, i]):
         gstates[GS_SAFE, i], gstates[GS_SAFE + 1, i], gstates[GS_SAFE + 2, i] = north, east, down
     _capture(cfg, gstates, i, meas)
     gstates[GS_BREACH, i] = 1.0
+    at = GS_BREACH_AT
+    gstates[at, i], gstates[at + 1, i], gstates[at + 2, i], gstates[at + 3, i] = north, east, vn, ve
     gstates[GS_HOLD_LEFT, i] = math.nan
     _hover_at(gstates, i, gstates[GS_SAFE, i], gstates[GS_SAFE + 1, i], gstates[GS_SAFE + 2, i])
 

@@ -18,7 +18,7 @@ the caller (who adds the time).
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -34,6 +34,7 @@ from control.guidance import (
 )
 from control.layout import (
     GS_BREACH,
+    GS_BREACH_AT,
     GS_DONE,
     GS_FRESH,
     GS_HOLD_LEFT,
@@ -45,8 +46,6 @@ from control.layout import (
     M_DOWN,
     M_EAST,
     M_NORTH,
-    M_VE,
-    M_VN,
     S_HEIGHT,
     S_PITCH,
     S_ROLL,
@@ -58,6 +57,7 @@ from control.layout import (
 )
 
 MIN_STEP_S = 1e-3
+BREACH_PREFIX = "geofence breach"  # how every breach message starts (`breach_message`)
 MAX_DT_S = 0.1
 SETPOINT_INDEX = {"roll_rad": S_ROLL, "pitch_rad": S_PITCH, "yaw_rad": S_YAW, "u_mps": S_U,
                   "height_m": S_HEIGHT}
@@ -118,23 +118,39 @@ def progress_events(route: np.ndarray, before: Progress, gstate: np.ndarray, mea
             reached(now.target)
         events.append(("mission_complete", {"hover_at": route[now.target, :3].tolist()}))
     if now.breach and not before.breach:
-        events.append(("geofence_breach", breach_fields(fence, gstate, meas)))
+        events.append(("geofence_breach", breach_fields(fence, gstate)))
     return events
 
 
-def breach_fields(fence: np.ndarray, gstate: np.ndarray, meas: np.ndarray) -> dict[str, Any]:
-    """A geofence breach event's fields: the shape left or entered (where the airship is, or
-    where its ground velocity takes it within the look-ahead), where it holds, and a message."""
-    north, east = float(meas[M_NORTH]), float(meas[M_EAST])
+def breach_fields(fence: np.ndarray, gstate: np.ndarray) -> dict[str, Any]:
+    """A geofence breach event's fields, from the guidance state after the breach: the shape
+    left or entered (where the airship was at the breach step, or where its ground velocity took
+    it within the look-ahead: GS_BREACH_AT), where it holds, and a message (`breach_message`)."""
+    north, east, vn, ve = (float(gstate[GS_BREACH_AT + k]) for k in range(4))
     shape = breached_shape(fence, north, east)
     if shape < 0:
-        shape = breached_shape(fence, north + FENCE_LOOKAHEAD_S * float(meas[M_VN]),
-                               east + FENCE_LOOKAHEAD_S * float(meas[M_VE]))
+        shape = breached_shape(fence, north + FENCE_LOOKAHEAD_S * vn, east + FENCE_LOOKAHEAD_S * ve)
     name = shape_names(fence)[shape] if shape >= 0 else "geofence"
     hold = [float(gstate[GS_SAFE + k]) for k in range(3)]
-    return {"fence": name, "shape": shape, "hold_at": hold,
-            "message": (f"geofence breach ({name}): holding at N {hold[0]:.1f} m, E {hold[1]:.1f} m, "
-                        f"height {-hold[2]:.1f} m until the mode changes")}
+    return {"fence": name, "shape": shape, "hold_at": hold, "message": breach_message(name, hold)}
+
+
+def breach_message(fence: str, hold_at: Sequence[float], t_s: float | None = None) -> str:
+    """What the operator reads of a breach of the shape named `fence`, holding at `hold_at` (NED
+    m), at time t_s [s] if given, e.g. "geofence breach at t=41.32 s (exclusion circle 0): holding
+    at N 12.3 m, E 24.7 m, height 5.0 m until the mode changes"."""
+    at = "" if t_s is None else f" at t={t_s:.9g} s"
+    return (f"{BREACH_PREFIX}{at} ({fence}): holding at N {hold_at[0]:.1f} m, E {hold_at[1]:.1f} m, "
+            f"height {-hold_at[2]:.1f} m until the mode changes")
+
+
+def breached_fence(text: str) -> str | None:
+    """The shape's name in a `breach_message` without a time (e.g. a vehicle's STATUSTEXT of it,
+    whose first 50-byte chunk holds the name), None for any other text."""
+    head = f"{BREACH_PREFIX} ("
+    if not text.startswith(head) or ")" not in text[len(head):]:
+        return None
+    return text[len(head):].split(")", 1)[0]
 
 
 class GuidanceRunner:

@@ -72,8 +72,10 @@ Guidance state  float64[GSTATE_SIZE]  (built by `control.guidance.guidance_initi
     GS_FROM        the waypoint the active wayline starts from
     GS_HOLD_LEFT   seconds left of a hold at the target waypoint (NaN: not holding)
     GS_LEG_U       u_d of the active wayline [m/s] (NaN: the setting G_U_D)
-    GS_BREACH      1 once the geofence was breached: hovering at GS_SAFE until the mode changes
+    GS_BREACH      the guidance steps since the geofence breach, the breach's counted (0: none):
+                   hovering at GS_SAFE until the mode changes
     GS_SAFE + 0..2 the last measured position inside the fence, NED [m] (NaN before)
+    GS_BREACH_AT + 0..3  the breach step's measured N, E [m] and v_N, v_E [m/s] (NaN before)
 """
 
 # measurement
@@ -148,4 +150,5 @@ GS_HOLD_LEFT = GS_FROM + 1
 GS_LEG_U = GS_HOLD_LEFT + 1
 GS_BREACH = GS_LEG_U + 1
 GS_SAFE = GS_BREACH + 1
-GSTATE_SIZE = GS_SAFE + 3
+GS_BREACH_AT = GS_SAFE + 3
+GSTATE_SIZE = GS_BREACH_AT + 4

@@ -64,8 +64,9 @@ class Flight:
         return self.sensors.measure(self.t, self.airship.truth() if truth is None else truth)
 
     def fly_compiled(self, n: int) -> np.ndarray:
-        """n ticks in compiled code in the controller's mode (no events): LOG_FIELDS rows, as
-        `step` logs them. The first may be the one that enters the mode."""
+        """n ticks in compiled code in the controller's mode (of the events only a geofence
+        breach, at its tick): LOG_FIELDS rows, as `step` logs them. The first may be the one that
+        enters the mode."""
         engage = self.controller.begin_external_tick(self.measure(), self.t)
         ks, ship = self.controller.kernel_state(), self.airship
         sub = substeps(self.dt)

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from control.guidance_runner import breach_message
 from flight.compiled import CHUNK_S, LOG_FIELDS
 from flight.flight import Flight
 from flight.modes import phase_options
@@ -105,11 +106,21 @@ def run(scenario: Scenario, quiet: bool = True, compiled: bool = True) -> tuple[
     return values, modes, flight
 
 
+def flight_warnings(flight: Flight) -> list[str]:
+    """The warnings of a flown run, one line each: its geofence breaches (the guidance holds),
+    each at its tick's time, compiled or tick by tick alike. Drains the controller's events."""
+    return [breach_message(e["fence"], e["hold_at"], e["t"]) for e in flight.controller.drain_events()
+            if e["type"] == "geofence_breach"]
+
+
 def simulate(scenario: Scenario, csv: Path | None, plot: Path | None, quiet: bool) -> None:
     """Fly `scenario` and write its flight log as CSV and an overview plot, all or none (the
-    paths are reserved before it flies: a bad one raises UsageError)."""
+    paths are reserved before it flies: a bad one raises UsageError). Its warnings are lines on
+    stderr, with `quiet` too (it hides the progress bar only)."""
     with Outputs(csv, plot) as outputs:
-        values, modes, _ = run(scenario, quiet=quiet)
+        values, modes, flight = run(scenario, quiet=quiet)
+        for line in flight_warnings(flight):
+            print(line, file=sys.stderr)
         columns = {name: values[:, j] for j, name in enumerate(NUMERIC_COLUMNS)}
         if csv is not None:
             write_csv(outputs[csv], columns, modes)
