@@ -18,7 +18,9 @@ station's requests onto the flight controller:
   the item a waypoint came from; a new mission restarts the waypoint mode on it;
 - MANUAL_CONTROL and SET_POSITION_TARGET_LOCAL_NED / SET_ATTITUDE_TARGET: streamed setpoints
   in closed_loop (the controller's failsafe holds when they stop), ignored in other modes
-  (counted: `setpoint_counts`, printed by `airship-gs sitl` when it stops).
+  (counted: `setpoint_counts`, printed by `airship-gs sitl` when it stops);
+- geofence (mission_type FENCE): its guidance holds inside; a breach is a warning STATUSTEXT (its
+  message) and SYS_STATUS's geofence health bit is clear while it holds.
 
 With `guidance=False` (`airship-gs sitl --no-guidance`) it is a vehicle without guidance of its
 own, for the ground station's guidance (server.sources.ground_guidance): it refuses mode waypoint
@@ -40,6 +42,7 @@ from flight.pacing import TickSchedule
 from telemetry.columns import THRUSTERS
 from telemetry.geofence import Geofence, GeofenceError, fence_from_items
 from telemetry.mavlink.dialect import mavlink
+from telemetry.mavlink.encoder import GEOFENCE_BREACHED, GEOFENCE_LOADED
 from telemetry.mavlink.mission import DEFAULT_ORIGIN, LOCAL_FRAMES, MissionError, MissionItem, flown_items
 from telemetry.mavlink.params import gains_update, params_from_gains
 from telemetry.mavlink.vehicle import VehicleEndpoint, VehicleHandlers
@@ -86,6 +89,8 @@ class SitlVehicle:
         self.endpoint.poll(time.monotonic())
         self.sample = self.flight.step()
         self.sample["holding"] = self.holding()
+        self.sample[GEOFENCE_LOADED] = self.geofence is not None  # SYS_STATUS's geofence bits
+        self.sample[GEOFENCE_BREACHED] = self.controller.geofence_breach is not None
         for event in self.controller.drain_events():
             self.endpoint.send_event(event)
         self.endpoint.send_telemetry(self.sample, self.tick)

@@ -18,6 +18,10 @@ Operator request -> MAVLink:
 - gains -> one PARAM_SET per changed term (telemetry.mavlink.params), each confirmed by PARAM_VALUE;
 - mission -> the mission protocol; the guidance settings of the mission as HLC_* parameters.
 
+A geofence breach of the vehicle's own guidance (the SITL's warning STATUSTEXT, read by
+control.guidance_runner.breached_fence) puts the lasting warning server.runtime.warnings.GEOFENCE_BREACH
+on its samples until this station commands a mode or uploads a mission, or the vehicle leaves waypoint.
+
 With `guidance: "ground"` (for a vehicle without guidance of its own) the mission and the guidance
 settings (`hlc`) stay in the ground station and mode waypoint is flown by the ground station's
 guidance: the vehicle in closed_loop, SET_POSITION_TARGET_LOCAL_NED + SET_ATTITUDE_TARGET at
@@ -33,14 +37,16 @@ import math
 import threading
 import time
 import uuid
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 from typing import Any, Callable, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, SecretStr, ValidationError, field_validator
 
+from control.guidance_runner import BREACH_PREFIX, breached_fence
 from flight.modes import mission_guidance, mission_options
+from server.runtime.warnings import GEOFENCE_BREACH
 from server.sources.base import SourceError, SourceSpec, loaded_mission, one_line
 from server.sources.ground_guidance import GroundGuidance
 from telemetry.geofence import FENCE_MISSION_TYPE, fence_items
@@ -151,6 +157,7 @@ class MavlinkSource:
         self._modes = ThreadPoolExecutor(max_workers=1, thread_name_prefix="mavlink-modes")
         self._mission_loaded = False
         self._held: dict[str, float] = {}  # the operator's setpoints, streamed while in closed_loop
+        self._breach: str | None = None  # the vehicle's guidance holds after a geofence breach: the warning
         self._started = time.monotonic()
         secret = signing_key(request.signing_key.get_secret_value()) if request.signing_key else None
         # positions about the configured origin, else the vehicle's home or first fix (never a default)
@@ -190,6 +197,8 @@ class MavlinkSource:
         sample["t_s"] = now - self._started
         if self.mav.decoder.needs_origin:
             sample[NO_ORIGIN] = True  # server.runtime.warnings: the station warns
+        if self._breach:
+            sample[GEOFENCE_BREACH] = self._breach  # until the mode changes or a mission restarts it
         if self.ground is not None:
             self.ground.on_sample(sample, now)
         with self._lock:
@@ -208,6 +217,12 @@ class MavlinkSource:
         if kind in ("link_restored", "link_up", "reboot"):
             self._worker.submit(self._fetch_params_quietly)
         self._events.append(record)
+        fence = breached_fence(str(record.get("text", ""))) if kind == "statustext" else None
+        if fence is not None:  # the SITL's breach STATUSTEXT (its first chunk names the shape)
+            self._breach = (f"{BREACH_PREFIX} ({fence}): the vehicle's guidance holds inside the fence "
+                            f"until the mode changes")
+        elif kind == "vehicle_mode" and event["old"] == "waypoint":
+            self._breach = None  # another station's or the vehicle's own mode change
         if self.ground is not None:
             if kind == "link_lost":
                 self.ground.link_lost()
@@ -286,7 +301,8 @@ class MavlinkSource:
                 ground.stop(f"mode {mode}")
             elif mode == "waypoint" and not self._mission_loaded:
                 raise ValueError("mode: waypoint needs a mission: POST /api/session/mission first")
-            self.mav.set_mode(mode)
+            with self._restarting_guidance():
+                self.mav.set_mode(mode)
             if setpoints:
                 self._send_setpoints(setpoints)
         return self._run(apply, self._modes)  # COMMAND_LONG / COMMAND_ACK only
@@ -334,12 +350,25 @@ class MavlinkSource:
 
         def apply() -> None:  # the settings first: refused, the mission is not sent either
             self._set_params(params)
-            if fence is not None:  # the fence first: a vehicle that refuses it gets no mission either
-                self.mav.upload_mission(fence_items(fence, self.origin), mission_type=FENCE_MISSION_TYPE)
-            self.mav.upload_mission(items)
+            with self._restarting_guidance():
+                if fence is not None:  # the fence first: a vehicle that refuses it gets no mission either
+                    self.mav.upload_mission(fence_items(fence, self.origin), mission_type=FENCE_MISSION_TYPE)
+                self.mav.upload_mission(items)
             self._mission_loaded = True
             self._events.append({"kind": "mission_uploaded", "waypoints": len(items)})
         return self._run(apply)  # awaited by the caller: a refused upload leaves the old mission
+
+    @contextlib.contextmanager
+    def _restarting_guidance(self) -> Iterator[None]:
+        """A mode command or mission upload: the vehicle's guidance starts again (as its own
+        failsafe, flight.sitl), so a breach warning goes now (one after it is a new breach) and
+        comes back when the vehicle refuses the command."""
+        breach, self._breach = self._breach, None
+        try:
+            yield
+        except BaseException:
+            self._breach = self._breach or breach
+            raise
 
     def gains(self) -> dict[str, Any]:
         with self._lock:

@@ -5,7 +5,9 @@ its own rate (DEFAULT_RATES_HZ, changed by MAV_CMD_SET_MESSAGE_INTERVAL), with A
 frame message that closes a sample on the receiving side, last in the tick. HEARTBEAT's custom_mode
 is the sample's mode (dialect.MODES), HOLD while the sample says `holding`; CURRENT_MODE (at
 0.5 Hz, as its definition asks, and in the tick the mode changes) adds the commanded mode as its
-intended_custom_mode. `available_modes` builds the AVAILABLE_MODES answer.
+intended_custom_mode. SYS_STATUS's MAV_SYS_STATUS_GEOFENCE bit is present and enabled while the
+sample says GEOFENCE_LOADED, healthy unless it says GEOFENCE_BREACHED. `available_modes` builds
+the AVAILABLE_MODES answer.
 """
 
 from __future__ import annotations
@@ -19,6 +21,8 @@ from telemetry.columns import THRUSTERS
 from telemetry.mavlink.decoder import ACTUATOR_COLUMNS, NAMED_VALUE_COLUMNS, servo_pwm_from_deg
 from telemetry.mavlink.dialect import HOLD, HOLD_MODE, MODE_LABELS, STANDARD_MODES, mavlink, mode_number
 
+GEOFENCE_LOADED = "geofence_loaded"  # a sample's key (not a column): the vehicle has a fence
+GEOFENCE_BREACHED = "geofence_breached"  # a sample's key: its guidance holds after a breach of it
 RAD = math.pi / 180.0
 SONAR_MAX_CM = 600  # the thesis' sonar: about 6 m over grass (sec 4.1)
 NAN = float("nan")
@@ -194,8 +198,11 @@ class TelemetryStreamer:
     def _sys_status(self, sample: dict[str, Any], time_ms: int) -> Iterator[Any]:
         motor = sample.get("battery_motor_v")
         millivolts = NO_VOLTAGE if motor is None else int(round(motor * 1e3))
-        yield M.MAVLink_sys_status_message(0, 0, M.MAV_SYS_STATUS_GEOFENCE, 0, millivolts, -1, -1,
-                                           0, 0, 0, 0, 0, 0, 0, 0, 0)  # no fence breached (MAVProxy reads it)
+        fence = M.MAV_SYS_STATUS_GEOFENCE
+        loaded = fence if sample.get(GEOFENCE_LOADED) else 0
+        healthy = 0 if sample.get(GEOFENCE_BREACHED) else fence  # MAVProxy and QGC show a breach
+        yield M.MAVLink_sys_status_message(loaded, loaded, healthy, 0, millivolts, -1, -1,
+                                           0, 0, 0, 0, 0, 0, 0, 0, 0)
 
     def _battery_status(self, sample: dict[str, Any], time_ms: int) -> Iterator[Any]:
         for index, (key, function) in enumerate((

@@ -128,14 +128,19 @@ class VehicleEndpoint:
 
     def send_event(self, event: dict[str, Any]) -> None:
         """A controller event as STATUSTEXT ("failsafe" and the like as warnings; a mode change names
-        the mode and its custom_mode); "waypoint_reached" also as MISSION_ITEM_REACHED."""
+        the mode and its custom_mode; a geofence breach is its message, a warning, whose first
+        chunk names the shape: control.guidance_runner.breached_fence reads it back);
+        "waypoint_reached" also as MISSION_ITEM_REACHED."""
         kind = event.get("type", "event")
         if kind == "mode" and event.get("to") in MODE_LABELS:
             text = f"Mode {MODE_LABELS[event['to']]} (custom_mode {mode_number(event['to'])})"
+        elif kind == "geofence_breach":
+            text = event["message"]  # control.guidance_runner.breach_message
         else:
             details = " ".join(f"{k}={v}" for k, v in event.items() if k not in ("type", "t", "changes"))
             text = f"{kind} {details}".strip()
-        severity = M.MAV_SEVERITY_WARNING if kind.startswith("failsafe") else M.MAV_SEVERITY_INFO
+        warning = kind.startswith("failsafe") or kind == "geofence_breach"
+        severity = M.MAV_SEVERITY_WARNING if warning else M.MAV_SEVERITY_INFO
         self.send_text(severity, text)
         if kind == "waypoint_reached":
             self.send(M.MAVLink_mission_item_reached_message(self.streamer.mission_seq(int(event["index"]))))

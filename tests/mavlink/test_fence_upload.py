@@ -1,6 +1,8 @@
 """A geofence uploaded to `airship-gs sitl` by the mission protocol's fence type over real UDP on
 127.0.0.1 (the ground station's MavlinkLink): kept, downloaded back, refused when it is no fence,
-and enforced by the SITL's guidance (a breach STATUSTEXT naming the fence; the airship holds inside)."""
+and enforced by the SITL's guidance (a breach STATUSTEXT naming the fence; the airship holds inside;
+SYS_STATUS's geofence health bit clear while it holds). The ground station's MAVLink source shows
+the breach as the lasting GUI warning until the mode changes."""
 
 from __future__ import annotations
 
@@ -10,7 +12,9 @@ from pathlib import Path
 
 import pytest
 
+from control.guidance_runner import breached_fence
 from telemetry.geofence import FENCE_MISSION_TYPE, fence_from_items, fence_items, parse_geofence
+from telemetry.mavlink.dialect import DIALECT, mavlink, mavutil
 from telemetry.mavlink.link import MavlinkLink
 from telemetry.mavlink.mission import MissionError, MissionItem, waypoint_items
 from tests.waiting import wait_until
@@ -61,8 +65,9 @@ def test_the_fence_is_kept_downloaded_refused_when_bad_and_enforced_by_the_sitls
     link.upload_mission(waypoint_items([[0.0, 0.0, -3.0], [0.0, 40.0, -3.0]], ORIGIN))
     link.set_mode("waypoint")
     breach = wait_until(lambda: [e for e in events if e.get("type") == "statustext"
-                                 and e["text"].startswith("geofence_breach")], 90, "the SITL's breach STATUSTEXT")
-    assert "fence=inclusion polygon 0" in breach[0]["text"]
+                                 and breached_fence(e["text"])], 90, "the SITL's breach STATUSTEXT")
+    assert breached_fence(breach[0]["text"]) == "inclusion polygon 0"
+    assert breach[0]["severity"] == mavlink.MAV_SEVERITY_WARNING
     count = len(samples)
     wait_until(lambda: len(samples) > count + 250, 30, "5 s more of samples")
     east = [s["east_m"] for s in samples if s.get("east_m") is not None]
@@ -71,7 +76,9 @@ def test_the_fence_is_kept_downloaded_refused_when_bad_and_enforced_by_the_sitls
 
 def test_the_ground_station_uploads_a_stored_missions_fence_and_the_sitl_holds_inside_it(tmp_path):
     """The server's MAVLink source: POST /api/session/mission uploads the fence (mission_type FENCE)
-    before the waypoints, and the SITL's breach reaches the flight's events."""
+    before the waypoints, the SITL's breach reaches the flight's events and is the session's
+    warning until the mode changes, and the flight's .tlog has SYS_STATUS's geofence health bit
+    clear while the SITL holds."""
     from .conftest import LiveServer
 
     port = free_udp_port()
@@ -91,15 +98,42 @@ def test_the_ground_station_uploads_a_stored_missions_fence_and_the_sitl_holds_i
 
             def breach():
                 events = api.get(f"/api/flights/{flight}").json()["events"]
-                return [e for e in events if "geofence_breach" in str(e["data"].get("text", ""))]
+                return [e for e in events if breached_fence(str(e["data"].get("text", "")))]
             event = wait_until(breach, 90, "the SITL's breach STATUSTEXT among the flight's events")[0]
-            assert "inclusion polygon 0" in event["data"]["text"]
+            assert breached_fence(event["data"]["text"]) == "inclusion polygon 0"
+            warned = wait_until(lambda: [w for w in api.get("/api/session").json()["warnings"]
+                                         if w.startswith("geofence breach (inclusion polygon 0)")],
+                                20, "the session's breach warning")
+            assert "holds inside the fence until the mode changes" in warned[0]
             t_breach = api.get("/api/session").json()["t_s"]
             wait_until(lambda: api.get("/api/session").json()["t_s"] > t_breach + 3.0, 30, "3 s more of flight")
+            assert any(w.startswith("geofence breach") for w in api.get("/api/session").json()["warnings"])
+            assert api.put("/api/session/mode", json={"mode": "closed_loop"}).status_code == 200
+            wait_until(lambda: not [w for w in api.get("/api/session").json()["warnings"]
+                                    if w.startswith("geofence breach")], 20, "the breach warning cleared")
+            t_cleared = api.get("/api/session").json()["t_s"]
+            wait_until(lambda: api.get("/api/session").json()["t_s"] > t_cleared + 2.5, 30, "2.5 s more of flight")
             assert api.delete("/api/session").status_code == 200
             east = api.get(f"/api/flights/{flight}/log.csv", params={"columns": "east_m"}).text.split()[1:]
-            assert 5.0 < float(east[-1]) and max(float(e) for e in east if e) < EDGE_E_M  # held inside
+            assert max(float(e) for e in east if e) < EDGE_E_M  # held inside
+            tlog = tmp_path / "link.tlog"
+            tlog.write_bytes(api.get(f"/api/flights/{flight}/link.tlog").content)
     finally:
         sitl.terminate()
         out, _ = sitl.communicate(timeout=20)
     assert "'missions_completed': 1" in out  # the waypoints; the fence went to its own list
+    assert _geofence_health(tlog) == [True, False, True]  # healthy, breached while it held, healthy
+
+
+def _geofence_health(tlog: Path) -> list[bool]:
+    """SYS_STATUS's geofence health in a .tlog, once per change, from its first with a fence (present
+    and enabled) on."""
+    bit, health = mavlink.MAV_SYS_STATUS_GEOFENCE, []
+    log = mavutil.mavlink_connection(str(tlog), dialect=DIALECT)
+    while (msg := log.recv_match(type="SYS_STATUS")) is not None:
+        if msg.onboard_control_sensors_present & msg.onboard_control_sensors_enabled & bit:
+            healthy = bool(msg.onboard_control_sensors_health & bit)
+            if not health or health[-1] != healthy:
+                health.append(healthy)
+    log.close()
+    return health
