@@ -24,6 +24,7 @@ import tempfile
 import time
 import tracemalloc
 from pathlib import Path
+from typing import Callable
 
 import httpx
 
@@ -72,8 +73,8 @@ def time_shell(db_path: Path) -> float:
     return time.perf_counter() - started
 
 
-def time_generator(db_path: Path) -> tuple[float, int]:
-    engine = make_engine(f"sqlite:///{db_path}")
+def time_generator(db_url: str) -> tuple[float, int]:
+    engine = make_engine(db_url)
     started = time.perf_counter()
     size = sum(len(chunk) for chunk in iter_flight_csv(engine, 1))
     elapsed = time.perf_counter() - started
@@ -81,9 +82,9 @@ def time_generator(db_path: Path) -> tuple[float, int]:
     return elapsed, size
 
 
-def peak_memory(db_path: Path, t_to: float | None) -> float:
+def peak_memory(db_url: str, t_to: float | None) -> float:
     """Peak Python allocations (MB) while exporting the flight up to `t_to` (None: all of it)."""
-    engine = make_engine(f"sqlite:///{db_path}")
+    engine = make_engine(db_url)
     tracemalloc.start()
     for _ in iter_flight_csv(engine, 1, t_to=t_to):
         pass
@@ -102,6 +103,29 @@ def time_http(url: str) -> float:
     return time.perf_counter() - started
 
 
+def compare(reference: tuple[str, str], time_reference: Callable[[], float], db_url: str, server_url: str,
+            rows: int, minutes: int) -> None:
+    """Best of three, alternating: the database's own CSV tool (`reference`: its name and short name),
+    the server's generator and GET .../log.csv over HTTP; then the generator's peak memory for the
+    whole flight and for its first tenth. Prints rows per second and the ratios."""
+    times: tuple[list[float], list[float], list[float]] = ([], [], [])
+    for _ in range(3):
+        times[0].append(time_reference())
+        elapsed, size = time_generator(db_url)
+        times[1].append(elapsed)
+        times[2].append(time_http(server_url))
+    best_ref, best_gen, best_http = (min(t) for t in times)
+    peak_all, peak_tenth = peak_memory(db_url, None), peak_memory(db_url, minutes * 6.0)
+    name, short = reference
+    print(f"  {name + ':':26s} {rows / best_ref:10.0f} rows/s")
+    print(f"  server generator:          {rows / best_gen:10.0f} rows/s  ({best_ref / best_gen:.2f} x {short}; "
+          f"{size / 1e6:.0f} MB of CSV)")
+    print(f"  peak Python memory while exporting: {peak_all:.1f} MB for all of it, "
+          f"{peak_tenth:.1f} MB for its first tenth (constant memory)")
+    print(f"  GET .../log.csv over HTTP: {rows / best_http:10.0f} rows/s  ({best_ref / best_http:.2f} x {short})"
+          "   (target >= 0.5)")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--minutes", type=int, default=60)
@@ -114,22 +138,9 @@ def main() -> None:
         t0 = time.perf_counter()
         n = build(db_path, args.minutes)
         print(f"csv_export: {n} rows x {len(COLUMNS)} columns built in {time.perf_counter() - t0:.1f} s; {load_average()}")
-        shell, gen, http = [], [], []
         with running_server(data) as (url, _api, _pid):
-            for _ in range(3):
-                shell.append(time_shell(db_path))
-                elapsed, size = time_generator(db_path)
-                gen.append(elapsed)
-                http.append(time_http(url))
-        best_shell, best_gen, best_http = min(shell), min(gen), min(http)
-        peak_all, peak_tenth = peak_memory(db_path, None), peak_memory(db_path, args.minutes * 6.0)
-        print(f"  sqlite3 shell .mode csv:   {n / best_shell:10.0f} rows/s")
-        print(f"  server generator:          {n / best_gen:10.0f} rows/s  ({best_shell / best_gen:.2f} x the shell; "
-              f"{size / 1e6:.0f} MB of CSV)")
-        print(f"  peak Python memory while exporting: {peak_all:.1f} MB for all of it, "
-              f"{peak_tenth:.1f} MB for its first tenth (constant memory)")
-        print(f"  GET .../log.csv over HTTP: {n / best_http:10.0f} rows/s  ({best_shell / best_http:.2f} x the shell)"
-              "   (target >= 0.5)")
+            compare(("sqlite3 shell .mode csv", "the shell"), lambda: time_shell(db_path), f"sqlite:///{db_path}",
+                    url, n, args.minutes)
 
 
 if __name__ == "__main__":

@@ -24,16 +24,13 @@ import subprocess
 import sys
 import tempfile
 import time
-import tracemalloc
 from pathlib import Path
 
-import httpx
 from sqlalchemy.engine import make_url
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from bench._server import load_average, running_server  # noqa: E402
-from bench.csv_export import build  # noqa: E402
-from server.csv_export import iter_flight_csv  # noqa: E402
+from bench.csv_export import build, compare  # noqa: E402
 from server.db.engine import make_engine  # noqa: E402
 from server.db.migrate import upgrade  # noqa: E402
 from telemetry.columns import COLUMNS  # noqa: E402
@@ -71,36 +68,6 @@ def time_psql(cluster: Cluster, database: str) -> float:
     return time.perf_counter() - started
 
 
-def time_generator(url: str) -> tuple[float, int]:
-    engine = make_engine(url)
-    started = time.perf_counter()
-    size = sum(len(chunk) for chunk in iter_flight_csv(engine, 1))
-    elapsed = time.perf_counter() - started
-    engine.dispose()
-    return elapsed, size
-
-
-def peak_memory(url: str, t_to: float | None) -> float:
-    """Peak Python allocations (MB) while exporting the flight up to `t_to` (None: all of it)."""
-    engine = make_engine(url)
-    tracemalloc.start()
-    for _ in iter_flight_csv(engine, 1, t_to=t_to):
-        pass
-    peak = tracemalloc.get_traced_memory()[1]
-    tracemalloc.stop()
-    engine.dispose()
-    return peak / 1e6
-
-
-def time_http(url: str) -> float:
-    started = time.perf_counter()
-    with httpx.stream("GET", f"{url}/api/flights/1/log.csv", timeout=300) as r:
-        r.raise_for_status()
-        for _ in r.iter_raw(1 << 20):
-            pass
-    return time.perf_counter() - started
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--minutes", type=int, default=60)
@@ -113,23 +80,10 @@ def main() -> None:
         database = make_url(url).database
         print(f"csv_export_pg: {n} rows x {len(COLUMNS)} columns built in {time.perf_counter() - t0:.1f} s; "
               f"{load_average()}")
-        psql, gen, http = [], [], []
         os.environ["AIRSHIP_GS_DB"] = url  # the served process's database
         with running_server(data) as (server_url, _api, _pid):
-            for _ in range(3):
-                psql.append(time_psql(cluster, database))
-                elapsed, size = time_generator(url)
-                gen.append(elapsed)
-                http.append(time_http(server_url))
-        best_psql, best_gen, best_http = min(psql), min(gen), min(http)
-        peak_all, peak_tenth = peak_memory(url, None), peak_memory(url, args.minutes * 6.0)
-        print(f"  psql \\copy ... csv:         {n / best_psql:10.0f} rows/s")
-        print(f"  server generator:          {n / best_gen:10.0f} rows/s  ({best_psql / best_gen:.2f} x psql; "
-              f"{size / 1e6:.0f} MB of CSV)")
-        print(f"  peak Python memory while exporting: {peak_all:.1f} MB for all of it, "
-              f"{peak_tenth:.1f} MB for its first tenth (constant memory)")
-        print(f"  GET .../log.csv over HTTP: {n / best_http:10.0f} rows/s  ({best_psql / best_http:.2f} x psql)"
-              "   (target >= 0.5)")
+            compare(("psql \\copy ... csv", "psql"), lambda: time_psql(cluster, database), url, server_url, n,
+                    args.minutes)
 
 
 if __name__ == "__main__":

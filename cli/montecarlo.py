@@ -77,15 +77,20 @@ def chunk_size(text: str) -> int:
     return value
 
 
-def add_cluster_options(parser: argparse.ArgumentParser) -> None:
-    """--cluster and --chunk-runs, of `montecarlo` and `study`."""
+def add_study_options(parser: argparse.ArgumentParser, note: str = "") -> None:
+    """--summary, --figure, --cluster, --chunk-runs and --quiet, of `montecarlo` and `study`
+    (`note`: when the first two apply, e.g. "with --gains: ")."""
     from flight.montecarlo import CHUNK_RUNS
+    parser.add_argument("--summary", type=Path, help=f"{note}write the summary per gain set here (CSV)")
+    parser.add_argument("--figure", type=Path,
+                        help=f"{note}box plots per metric, one box per gain set (.png, .svg, .pdf)")
     parser.add_argument("--cluster", type=cluster_spec, metavar="local[:WORKERS]|tcp://HOST:PORT",
                         help="fly on dask.distributed: a LocalCluster of worker processes here (one per "
                              "core, or WORKERS), or the workers of a running scheduler (default: threads "
                              "in this process)")
     parser.add_argument("--chunk-runs", type=chunk_size, default=CHUNK_RUNS, metavar="N",
                         help=f"runs per cluster task (default {CHUNK_RUNS})")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -104,8 +109,5 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.add_argument("--gains", type=Path, nargs="+", metavar="GAINS.json",
                         help="a gain study: fly each gain set (docs/studies.md) over the same winds")
     parser.add_argument("--csv", type=Path, help="write the per-run metrics here (per gain set and run with --gains)")
-    parser.add_argument("--summary", type=Path, help="with --gains: write the summary per gain set here (CSV)")
-    parser.add_argument("--figure", type=Path, help="with --gains: box plots per metric here (.png, .svg, .pdf)")
-    add_cluster_options(parser)
-    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_study_options(parser, note="with --gains: ")
     parser.set_defaults(func=command)

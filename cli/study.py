@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from cli.montecarlo import add_cluster_options
+from cli.montecarlo import add_study_options
 from flight.outputs import UsageError
 
 
@@ -26,8 +26,5 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser = sub.add_parser("study", help="compare gain sets over the same drawn winds")
     parser.add_argument("study", type=Path, help="study JSON file (docs/studies.md)")
     parser.add_argument("--csv", type=Path, help="write the metrics per gain set and run here")
-    parser.add_argument("--summary", type=Path, help="write the summary per gain set here (CSV)")
-    parser.add_argument("--figure", type=Path, help="box plots per metric, one box per gain set (.png, .svg, .pdf)")
-    add_cluster_options(parser)
-    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_study_options(parser)
     parser.set_defaults(func=command)

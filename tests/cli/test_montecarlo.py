@@ -9,18 +9,10 @@ import time
 
 import numpy as np
 
-SHORT_MISSION = {
-    "name": "short square", "duration_s": 70, "seed": 2,
-    "initial": {"height_m": 0.0},
-    "phases": [
-        {"at_s": 0, "mode": "closed_loop", "setpoints": {"roll_deg": 0, "pitch_deg": 0, "yaw_deg": 0,
-                                                         "u_mps": 0, "height_m": 4}},
-        {"at_s": 10, "mode": "waypoint", "waypoints": [[0, 0, -4], [0, 15, -4], [15, 15, -4]]},
-    ],
-}
+from tests.scenarios import SHORT_SQUARE
 
 
-def montecarlo(tmp_path, *args, scenario=SHORT_MISSION):
+def montecarlo(tmp_path, *args, scenario=SHORT_SQUARE):
     path = tmp_path / "s.json"
     path.write_text(json.dumps(scenario))
     return subprocess.run([sys.executable, "-m", "cli.main", "montecarlo", str(path), *args],
@@ -56,7 +48,7 @@ def test_same_seed_same_draws_and_metrics(tmp_path):
 
 
 def test_the_scenario_holds_the_ranges_and_the_command_overrides_them(tmp_path):
-    ranged = {**SHORT_MISSION, "duration_s": 12,
+    ranged = {**SHORT_SQUARE, "duration_s": 12,
               "montecarlo": {"wind_speed_mps": [0.2, 0.4], "wind_from_deg": [90, 180]}}
     out = tmp_path / "mc.csv"
     assert montecarlo(tmp_path, "--runs", "8", "--csv", str(out), "--quiet", scenario=ranged).returncode == 0
@@ -76,7 +68,7 @@ def test_the_scenario_holds_the_ranges_and_the_command_overrides_them(tmp_path):
 def test_bad_arguments_exit_2_with_one_line(tmp_path):
     proc = montecarlo(tmp_path, "--runs", "3", "--wind-speed", "2:1")
     assert proc.returncode == 2 and "--wind-speed" in proc.stderr
-    frozen = {**SHORT_MISSION, "phases": [SHORT_MISSION["phases"][0],
+    frozen = {**SHORT_SQUARE, "phases": [SHORT_SQUARE["phases"][0],
                                           {"at_s": 10, "mode": "frozen", "average_s": 5}]}
     proc = montecarlo(tmp_path, "--runs", "2", scenario=frozen)
     assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1
@@ -89,7 +81,7 @@ def test_the_metrics_do_not_depend_on_how_many_threads_fly_them(monkeypatch):
     from flight.montecarlo import WindDraws, fly_montecarlo
     from telemetry.scenario import parse_scenario
 
-    scenario = parse_scenario(SHORT_MISSION)
+    scenario = parse_scenario(SHORT_SQUARE)
     draws = WindDraws.uniform(7, 4, (0.0, 1.0), (0.0, 360.0), (0.0, 0.2))
     metrics = []
     for cores in ({0}, {0, 1, 2}):
@@ -110,10 +102,10 @@ def test_idle_and_manual_phases_fly_too_whatever_the_threads(monkeypatch):
     open_loop = [{"at_s": 0, "mode": "idle"},
                  {"at_s": 2, "mode": "manual", "thrust_n": [1.8] * 4, "servo_deg": [0, 0, 0, 0]}]
     draws = WindDraws.uniform(5, 3, (0.0, 1.0), (0.0, 360.0), (0.0, 0.2))
-    manual = fly_montecarlo(parse_scenario({**SHORT_MISSION, "duration_s": 10, "phases": open_loop}), draws)
+    manual = fly_montecarlo(parse_scenario({**SHORT_SQUARE, "duration_s": 10, "phases": open_loop}), draws)
     assert np.allclose(manual[:, METRICS.index("energy_ns")], 4 * 1.8 * 401 * 0.02)  # ticks 100..500
-    mixed = parse_scenario({**SHORT_MISSION, "phases": [
-        *open_loop, *({**p, "at_s": p["at_s"] + 7.3} for p in SHORT_MISSION["phases"])]})
+    mixed = parse_scenario({**SHORT_SQUARE, "phases": [
+        *open_loop, *({**p, "at_s": p["at_s"] + 7.3} for p in SHORT_SQUARE["phases"])]})
     metrics = []
     for cores in ({0}, {0, 1, 2}):
         monkeypatch.setattr(sim.plant.os, "sched_getaffinity", lambda pid, cores=cores: cores)
@@ -131,15 +123,15 @@ def test_noisy_sensors_give_each_run_its_own_noise_whatever_the_threads(monkeypa
     from telemetry.scenario import parse_scenario
 
     phases = [{"at_s": 0, "mode": "manual", "thrust_n": [1.8] * 4, "servo_deg": [0, 0, 0, 0]},
-              *({**p, "at_s": p["at_s"] + 3.1} for p in SHORT_MISSION["phases"])]
+              *({**p, "at_s": p["at_s"] + 3.1} for p in SHORT_SQUARE["phases"])]
     draws = WindDraws.uniform(5, 3, (0.0, 0.6), (0.0, 360.0), (0.0, 0.1))
-    noisy = parse_scenario({**SHORT_MISSION, "sensors": "sgps", "phases": phases})
+    noisy = parse_scenario({**SHORT_SQUARE, "sensors": "sgps", "phases": phases})
     metrics = []
     for cores in ({0}, {0, 1, 2}):
         monkeypatch.setattr(sim.plant.os, "sched_getaffinity", lambda pid, cores=cores: cores)
         metrics.append(fly_montecarlo(noisy, draws))
     assert np.array_equal(metrics[0], metrics[1], equal_nan=True)
-    ideal = fly_montecarlo(parse_scenario({**SHORT_MISSION, "phases": phases}), draws)
+    ideal = fly_montecarlo(parse_scenario({**SHORT_SQUARE, "phases": phases}), draws)
     assert np.all(metrics[0][:, 0] == 1) and np.all(ideal[:, 0] == 1)
     energy = METRICS.index("energy_ns")
     assert np.all(np.abs(metrics[0][:, energy] - ideal[:, energy]) > 0.01)
@@ -151,7 +143,7 @@ def test_interrupted_mid_flight_it_stops_within_a_chunk(tmp_path):
     airship-seconds take 30 s or more on the fastest machine here, a chunk a fraction of a
     second."""
     path = tmp_path / "s.json"
-    path.write_text(json.dumps({**SHORT_MISSION, "duration_s": 4000}))
+    path.write_text(json.dumps({**SHORT_SQUARE, "duration_s": 4000}))
     proc = subprocess.Popen([sys.executable, "-m", "cli.main", "montecarlo", str(path), "--runs", "2000"],
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
@@ -174,7 +166,7 @@ def test_piped_into_head_it_stops_quietly(tmp_path):
     """`airship-gs montecarlo ... | head -1`: no traceback when the reader goes (exit 141, as a
     shell reports SIGPIPE)."""
     path = tmp_path / "s.json"
-    path.write_text(json.dumps(SHORT_MISSION))
+    path.write_text(json.dumps(SHORT_SQUARE))
     proc = subprocess.Popen([sys.executable, "-m", "cli.main", "montecarlo", str(path), "--runs", "2", "--quiet"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     proc.stdout.close()  # gone before the command prints

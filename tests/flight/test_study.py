@@ -14,16 +14,8 @@ from cli.main import main
 from flight.montecarlo import METRICS, WindDraws, fly_montecarlo
 from flight.study import GainSetSpec
 from telemetry.scenario import parse_scenario
+from tests.scenarios import SHORT_SQUARE
 
-SHORT = {
-    "name": "short square", "duration_s": 70, "seed": 2,
-    "initial": {"height_m": 0.0},
-    "phases": [
-        {"at_s": 0, "mode": "closed_loop", "setpoints": {"roll_deg": 0, "pitch_deg": 0, "yaw_deg": 0,
-                                                         "u_mps": 0, "height_m": 4}},
-        {"at_s": 10, "mode": "waypoint", "waypoints": [[0, 0, -4], [0, 15, -4], [15, 15, -4]]},
-    ],
-}
 WIND = {"wind_speed_mps": [0, 0.8], "wind_from_deg": [0, 360], "gust_sigma_mps": [0, 0.2]}
 SETS = [{"name": "Table 3-1", "preset": "retuned"}, {"name": "as in [8]", "preset": "as_in_8"},
         {"name": "slower", "guidance": {"u_d_mps": 0.5}, "gains": {"height": {"P": 1.0}, "filters": {"height_hz": 2}}}]
@@ -35,7 +27,7 @@ def airship_gs(*args):
 
 
 def write_study(tmp_path, **changes):
-    (tmp_path / "s.json").write_text(json.dumps(SHORT))
+    (tmp_path / "s.json").write_text(json.dumps(SHORT_SQUARE))
     path = tmp_path / "study.json"
     path.write_text(json.dumps({"scenario": "s.json", "runs": 6, "seed": 8, "wind": WIND, "gain_sets": SETS,
                                 **changes}))
@@ -63,7 +55,7 @@ def test_a_study_flies_each_gain_set_over_the_same_winds(tmp_path):
     metric = {name: np.array([[float(r[m]) for m in METRICS] for r in table if r["gain_set"] == name])
               for name in winds}
     draws = WindDraws.uniform(6, 8, *(tuple(WIND[k]) for k in WIND))
-    own = fly_montecarlo(parse_scenario(SHORT), draws)
+    own = fly_montecarlo(parse_scenario(SHORT_SQUARE), draws)
     assert np.allclose(metric["Table 3-1"], own, rtol=1e-9, equal_nan=True)
     assert not np.allclose(metric["as in [8]"], own, equal_nan=True)
     done = metric["slower"][:, 0] == 1
@@ -133,7 +125,7 @@ def test_bad_outputs_and_options_exit_2_before_flying(tmp_path):
 
 
 def test_a_gain_set_without_a_preset_starts_from_the_scenarios_gains():
-    scenario = parse_scenario({**SHORT, "gains": {"roll": {"P": 0.04}}})
+    scenario = parse_scenario({**SHORT_SQUARE, "gains": {"roll": {"P": 0.04}}})
     own = GainSetSpec(name="own", gains={"pitch": {"D": 0.2}}).flight(scenario).gains
     preset = GainSetSpec(name="preset", preset="as_in_8").flight(scenario).gains
     assert (own.gain("roll", "P"), own.gain("pitch", "D"), own.gain("pitch", "P")) == (0.04, 0.2, 0.05)

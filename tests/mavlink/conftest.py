@@ -7,6 +7,8 @@ import math
 import socket
 import threading
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from typing import Any
 
 import pytest
@@ -14,6 +16,7 @@ import pytest
 from control.gains import GainSet
 from control.guidance import GuidanceConfig
 from telemetry.columns import COLUMNS
+from telemetry.mavlink.dialect import DIALECT, mavutil  # mavutil after MAVLINK20 is set
 from telemetry.mavlink.mission import MissionItem
 from telemetry.mavlink.params import gains_update, params_from_gains
 from telemetry.mavlink.vehicle import VehicleEndpoint, VehicleHandlers
@@ -26,6 +29,28 @@ def free_udp_port() -> int:
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
+
+
+@contextmanager
+def running_sitl(origin: tuple[float, float, float], heartbeat_timeout_s: float) -> Iterator[tuple[Any, Any]]:
+    """The real SitlVehicle in real time on its own thread, and a pymavlink ground station (MAVLink 2,
+    the project's dialect) listening on 127.0.0.1 for it; both closed at the end."""
+    from flight.sitl import SitlVehicle
+
+    port = free_udp_port()
+    gcs = mavutil.mavlink_connection(f"udpin:127.0.0.1:{port}", source_system=255, dialect=DIALECT)
+    vehicle = SitlVehicle(f"udpout:127.0.0.1:{port}", origin=origin)
+    stop = threading.Event()
+    thread = threading.Thread(target=vehicle.run, args=(stop,), daemon=True)
+    thread.start()
+    try:
+        assert gcs.wait_heartbeat(timeout=heartbeat_timeout_s) is not None
+        yield vehicle, gcs
+    finally:
+        stop.set()
+        thread.join(timeout=10)
+        vehicle.close()
+        gcs.close()
 
 
 def circle_sample(t: float, mode: str) -> dict[str, Any]:

@@ -26,7 +26,7 @@ from telemetry.mavlink.link import MavlinkLink
 from telemetry.mavlink.mission import waypoint_items
 from tests.waiting import wait_until
 
-from .conftest import ORIGIN, StandInVehicle, circle_sample, free_udp_port
+from .conftest import ORIGIN, StandInVehicle, circle_sample, free_udp_port, running_sitl
 
 M = mavlink
 BLIMP_NAMES = {"idle": "LAND", "manual": "MANUAL", "closed_loop": "VELOCITY", "waypoint": "AUTO"}
@@ -132,22 +132,8 @@ def test_current_mode_at_half_a_hertz_and_in_the_tick_the_mode_changes():
 def sitl_gcs():
     """The real SitlVehicle in real time on its own thread, and a pymavlink ground station (development
     dialect) listening on 127.0.0.1."""
-    from flight.sitl import SitlVehicle
-
-    port = free_udp_port()
-    gcs = mavutil.mavlink_connection(f"udpin:127.0.0.1:{port}", source_system=255, dialect=DIALECT)
-    vehicle = SitlVehicle(f"udpout:127.0.0.1:{port}", origin=ORIGIN)
-    stop = threading.Event()
-    thread = threading.Thread(target=vehicle.run, args=(stop,), daemon=True)
-    thread.start()
-    try:
-        assert gcs.wait_heartbeat(timeout=120) is not None  # numba compiles the kernels when none are built
-        yield vehicle, gcs
-    finally:
-        stop.set()
-        thread.join(timeout=10)
-        vehicle.close()
-        gcs.close()
+    with running_sitl(ORIGIN, heartbeat_timeout_s=120) as pair:  # numba compiles the kernels when none are built
+        yield pair
 
 
 def _command(gcs, command: int, *params: float) -> int:

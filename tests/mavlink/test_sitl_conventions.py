@@ -19,7 +19,7 @@ import pytest
 from telemetry.mavlink.dialect import DIALECT, mavlink
 from tests.waiting import wait_until
 
-from .conftest import free_udp_port
+from .conftest import free_udp_port, running_sitl
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -53,22 +53,8 @@ def test_sitl_with_a_negative_origin_reports_it(origin_args):
 @pytest.fixture
 def sitl_and_gcs():
     """The real SitlVehicle on its own thread in real time, and a pymavlink ground station listening."""
-    from flight.sitl import SitlVehicle
-
-    port = free_udp_port()
-    gcs = _connection(f"udpin:127.0.0.1:{port}")
-    vehicle = SitlVehicle(f"udpout:127.0.0.1:{port}", origin=(-35.36, 149.16, 584.0))
-    stop = threading.Event()
-    thread = threading.Thread(target=vehicle.run, args=(stop,), daemon=True)
-    thread.start()
-    try:
-        assert gcs.wait_heartbeat(timeout=30) is not None
-        yield vehicle, gcs
-    finally:
-        stop.set()
-        thread.join(timeout=10)
-        vehicle.close()
-        gcs.close()
+    with running_sitl((-35.36, 149.16, 584.0), heartbeat_timeout_s=30) as pair:
+        yield pair
 
 
 def test_a_refused_param_set_says_why_and_echoes_the_value_in_force(sitl_and_gcs):

@@ -17,7 +17,7 @@ from sqlalchemy.engine import make_url
 from server.db.engine import make_engine
 from server.db.locks import MIGRATIONS_KEY, NAMESPACE, VehicleBusy, VehicleLocks
 from server.db.migrate import alembic_config, mark_interrupted, upgrade
-from server.db.models import Base, Flight, samples
+from server.db.models import Base, Flight
 from tests.waiting import wait_until
 
 CLI = [sys.executable, "-m", "cli.main"]
@@ -61,22 +61,6 @@ def test_db_upgrade_and_serve_on_postgresql_urls(postgres):
     for out in (bad, refused):  # one line naming the database, nothing made
         assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1, out.stderr
         assert "no_such_" in out.stderr and "does not exist" in out.stderr, out.stderr
-
-
-def test_flights_left_active_become_interrupted_and_keep_their_samples(postgres):
-    engine = make_engine(postgres.new_database())
-    upgrade(engine)
-    with engine.begin() as conn:
-        conn.execute(sa.insert(Flight).values(id=7, status="active", source="sim", config={}, gains={},
-                                              sample_count=0, duration_s=0.0))
-        conn.execute(samples.insert(), [{"flight_id": 7, "seq": i + 1, "t_s": i * 0.02, "mode": "idle"}
-                                        for i in range(100)])
-    assert mark_interrupted(engine) == [7]
-    with engine.connect() as conn:
-        flight = conn.execute(sa.select(Flight.status, Flight.sample_count, Flight.duration_s)).one()
-    assert flight.status == "interrupted" and flight.sample_count == 100 and abs(flight.duration_s - 1.98) < 1e-9
-    assert mark_interrupted(engine) == []
-    engine.dispose()
 
 
 @pytest.mark.backends("sqlite", "postgresql")

@@ -8,6 +8,7 @@ import stat
 import subprocess
 import sys
 
+import pytest
 import sqlalchemy as sa
 from alembic import command
 from alembic.autogenerate import compare_metadata
@@ -104,8 +105,9 @@ def test_ids_are_not_given_out_again_and_a_database_of_revision_0002_keeps_its_f
     engine.dispose()
 
 
-def test_flights_left_active_become_interrupted_at_start_and_keep_their_samples(tmp_path):
-    engine = make_engine(f"sqlite:///{tmp_path}/gs.sqlite3")
+@pytest.mark.backends("sqlite", "postgresql")
+def test_flights_left_active_become_interrupted_at_start_and_keep_their_samples(database_url):
+    engine = make_engine(database_url)
     upgrade(engine)
     with engine.begin() as conn:
         conn.execute(sa.insert(Flight).values(id=7, status="active", source="sim", config={}, gains={},
