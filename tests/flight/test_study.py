@@ -6,13 +6,15 @@ import csv
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from cli.main import main
 from flight.montecarlo import METRICS, WindDraws, fly_montecarlo
-from flight.study import GainSetSpec
+from flight.scenario_run import read_scenario
+from flight.study import GainSetSpec, load_study
 from telemetry.scenario import parse_scenario
 from tests.scenarios import SHORT_SQUARE
 
@@ -130,3 +132,12 @@ def test_a_gain_set_without_a_preset_starts_from_the_scenarios_gains():
     preset = GainSetSpec(name="preset", preset="as_in_8").flight(scenario).gains
     assert (own.gain("roll", "P"), own.gain("pitch", "D"), own.gain("pitch", "P")) == (0.04, 0.2, 0.05)
     assert (preset.gain("roll", "P"), preset.gain("pitch", "P")) == (0.05, 0.28)
+
+
+def test_the_shipped_study_compares_table_3_1_with_the_gains_as_in_8_over_1000_winds():
+    repo = Path(__file__).resolve().parents[2]
+    sets, draws = load_study(repo / "studies" / "table-3-1-vs-as-in-8.json")
+    assert [s.name for s in sets] == ["Table 3-1", "as in [8]"] and len(draws.speed_mps) == 1000
+    assert sets[0].scenario.name == sets[1].scenario.name == read_scenario(
+        str(repo / "scenarios" / "table-3-2-north-wind.json")).name
+    assert sets[0].gains.gain("pitch", "P") != sets[1].gains.gain("pitch", "P") == 0.28
