@@ -16,9 +16,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run_upgrade(args: argparse.Namespace) -> int:
     import sys
 
-    import sqlalchemy as sa
-
-    from server.db.engine import make_engine, without_password
+    from server.db.engine import DATABASE_ERRORS, database_problem, make_engine, without_password
     from server.db.migrate import upgrade
     from server.settings import command_settings
 
@@ -35,9 +33,7 @@ def run_upgrade(args: argparse.Namespace) -> int:
         engine = make_engine(url)
         upgrade(engine)
         engine.dispose()
-    except OSError as exc:  # the SQLite file's folder could not be made
-        return fail(f"db: cannot upgrade {shown}: {exc.filename}: {exc.strerror}")
-    except sa.exc.DBAPIError as exc:  # no database there, or not one we may write
-        return fail(f"db: cannot upgrade {shown}: {' '.join(str(exc.orig).split())}")
+    except DATABASE_ERRORS as exc:
+        return fail(database_problem(exc, url, "upgrade"))
     print(f"airship-gs: database {shown} is up to date")
     return 0

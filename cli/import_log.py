@@ -12,9 +12,7 @@ from pathlib import Path
 
 
 def command(args: argparse.Namespace) -> int:
-    import sqlalchemy as sa
-
-    from server.db.engine import make_engine, without_password
+    from server.db.engine import DATABASE_ERRORS, database_problem, make_engine
     from server.db.migrate import upgrade
     from server.imports import ImportRefused, import_log, parse_origin
     from server.settings import command_settings
@@ -42,10 +40,8 @@ def command(args: argparse.Namespace) -> int:
         engine.dispose()
     except ImportRefused as exc:
         return fail(str(exc))
-    except OSError as exc:
-        return fail(f"db: cannot write {without_password(url)}: {exc.filename}: {exc.strerror}")
-    except sa.exc.DBAPIError as exc:
-        return fail(f"db: cannot write {without_password(url)}: {' '.join(str(exc.orig).split())}")
+    except DATABASE_ERRORS as exc:
+        return fail(database_problem(exc, url, "write"))
     print(f"airship-gs: imported {path.name} as flight {result.flight_id} ({result.format}): "
           f"{result.messages} messages, {result.samples} samples, {result.events} events "
           f"in {result.seconds:.2f} s")

@@ -28,9 +28,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 def _with_db(args: argparse.Namespace, what, verb: str) -> int:
     import sys
 
-    import sqlalchemy as sa
-
-    from server.db.engine import make_engine, make_sessionmaker, without_password
+    from server.db.engine import DATABASE_ERRORS, database_problem, make_engine, make_sessionmaker
     from server.db.migrate import upgrade
     from server.settings import command_settings
     from server.tokens import TokenError
@@ -53,10 +51,8 @@ def _with_db(args: argparse.Namespace, what, verb: str) -> int:
             engine.dispose()
     except TokenError as exc:
         return fail(str(exc))
-    except OSError as exc:
-        return fail(f"db: cannot open {without_password(url)}: {exc.filename}: {exc.strerror}")
-    except sa.exc.DBAPIError as exc:
-        return fail(f"db: cannot open {without_password(url)}: {' '.join(str(exc.orig).split())}")
+    except DATABASE_ERRORS as exc:
+        return fail(database_problem(exc, url, "open"))
     return 0
 
 

@@ -98,9 +98,21 @@ def connection_problem(url: str) -> str | None:
         with engine.connect():
             return None
     except sa.exc.DBAPIError as exc:
-        return f"db: cannot connect to {without_password(url)!r}: {' '.join(str(exc.orig).split())}"
+        return database_problem(exc, url, "connect to")
     finally:
         engine.dispose()
+
+
+DATABASE_ERRORS = (OSError, sa.exc.DBAPIError)
+"""What opening a database raises when it cannot be used: the SQLite file's folder could not be
+made (OSError), no database, role or socket there, or not one we may write (DBAPIError)."""
+
+
+def database_problem(exc: OSError | sa.exc.DBAPIError, url: str, doing: str) -> str:
+    """One line naming the database of `url` (without its password), what could not be done
+    (`doing`: "open", "write", ...) and why."""
+    reason = f"{exc.filename}: {exc.strerror}" if isinstance(exc, OSError) else " ".join(str(exc.orig).split())
+    return f"db: cannot {doing} {without_password(url)}: {reason}"
 
 
 def without_password(url: str) -> str:
