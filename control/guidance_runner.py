@@ -57,8 +57,8 @@ from control.layout import (
 )
 
 MIN_STEP_S = 1e-3
-BREACH_PREFIX = "geofence breach"  # how every breach message starts (`breach_message`)
 MAX_DT_S = 0.1
+BREACH_PREFIX = "geofence breach"  # how every breach message starts (`breach_message`)
 SETPOINT_INDEX = {"roll_rad": S_ROLL, "pitch_rad": S_PITCH, "yaw_rad": S_YAW, "u_mps": S_U,
                   "height_m": S_HEIGHT}
 
