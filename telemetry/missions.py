@@ -43,6 +43,7 @@ from telemetry.documents import (
 )
 from telemetry.geofence import Geofence, GeofenceError, geofence_from_plan, geofence_to_plan
 from telemetry.mavlink.dialect import mavlink
+from telemetry.mavlink.mission import MissionItem
 from telemetry.mission_items import (
     ABSOLUTE_FRAMES,
     MAX_SPEED_MPS,
@@ -232,6 +233,29 @@ def _timeline_rows(mission: Mission, origin: GeodeticOrigin | None
         rows.append((M.MAV_CMD_DO_JUMP, M.MAV_FRAME_MISSION,
                      [float(row_of[mission.loop_to]), -1.0, 0.0, 0.0, 0.0, 0.0, 0.0]))
     return origin, rows
+
+
+def has_timeline(mission: Mission) -> bool:
+    """Whether the mission flies more than its waypoints: a leg speed, a hold or a loop."""
+    return (mission.loop_to is not None or any(v is not None for v in mission.leg_speeds_mps or ())
+            or any(v for v in mission.holds_s or ()))
+
+
+def timeline_items(mission: Mission, origin: GeodeticOrigin) -> list[MissionItem]:
+    """The mission as the MAVLink items of an upload (seq from 0, no home row), as the WPL export
+    writes an edited mission (`_timeline_rows`): its waypoints in MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
+    with their holds in param1, a DO_CHANGE_SPEED where the leg speed changes, a DO_JUMP for ever
+    to `loop_to`; a vehicle reads them back as an import does (`items_to_mission`)."""
+    items = []
+    for seq, (command, frame, values) in enumerate(_timeline_rows(mission, origin)[1]):
+        p = [math.nan if v is None else float(v) for v in values]
+        x = y = 0
+        if command == M.MAV_CMD_DO_JUMP:
+            p[0] -= 1.0  # the rows count from 1, after a WPL file's home row
+        elif frame == M.MAV_FRAME_GLOBAL_RELATIVE_ALT:
+            frame, x, y = M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, round(p[4] * 1e7), round(p[5] * 1e7)
+        items.append(MissionItem(seq, frame, command, x, y, p[6], *p[:4], current=int(seq == 0)))
+    return items
 
 
 # --- QGroundControl .plan ----------------------------------------------------------------

@@ -16,7 +16,9 @@ Operator request -> MAVLink:
   SET_ATTITUDE_TARGET (roll, pitch): the ground station's setpoints for a vehicle's LLC;
 - joystick (/ws/control, streamed) -> MANUAL_CONTROL at a fixed 20 Hz (telemetry.mavlink.manual);
 - gains -> one PARAM_SET per changed term (telemetry.mavlink.params), each confirmed by PARAM_VALUE;
-- mission -> the mission protocol; the guidance settings of the mission as HLC_* parameters.
+- mission -> the mission protocol (a timeline's holds, leg speeds and loop as NAV_WAYPOINT param1,
+  DO_CHANGE_SPEED and DO_JUMP: telemetry.missions.timeline_items); the guidance settings of the
+  mission as HLC_* parameters.
 
 A geofence breach of the vehicle's own guidance (the SITL's warning STATUSTEXT, read by
 control.guidance_runner.breached_fence) puts the lasting warning server.runtime.warnings.GEOFENCE_BREACH
@@ -55,6 +57,7 @@ from telemetry.mavlink.dialect import FROZEN_AVERAGE_S, mode_number
 from telemetry.mavlink.link import LinkError, MavlinkLink, ParamRefused, signing_key
 from telemetry.mavlink.mission import DEFAULT_ORIGIN, MissionError, waypoint_items
 from telemetry.mavlink.params import PARAMS, gains_update, updates_as_params
+from telemetry.missions import GeodeticOrigin, has_timeline, timeline_items
 
 FIRST_HEARTBEAT_WAIT_S = 3.0
 URL_PREFIXES = ("udpin:", "udpout:", "udp:", "tcp:")
@@ -340,12 +343,17 @@ class MavlinkSource:
         checked_waypoints(waypoints)
         update = mission_guidance(guidance)
         _checked_guidance(GuidanceConfig, update, "guidance")  # before anything is sent
-        options = mission_options(loaded_mission(waypoints, guidance, extras))
+        mission = loaded_mission(waypoints, guidance, extras)
+        options = mission_options(mission)
         if self.ground is not None:  # kept here, nothing uploaded
             self.ground.load(waypoints, update, options)
             return None
         params = updates_as_params({"guidance": update}) if update else {}
-        items = waypoint_items([list(map(float, w)) for w in waypoints], self.origin)
+        if has_timeline(mission):  # its holds, leg speeds and loop as the items a WPL export writes
+            lat, lon, alt = self.origin
+            items = timeline_items(mission, GeodeticOrigin(lat_deg=lat, lon_deg=lon, alt_m=alt))
+        else:
+            items = waypoint_items([list(map(float, w)) for w in waypoints], self.origin)
         fence = options["geofence"]
 
         def apply() -> None:  # the settings first: refused, the mission is not sent either
@@ -355,7 +363,7 @@ class MavlinkSource:
                     self.mav.upload_mission(fence_items(fence, self.origin), mission_type=FENCE_MISSION_TYPE)
                 self.mav.upload_mission(items)
             self._mission_loaded = True
-            self._events.append({"kind": "mission_uploaded", "waypoints": len(items)})
+            self._events.append({"kind": "mission_uploaded", "waypoints": len(waypoints)})
         return self._run(apply)  # awaited by the caller: a refused upload leaves the old mission
 
     @contextlib.contextmanager

@@ -17,6 +17,7 @@ from telemetry.geofence import FENCE_MISSION_TYPE, fence_from_items, fence_items
 from telemetry.mavlink.dialect import DIALECT, mavlink, mavutil
 from telemetry.mavlink.link import MavlinkLink
 from telemetry.mavlink.mission import MissionError, MissionItem, waypoint_items
+from telemetry.missions import GeodeticOrigin, Mission, timeline_items
 from tests.waiting import wait_until
 
 from .conftest import free_udp_port
@@ -72,6 +73,20 @@ def test_the_fence_is_kept_downloaded_refused_when_bad_and_enforced_by_the_sitls
     wait_until(lambda: len(samples) > count + 250, 30, "5 s more of samples")
     east = [s["east_m"] for s in samples if s.get("east_m") is not None]
     assert 5.0 < east[-1] and max(east) < EDGE_E_M  # held inside, near where it was stopped
+
+
+def test_a_timeline_uploads_as_holds_speeds_and_a_jump_the_sitl_keeps(sitl_link):
+    """A mission with a timeline goes to a vehicle as the items a WPL export writes (what the
+    ground station's MAVLink source uploads): the SITL accepts them and returns them as sent."""
+    link, _, _ = sitl_link
+    mission = Mission(name="timeline", waypoints=[[0, 0, -3], [0, 10, -3], [10, 10, -3]],
+                      leg_speeds_mps=[None, 0.5, None], holds_s=[0, 4, 0], loop_to=0)
+    items = timeline_items(mission, GeodeticOrigin(lat_deg=ORIGIN[0], lon_deg=ORIGIN[1], alt_m=ORIGIN[2]))
+    link.upload_mission(items)
+    back = link.download_mission()
+    assert [(i.command, i.param1, i.param2) for i in back] == [(i.command, i.param1, i.param2) for i in items]
+    assert [i.command for i in back] == [16, 16, 178, 16, 178, 177]  # a hold in param1, speeds, the loop
+    assert (back[1].param1, back[2].param2, back[-1].param1, back[-1].param2) == (4.0, 0.5, 0.0, -1.0)
 
 
 def test_the_ground_station_uploads_a_stored_missions_fence_and_the_sitl_holds_inside_it(tmp_path):

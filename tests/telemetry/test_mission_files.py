@@ -21,9 +21,11 @@ from telemetry.missions import (
     Mission,
     MissionError,
     export_mission,
+    has_timeline,
     import_mission,
     items_to_mission,
     load_mission,
+    timeline_items,
     wpl_to_mission,
 )
 
@@ -215,6 +217,21 @@ def test_items_to_mission_converts_an_upload_as_the_sitl_gives_it():
     assert notes["item 5"] == ["null altitude: the altitude of the waypoint before"]
     assert notes["item 7"] == ["at the point of the waypoint before: merged into it"]
     assert [r.waypoints for r in m.items] == [[0], [], [1], [1], [2], [], [2], [3]]
+
+
+@pytest.mark.parametrize("name", FILES)
+def test_an_upload_of_a_missions_timeline_items_converts_back_to_the_same_flight(name):
+    """What the ground station uploads to a vehicle flying its own guidance (timeline_items), read
+    back as the SITL reads an upload (flight.sitl.file_items, items_to_mission)."""
+    from flight.sitl import file_items
+
+    m = _load(name)
+    o = m.origin
+    items = timeline_items(m, o)
+    back = items_to_mission(file_items(items, (o.lat_deg, o.lon_deg, o.alt_m)), o, "upload")
+    assert np.allclose(back.waypoints, m.waypoints, rtol=0, atol=0.01)
+    assert (back.holds_s, back.leg_speeds_mps, back.loop_to) == (m.holds_s, m.leg_speeds_mps, m.loop_to)
+    assert has_timeline(m) == (name != "qgc-survey-fence.plan")  # the survey flies its waypoints only
 
 
 def test_a_first_null_altitude_takes_the_next_one_and_without_one_is_refused():
